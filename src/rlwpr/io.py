@@ -21,6 +21,11 @@ saved shapes, and that every number is finite; anything else raises
 Versions: 1 — LWPR, RFWR, RLWPR (recurrent state included in F and S).
 A later library reads every version up to its own; a file from a newer
 format version is refused with a message saying so.
+
+:func:`load` also reads the model files of the reference LWPR C library
+(binary, XML, or gzip of either; recognised by their content, not by the file
+name) and :func:`save` writes them with ``format="lwpr-binary"`` or
+``format="lwpr-xml"``; see :mod:`rlwpr.lwpr_c` and ``docs/formats.md``.
 """
 
 from __future__ import annotations
@@ -37,6 +42,8 @@ from .network import Network
 
 FORMAT_NAME = "rlwpr-model"
 FORMAT_VERSION = 1
+#: Values of ``format`` for :func:`save`: the project's own file, the C library's two.
+SAVE_FORMATS = ("npz", "lwpr-binary", "lwpr-xml")
 
 
 def _classes() -> dict[str, type[Network]]:
@@ -56,11 +63,24 @@ def _jsonable(v: Any) -> Any:
     return v
 
 
-def save(model: Network, path: str | os.PathLike[str]) -> None:
-    """Write ``model`` to ``path`` (conventionally ``*.npz``)."""
+def save(model: Network, path: str | os.PathLike[str], format: str = "npz") -> None:
+    """Write ``model`` to ``path``.
+
+    format: "npz" (the default; conventionally ``*.npz``) — this module's format, for
+    every model class; "lwpr-binary" / "lwpr-xml" — the reference LWPR C library's
+    ``lwpr_write_binary`` / ``lwpr_write_xml`` files, for LWPR models whose parameters
+    the library has (else ``ValueError`` saying which parameter is in the way).
+    """
+    if format not in SAVE_FORMATS:
+        raise ValueError(f"format must be one of {', '.join(SAVE_FORMATS)}; got {format!r}")
     name = type(model).__name__
     if name not in _classes():
         raise TypeError(f"cannot save objects of type {name}")
+    if format != "npz":
+        from . import lwpr_c
+
+        lwpr_c.save(model, path, format)
+        return
     from . import __version__
 
     header = {
@@ -79,7 +99,17 @@ def save(model: Network, path: str | os.PathLike[str]) -> None:
 
 
 def load(path: str | os.PathLike[str]) -> Network:
-    """Read a model written by :func:`save`; returns an instance of the saved class."""
+    """Read a model written by :func:`save`; returns an instance of the saved class.
+
+    A model file of the LWPR C library (binary, XML, or gzip of either) is recognised
+    by its first bytes and returned as an :class:`rlwpr.LWPR`.
+    """
+    from . import lwpr_c
+
+    with open(path, "rb") as fh:
+        head = fh.read(64)
+    if lwpr_c.sniff(head) in ("lwpr-binary", "lwpr-xml", "gzip"):
+        return lwpr_c.load(path)
     try:
         with np.load(path, allow_pickle=False) as z:
             files = set(z.files)

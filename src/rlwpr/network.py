@@ -598,11 +598,13 @@ class Network:
                 state[k] = v.copy()
         self.__dict__.update(state)
 
-    def save(self, path: Any) -> None:
-        """Save to a versioned, code-free ``.npz`` file (see :mod:`rlwpr.io`)."""
+    def save(self, path: Any, format: str = "npz") -> None:
+        """Save to a versioned, code-free ``.npz`` file (see :mod:`rlwpr.io`), or with
+        ``format="lwpr-binary"`` / ``"lwpr-xml"`` as the LWPR C library's model file
+        (LWPR only; see :mod:`rlwpr.lwpr_c`)."""
         from .io import save
 
-        save(self, path)
+        save(self, path, format=format)
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(n_in={self.n_in}, n_out={self.n_out}, "
