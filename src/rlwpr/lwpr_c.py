@@ -216,10 +216,12 @@ def parse_binary(buf: bytes) -> CModel:
                          f"{BINARY_VERSION} (the library's) is known")
     n = cur.int("nIn")
     n_out = cur.int("nOut")
+    swapped = [struct.unpack(">i", struct.pack("<i", v))[0] for v in (n, n_out)]
+    if all(0 < v < 65536 for v in swapped) and not (0 < n < 65536 and 0 < n_out < 65536):
+        raise ValueError(f"LWPR C binary file looks big-endian (nIn={swapped[0]}, "
+                         f"nOut={swapped[1]} byte-swapped); only little-endian files are read")
     if n < 1 or n_out < 1:
-        sw = struct.unpack(">i", struct.pack("<i", n))[0]
-        hint = " (it looks big-endian; only little-endian files are read)" if 0 < sw < 4096 else ""
-        raise ValueError(f"corrupt LWPR C binary file: nIn={n}, nOut={n_out}{hint}")
+        raise ValueError(f"corrupt LWPR C binary file: nIn={n}, nOut={n_out}")
     kernel = cur.int("kernel")
     if kernel not in _KERNEL_NAMES:
         raise ValueError(f"LWPR C binary file has unknown kernel code {kernel} "
@@ -596,30 +598,55 @@ def _check(cm: CModel, tol: float) -> None:
         raise ValueError("inconsistent LWPR C model: init_M is not the upper triangular "
                          "Cholesky factor of init_D")
     diag = f["diag_only"] == 1
+    off = ~np.eye(cm.n_in, dtype=bool)
     for dim, sub in enumerate(cm.subs):
-        for k, rf in enumerate(sub.rfs):
-            where = f"RF {k} of sub-model {dim}"
-            for name, kind in RF_FIELDS:
-                if kind != "i" and not np.all(np.isfinite(rf[name])):
-                    raise ValueError(f"inconsistent LWPR C model: {where} has NaN or inf in "
-                                     f"{name}")
-            if rf["trustworthy"] not in (0, 1):
-                raise ValueError(f"inconsistent LWPR C model: {where} has trustworthy="
-                                 f"{rf['trustworthy']}")
-            M, D = rf["M"], rf["D"]
-            if np.any(np.tril(M, -1) != 0.0):
-                raise ValueError(f"inconsistent LWPR C model: {where} has an M that is not "
-                                 f"upper triangular")
-            if diag and (np.any(M != np.diag(np.diag(M))) or np.any(D != np.diag(np.diag(D)))):
-                raise ValueError(f"inconsistent LWPR C model: {where} has off-diagonal D or M "
-                                 f"in a diag_only model")
-            if not np.allclose(M.T @ M, D, rtol=0, atol=tol * max(np.abs(D).max(), 1e-300)):
-                raise ValueError(f"inconsistent LWPR C model: {where} has D != MᵀM")
-            if np.any(rf["SSs2"] <= 0) or np.any(rf["sum_w"] <= 0):
-                raise ValueError(f"inconsistent LWPR C model: {where} has SSs2 or sum_w <= 0")
-            if np.any(rf["n_data"] < 0) or np.any(rf["lambda"] <= 0) or np.any(rf["lambda"] > 1):
-                raise ValueError(f"inconsistent LWPR C model: {where} has n_data < 0 or lambda "
-                                 f"outside (0, 1]")
+        if not sub.rfs:
+            continue
+        rfs = sub.rfs
+
+        def fail(bad: np.ndarray, what: str, dim: int = dim) -> None:
+            """Raise for the first RF flagged in ``bad`` (one flag per RF)."""
+            if np.any(bad):
+                k = int(np.argmax(bad))
+                raise ValueError(f"inconsistent LWPR C model: RF {k} of sub-model {dim} {what}")
+
+        # vectorised over the sub-model's RFs: R-sized fields are ragged, so they are
+        # checked concatenated, with the owning RF found from the offsets
+        R = np.array([rf["nReg"] for rf in rfs])
+        owner = np.repeat(np.arange(len(rfs)), R)
+        for name, kind in RF_FIELDS:
+            if kind == "i":
+                vals = np.array([rf[name] for rf in rfs])
+                bad = (vals != 0) & (vals != 1)
+                fail(bad, f"has {name}={vals[np.argmax(bad)]} (must be 0 or 1)")
+                continue
+            v = np.concatenate([np.ravel(rf[name]) for rf in rfs])
+            if kind == "1":
+                per_rf = ~np.isfinite(v)
+            elif kind == "R":
+                per_rf = np.bincount(owner[~np.isfinite(v)], minlength=len(rfs)) > 0
+            elif kind == "nR":  # one row of n per projection
+                rows = ~np.isfinite(v.reshape(-1, cm.n_in)).all(axis=1)
+                per_rf = np.bincount(owner[rows], minlength=len(rfs)) > 0
+            else:  # "n", "nn": the same size for every RF
+                per_rf = ~np.isfinite(v.reshape(len(rfs), -1)).all(axis=1)
+            fail(per_rf, f"has NaN or inf in {name}")
+        M = np.stack([rf["M"] for rf in rfs])
+        D = np.stack([rf["D"] for rf in rfs])
+        fail(np.any(np.tril(M, -1) != 0.0, axis=(1, 2)), "has an M that is not upper triangular")
+        if diag:
+            fail(np.any(M[:, off] != 0.0, axis=1) | np.any(D[:, off] != 0.0, axis=1),
+                 "has off-diagonal D or M in a diag_only model")
+        MtM = np.einsum("kji,kjl->kil", M, M)
+        scale = np.maximum(np.abs(D).max(axis=(1, 2)), 1e-300)
+        fail(np.abs(MtM - D).max(axis=(1, 2)) > tol * scale, "has D != MᵀM")
+        for name, test, what in (("SSs2", lambda v: v <= 0, "SSs2 <= 0"),
+                                 ("sum_w", lambda v: v <= 0, "sum_w <= 0"),
+                                 ("n_data", lambda v: v < 0, "n_data < 0"),
+                                 ("lambda", lambda v: (v <= 0) | (v > 1),
+                                  "lambda outside (0, 1]")):
+            v = np.concatenate([rf[name] for rf in rfs])
+            fail(np.bincount(owner[test(v)], minlength=len(rfs)) > 0, f"has {what}")
 
 
 # ============================================================================ mapping
