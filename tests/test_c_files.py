@@ -172,6 +172,10 @@ def test_learning_continues_after_loading_a_library_file(s1, tmp_path):
     cm = lwpr_c.parse_binary((tmp_path / "after.bin").read_bytes())
     assert cm.name is None and np.all(cm.fields["mean_x"] == 0) and cm.n_data == 11000
     assert np.array_equal(load(tmp_path / "after.bin").predict(grid), m.predict(grid))
+    mx = load(S1_XML)  # the 7-digit model learns on as well
+    mx.partial_fit(X[:1000], cross(X[:1000]))
+    assert mx.n_data == 9000 and np.isfinite(mx._F).all()
+    assert float(np.mean((mx.predict(grid)[:, 0] - cross(grid)) ** 2)) < 1.2 * mse0
 
 
 def test_learning_continues_on_the_18d_library_model(s2):

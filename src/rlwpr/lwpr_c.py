@@ -285,7 +285,7 @@ def _pack_value(parts: list[bytes], kind: str, v: Any) -> None:
 def format_binary(cm: CModel) -> bytes:
     """The bytes ``lwpr_write_binary`` writes for this model."""
     parts = [BINARY_MAGIC, struct.pack("<4i", BINARY_VERSION, cm.n_in, cm.n_out, cm.kernel)]
-    name = (cm.name or "").encode("latin-1")
+    name = (cm.name or "").encode("latin-1", errors="replace")
     parts += [struct.pack("<i", len(name)), name, struct.pack("<i", cm.n_data)]
     for f, kind in MODEL_FIELDS:
         _pack_value(parts, kind, cm.fields[f])
@@ -880,7 +880,8 @@ def load(path: str | os.PathLike[str]) -> Any:
 def save(model: Any, path: str | os.PathLike[str], fmt: str) -> None:
     """Write ``model`` as the C library would (fmt "lwpr-binary" or "lwpr-xml")."""
     cm = from_lwpr(model)
-    data = format_binary(cm) if fmt == "lwpr-binary" else format_xml(cm).encode("ascii")
+    data = format_binary(cm) if fmt == "lwpr-binary" else \
+        format_xml(cm).encode("ascii", errors="xmlcharrefreplace")
     with open(path, "wb") as fh:
         fh.write(data)
 
