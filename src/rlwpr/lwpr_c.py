@@ -88,8 +88,6 @@ MODEL_FIELDS: tuple[tuple[str, str], ...] = (
     ("init_lambda", "1"), ("final_lambda", "1"), ("tau_lambda", "1"), ("init_S2", "1"),
     ("add_threshold", "1"),
 )
-#: Fields the C library keeps for information only (never read by learning or prediction).
-INFO_ONLY = frozenset({"mean_x", "var_x", "s", "w"})
 
 
 @dataclass
@@ -300,10 +298,6 @@ def format_binary(cm: CModel) -> bytes:
 
 
 # ============================================================================ XML
-def _xml_num(v: float, fmt: str) -> str:
-    return fmt % v
-
-
 def _xml_fmt(first: float) -> str:
     a = abs(first)
     return "%12.6e" if a != 0.0 and (a >= 1000 or a < 0.01) else "%12.6f"
@@ -493,11 +487,11 @@ def _xml_fields(node: _Node, spec: tuple[tuple[str, str], ...], n: int, R: int, 
             continue
         name = ch.attrs.get("name")
         if ch.tag not in ("integer", "scalar", "vector", "matrix") or name is None:
-            raise ValueError(f"LWPR XML file: unexpected <{ch.tag}> in {where or 'LWPR'}"
+            raise ValueError(f"LWPR XML file: unexpected <{ch.tag}> in {where or 'LWPR: '}"
                              f"(line {ch.line})")
         if name not in kinds:
-            warnings.warn(f"LWPR XML file: ignoring unknown field '{name}' in {where or 'LWPR'}"
-                          f" (line {ch.line})", stacklevel=4)
+            warnings.warn(f"LWPR XML file: ignoring unknown field {where}'{name}' "
+                          f"(line {ch.line})", stacklevel=4)
             continue
         if name in got:
             raise ValueError(f"LWPR XML file: {where}'{name}' appears twice (line {ch.line})")
