@@ -317,6 +317,15 @@ def test_a_valid_file_that_would_need_too_much_memory_is_refused():
         _parse(data)
 
 
+def test_xml_declaring_a_huge_model_is_refused_before_allocating():
+    """Every XML field may be left out (the library has defaults), so nIn/nOut alone decide."""
+    for attrs in ("nIn='100000' nOut='1'", "nIn='1' nOut='100000000'"):
+        with pytest.raises(ValueError, match="would need"):
+            _parse(f"<?xml version='1.0'?><LWPR {attrs}></LWPR>".encode())
+    cm, _ = _parse(b"<?xml version='1.0'?><LWPR nIn='3' nOut='1'><SubModel out_dim='0'/></LWPR>")
+    assert np.array_equal(lwpr_c.to_lwpr(cm).params["init_D"], 25.0)  # the library's defaults
+
+
 def test_flipped_bytes_give_a_clear_error_or_a_valid_model():
     """A flipped byte inside a double is still a readable file; anything else must be a
     ValueError, and whatever loads has a finite state."""

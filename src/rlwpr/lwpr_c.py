@@ -517,13 +517,16 @@ def parse_xml(data: bytes) -> CModel:
     kernels = {"Gaussian": 0, "BiSquare": 1, "Bisquare": 1}
     if kname not in kernels:
         raise ValueError(f"LWPR XML file has unknown kernel {kname!r} (Gaussian, BiSquare)")
+    # Every field may be left out (the library then uses its defaults), so the declared
+    # sizes alone must be affordable before anything of that size is made.
+    check_model_budget(n, n_out, 0, len(data))
     # The C reader's defaults (lwpr_init_model) for model fields the file leaves out.
-    eye = np.eye(n)
     defaults: dict[str, Any] = {
-        "n_data": 0, "mean_x": np.zeros(n), "var_x": np.zeros(n), "diag_only": 1,
-        "update_D": 1, "meta": 0, "meta_rate": 250.0, "penalty": 1e-6,
-        "init_alpha": np.full((n, n), 50.0), "norm_in": np.ones(n), "norm_out": np.ones(n_out),
-        "init_D": 25.0 * eye, "init_M": 5.0 * eye, "w_gen": 0.1, "w_prune": 1.0,
+        "n_data": 0, "mean_x": lambda: np.zeros(n), "var_x": lambda: np.zeros(n),
+        "diag_only": 1, "update_D": 1, "meta": 0, "meta_rate": 250.0, "penalty": 1e-6,
+        "init_alpha": lambda: np.full((n, n), 50.0), "norm_in": lambda: np.ones(n),
+        "norm_out": lambda: np.ones(n_out), "init_D": lambda: 25.0 * np.eye(n),
+        "init_M": lambda: 5.0 * np.eye(n), "w_gen": 0.1, "w_prune": 1.0,
         "init_lambda": 0.999, "final_lambda": 0.99999, "tau_lambda": 0.9999, "init_S2": 1e-10,
         "add_threshold": 0.5,
     }
