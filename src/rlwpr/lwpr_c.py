@@ -16,7 +16,8 @@ separate steps.
 Safety: every count and size a file declares is checked against the bytes that
 are actually left before anything is allocated; gzip input is decompressed up to
 a bound only; XML is parsed with expat with any DOCTYPE (and so any entity
-declaration) refused; the memory the resulting model needs is checked against a
+declaration) refused; the memory the resulting model needs (from the declared
+sizes alone, before the XML defaults are made) is checked against a
 budget proportional to the file size. A truncated, foreign or inconsistent file
 raises ``ValueError`` naming the problem (and where it is).
 
