@@ -309,7 +309,7 @@ def test_cli_prints_top_rules(lwpr, tmp_path, capsys):
     lwpr.save(path)
     fis = tmp_path / "m.fis"
     rc = _cli(["rules", str(path), "--top", "3", "--labels", "LOW,MID,HIGH", "--names", "q1,q2",
-               "--fis", str(fis)])
+               "--fis", str(fis), "--all"])
     out = capsys.readouterr().out
     assert rc == 0
     lines = [s for s in out.splitlines() if s.startswith("R")]
@@ -322,7 +322,7 @@ def test_cli_prints_top_rules(lwpr, tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0 and "x1.centre" in out
     assert _cli(["rules", str(path), "--output", "3"]) == 2
-    assert "output must be" in capsys.readouterr().err
+    assert "the model has 1 output(s)" in capsys.readouterr().err
     assert _cli(["rules", str(path), "--names", "a,b,c"]) == 2
     assert _cli(["rules", str(tmp_path / "missing.npz")]) == 2
     assert load(path).num_rfs == lwpr.num_rfs

@@ -1,7 +1,10 @@
 """A minimal terminal progress bar (no third-party dependency).
 
 Writes to stderr, redraws at most every ``min_interval`` seconds, and is silent
-when ``enabled`` is False (tests, ``--quiet``).
+when ``enabled`` is False (tests, ``--quiet``). The count shown never passes the
+total: work that overshoots it (RLWPR learns whole movements, so its last one
+may end past the requested presentations) shows as 100 %; the caller reports
+the exact amount done.
 """
 
 from __future__ import annotations
@@ -41,13 +44,14 @@ class Progress:
 
     def _draw(self, now: float) -> None:
         self._drawn = self.count
-        frac = min(self.count / self.total, 1.0)
+        shown = min(self.count, self.total)
+        frac = shown / self.total
         elapsed = now - self._t0
-        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
+        eta = f"{elapsed / frac - elapsed:6.1f}s" if frac > 0 else "     ?"
         bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
         sys.stderr.write(
             f"{chr(13) if self._tty else ''}{self.desc} [{bar}] {100 * frac:5.1f}% "
-            f"{self.count}/{self.total} {elapsed:6.1f}s eta {eta:6.1f}s"
+            f"{shown}/{self.total} {elapsed:6.1f}s eta {eta}"
             f"{'' if self._tty else chr(10)}"
         )
         sys.stderr.flush()

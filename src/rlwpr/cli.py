@@ -4,7 +4,12 @@ Each module listed in ``COMMANDS`` (under ``rlwpr.commands``) defines
 ``register(subparsers)``, which adds its sub-parser and sets ``func`` to the
 callable that runs it. Subcommands import their optional dependencies when they
 run, so ``rlwpr --help`` works without the robot stack; :func:`main` turns a
-missing third-party module into one message saying which extra to install.
+missing third-party module into one message saying which extra to install, and
+Ctrl-C into one line and exit code 130 (the commands that write files say
+what, if anything, they left behind).
+
+Arguments are checked before any work (``rlwpr.commands._args``): out-of-range
+numbers and unusable paths exit 2 with one line naming the argument.
 """
 
 from __future__ import annotations
@@ -31,7 +36,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rlwpr",
         description="LWPR / RFWR / RLWPR learners and the simulated PUMA 560 experiments.",
+        epilog="Documentation: README.md and docs/ in the source tree (docs/cli.md for the "
+               "commands, docs/fuzzy.md for the rules).",
     )
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"rlwpr {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         try:
@@ -61,13 +71,17 @@ def _missing(pkg: str):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the process exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 0
         return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        # the commands that write files catch it themselves and say what they left
+        print("\nrlwpr: interrupted", file=sys.stderr)
+        return 130
     except ModuleNotFoundError as exc:
         # subcommands import their optional dependencies (Pinocchio, matplotlib, ...)
         # when they run; a missing one is reported here, once for every command

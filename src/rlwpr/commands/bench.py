@@ -13,6 +13,8 @@ import json
 import sys
 from typing import Any
 
+from ._args import MAX_PRESENTATIONS, MAX_SEED, UsageError, input_file, int_range, seed_type
+
 
 def register(subparsers: Any) -> None:
     """Add the ``bench`` sub-parser."""
@@ -29,12 +31,15 @@ def register(subparsers: Any) -> None:
     p.add_argument("--lwpr", default=None, metavar="FILE", help="saved LWPR model (18 inputs)")
     p.add_argument("--data", default=None, metavar="FILE",
                    help="data set (.npz); default: simulate 10000 samples")
-    p.add_argument("--presentations", type=int, default=20_000, metavar="N",
-                   help="presentations for models trained on the fly (default 20000)")
-    p.add_argument("--samples", type=int, default=1000, metavar="N",
-                   help="test samples timed (whole movements, default 1000)")
-    p.add_argument("--rounds", type=int, default=5, metavar="R", help="timing rounds (default 5)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
+    p.add_argument("--presentations", type=int_range(1, MAX_PRESENTATIONS), default=20_000,
+                   metavar="N", help="presentations for models trained on the fly, 1 to "
+                   f"{MAX_PRESENTATIONS} (default 20000)")
+    p.add_argument("--samples", type=int_range(1, 1_000_000), default=1000, metavar="N",
+                   help="test samples timed (whole movements), 1 to 1000000 (default 1000)")
+    p.add_argument("--rounds", type=int_range(1, 1000), default=5, metavar="R",
+                   help="timing rounds, 1 to 1000 (default 5)")
+    p.add_argument("--seed", type=seed_type, default=0, metavar="S",
+                   help=f"random seed, 0 to {MAX_SEED} (default 0)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
 
@@ -50,12 +55,24 @@ def run(args: argparse.Namespace) -> int:
     from ..recurrent import RLWPR
     from ..robots import puma560
     try:
-        ds = load_dataset(args.data) if args.data else make_dataset(10_000, seed=args.seed,
-                                                                     n_test=1_000)
+        # every file is checked and loaded before any simulation or training
         models: dict[str, Any] = {}
+        for name, path, n_in, cls in (("rlwpr", args.rlwpr, 12, RLWPR),
+                                      ("lwpr", args.lwpr, 18, LWPR)):
+            if path:
+                models[name] = load(input_file(path, "model"))
+                if (type(models[name]) is not cls or models[name].n_in != n_in
+                        or models[name].n_out != 6):
+                    raise UsageError(f"--{name} {path}: a {type(models[name]).__name__} with "
+                                     f"{models[name].n_in} inputs and {models[name].n_out} "
+                                     f"outputs; the bench needs a {cls.__name__} with {n_in} "
+                                     "inputs and 6 outputs")
+        if args.data:
+            ds = load_dataset(input_file(args.data, "dataset"))
+        else:
+            ds = make_dataset(10_000, seed=args.seed, n_test=1_000)
         for name, path, cls in (("rlwpr", args.rlwpr, RLWPR), ("lwpr", args.lwpr, LWPR)):
             if path:
-                models[name] = load(path)
                 continue
             spec = load_config()["e1"][name]
             tr = ds.train
@@ -75,6 +92,9 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, OSError, KeyError) as exc:
         print(f"rlwpr bench: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("\nrlwpr bench: interrupted; nothing written", file=sys.stderr)
+        return 130
     if args.json:
         print(json.dumps(res.to_dict(), indent=1, default=float))
     else:

@@ -12,6 +12,8 @@ import sys
 import time
 from typing import Any
 
+from ._args import MAX_SAMPLES, MAX_SEED, UsageError, int_range, output_file, seed_type
+
 
 def register(subparsers: Any) -> None:
     """Add the ``dataset`` sub-parser."""
@@ -25,11 +27,15 @@ def register(subparsers: Any) -> None:
         ),
     )
     p.add_argument("--out", required=True, metavar="FILE", help="output .npz file")
-    p.add_argument("--samples", type=int, default=50_000, metavar="N",
-                   help="total number of 100 Hz samples (default 50000)")
-    p.add_argument("--test", type=int, default=None, metavar="N",
-                   help="test-set samples, whole movements (default 10%% of --samples)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
+    p.add_argument("--samples", type=int_range(100, MAX_SAMPLES, "at least one movement"),
+                   default=50_000, metavar="N",
+                   help=f"total number of 100 Hz samples, 100 to {MAX_SAMPLES} (default 50000; "
+                        "about 15 s per 50000)")
+    p.add_argument("--test", type=int_range(0, MAX_SAMPLES - 1), default=None, metavar="N",
+                   help="test-set samples, whole movements, fewer than --samples (default "
+                        "10%% of --samples)")
+    p.add_argument("--seed", type=seed_type, default=0, metavar="S",
+                   help=f"random seed, 0 to {MAX_SEED} (default 0)")
     p.add_argument("--coulomb", action="store_true", help="simulate Coulomb friction")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.set_defaults(func=run)
@@ -45,13 +51,25 @@ def run(args: argparse.Namespace) -> int:
     n_test = n // 10 if args.test is None else int(args.test)
     t0 = time.perf_counter()
     try:
+        output_file(args.out)
+        if 0 < n_test < 100 or n - n_test < 100:
+            raise UsageError(f"--test {n_test} of --samples {n}: the test and the training "
+                             "split each need 0 or at least 100 samples (one movement); the "
+                             "training split cannot be empty")
         with Progress(n * 10, "simulating", enabled=not args.quiet) as bar:
             ds = make_dataset(n_samples=n, seed=args.seed, n_test=n_test,
                               coulomb=args.coulomb, progress=bar.update)
         save_dataset(args.out, ds)
+    except UsageError as exc:
+        print(f"rlwpr dataset: error: {exc}", file=sys.stderr)
+        return 2
     except (ValueError, SimulationError, OSError) as exc:
         print(f"rlwpr dataset: error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print(f"\nrlwpr dataset: interrupted; no data set written ({args.out} unchanged)",
+              file=sys.stderr)
+        return 130
     if not args.quiet:
         el = time.perf_counter() - t0
         print(

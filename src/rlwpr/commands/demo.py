@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._args import MAX_SAMPLES, MAX_SEED, UsageError, int_range, output_folder, seed_type
+
 
 def cross(X: np.ndarray) -> np.ndarray:
     """The cross function on [-1, 1]²: max of two ridges and a bump."""
@@ -38,10 +40,22 @@ def grid(k: int = 41) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Train, print the result and (unless ``--no-plot``) write ``OUT/cross.png``."""
+    import sys
+
     from rlwpr import LWPR
 
+    if not args.no_plot:
+        try:
+            output_folder(args.out)
+        except UsageError as exc:
+            print(f"rlwpr demo: error: {exc}", file=sys.stderr)
+            return 2
     X, y = cross_data(args.samples, args.seed)
     model = LWPR(2, 1, init_D=50.0, init_alpha=250.0, w_gen=0.2)
+    from ..experiments.warmup import warm_up
+
+    compile_s = warm_up()
     t0 = time.perf_counter()
     for i in range(X.shape[0]):
         model.update(X[i], y[i:i + 1])
@@ -51,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
     mse = float(np.mean((pred - cross(G)) ** 2))
     print(f"LWPR on the 2-D cross: {args.samples} samples, {model.num_rfs[0]} receptive fields, "
           f"test MSE on the 41x41 grid {mse:.5f} "
-          f"({1e6 * dt / args.samples:.1f} us per update incl. Python, first call compiles)")
+          f"({1e6 * dt / args.samples:.1f} us per update incl. Python; numba compilation or "
+          f"cache load before that: {compile_s:.1f} s)")
     if args.no_plot:
         return 0
     try:
@@ -63,13 +78,15 @@ def run(args: argparse.Namespace) -> int:
         print("matplotlib is not installed: no plot (pip install 'rlwpr[plot]')")
         return 0
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(exist_ok=True)
     fig = plt.figure(figsize=(11, 4.8))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     k = 41
     ax.plot_surface(G[:, 0].reshape(k, k), G[:, 1].reshape(k, k), pred.reshape(k, k),
                     cmap="viridis", linewidth=0)
-    ax.set_title(f"learned surface (MSE {mse:.4f})")
+    ax.set(xlabel="$x_1$", ylabel="$x_2$", zlabel="$\\hat y$", xticks=[-1, -0.5, 0, 0.5, 1],
+           yticks=[-1, -0.5, 0, 0.5, 1])
+    ax.set_title(f"learned surface $\\hat y(x_1, x_2)$ (MSE {mse:.4f} on the grid)")
     ax2 = fig.add_subplot(1, 2, 2)
     rfs = model.receptive_fields(0)
     t = np.linspace(0, 2 * np.pi, 60)
@@ -81,10 +98,12 @@ def run(args: argparse.Namespace) -> int:
     ax2.set_xlim(-1, 1)
     ax2.set_ylim(-1, 1)
     ax2.set_aspect("equal")
-    ax2.set_title(f"{model.num_rfs[0]} receptive fields (w = 0.7 contours)")
+    ax2.set(xlabel="$x_1$", ylabel="$x_2$")
+    ax2.set_title(f"{model.num_rfs[0]} receptive fields (w = 0.7 contours, dots: centres)")
     fig.tight_layout()
     path = out / "cross.png"
     fig.savefig(path, dpi=110)
+    plt.close(fig)
     print(f"wrote {path}")
     return 0
 
@@ -92,8 +111,13 @@ def run(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="train LWPR on the 2-D cross function and plot it",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--samples", type=int, default=20000, help="training samples (default 20000)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="demo_out", help="folder for the PNG (default demo_out)")
+    p.add_argument("--samples", type=int_range(1, MAX_SAMPLES), default=20000, metavar="N",
+                   help=f"training samples, 1 to {MAX_SAMPLES} (default 20000)")
+    p.add_argument("--seed", type=seed_type, default=0, metavar="S",
+                   help=f"random seed of the training samples and their noise, 0 to "
+                        f"{MAX_SEED} (default 0)")
+    p.add_argument("--out", default="demo_out", metavar="DIR",
+                   help="folder for cross.png, created if missing (its parent must exist; "
+                        "default demo_out)")
     p.add_argument("--no-plot", action="store_true", help="skip the plot")
     p.set_defaults(func=run)

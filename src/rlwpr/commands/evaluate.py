@@ -13,6 +13,8 @@ import json
 import sys
 from typing import Any
 
+from ._args import input_file
+
 _DEFAULT_INPUTS = {18: "q_d,qd_d,qdd_d", 12: "q_d,qd_d", 6: "q_d"}
 
 
@@ -65,8 +67,8 @@ def run(args: argparse.Namespace) -> int:
     from ..datasets import load_dataset
 
     try:
-        model = load(args.model)
-        ds = load_dataset(args.data)
+        model = load(input_file(args.model, "model"))
+        ds = load_dataset(input_file(args.data, "dataset"))
         res = evaluate(model, ds, args.inputs, args.split)
     except (ValueError, OSError, KeyError) as exc:
         print(f"rlwpr evaluate: error: {exc}", file=sys.stderr)

@@ -1,8 +1,8 @@
 """``rlwpr reproduce``: run the paper's experiments E1-E3 and write a report folder.
 
-Example: ``rlwpr reproduce --quick`` (a reduced run, under 3 minutes) or
-``rlwpr reproduce --out report_full`` (the full run, under 30 minutes on 2
-cores). Hyper-parameters come from the versioned ``rlwpr/configs/paper.json``;
+Example: ``rlwpr reproduce --quick`` (a reduced run, about 2 minutes on 2
+cores) or ``rlwpr reproduce --out report_full`` (the full run, about 10 minutes
+on 2 cores). Hyper-parameters come from the versioned ``rlwpr/configs/paper.json``;
 ``--config FILE`` deep-merges a variant over it. See
 :mod:`rlwpr.experiments.reproduce`.
 """
@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import os
 import sys
 from typing import Any
+
+from ._args import MAX_SEED, UsageError, output_folder, seed_type
 
 
 def register(subparsers: Any) -> None:
@@ -30,27 +33,44 @@ def register(subparsers: Any) -> None:
         ),
     )
     p.add_argument("--quick", action="store_true",
-                   help="reduced sizes (a smoke test, under 3 minutes); numbers are not the "
+                   help="reduced sizes (a smoke test, about 2 minutes); numbers are not the "
                         "paper's setting")
     p.add_argument("--out", default=None, metavar="DIR",
-                   help="report folder (default: reproduce_YYYYmmdd-HHMMSS)")
+                   help="report folder, created if missing (its parent must exist; an existing "
+                        "folder is written into; default: reproduce_YYYYmmdd-HHMMSS)")
     p.add_argument("--config", default=None, metavar="FILE",
                    help="JSON file deep-merged over the shipped paper.json (unknown keys are "
                         "an error)")
-    p.add_argument("--seed", type=int, default=None, metavar="S",
-                   help="random seed of data, training and disturbances (default: config's)")
+    p.add_argument("--seed", type=seed_type, default=None, metavar="S",
+                   help=f"random seed of data, training and disturbances, 0 to {MAX_SEED} "
+                        "(default: the config's)")
     p.add_argument("--quiet", action="store_true", help="no progress bars or summaries")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the pipeline; returns the exit code."""
+    """Run the pipeline; returns the exit code (130 when interrupted)."""
     from ..experiments.reproduce import ConfigError, load_config, reproduce
+
+    out = args.out or datetime.datetime.now().strftime("reproduce_%Y%m%d-%H%M%S")
     try:
+        _, existed = output_folder(out)
         cfg = load_config(args.config, quick=args.quick)
-    except ConfigError as exc:
+    except (UsageError, ConfigError) as exc:
         print(f"rlwpr reproduce: error: {exc}", file=sys.stderr)
         return 2
-    out = args.out or datetime.datetime.now().strftime("reproduce_%Y%m%d-%H%M%S")
-    reproduce(out, cfg, seed=args.seed, quiet=args.quiet)
+    before = set(os.listdir(out)) if existed else set()
+    if not args.quiet:
+        print(f"{'writing into the existing' if existed else 'creating the'} report folder "
+              f"{os.path.abspath(out)}", flush=True)
+    try:
+        reproduce(out, cfg, seed=args.seed, quiet=args.quiet)
+    except KeyboardInterrupt:
+        left = sorted(set(os.listdir(out)) - before) if os.path.isdir(out) else []
+        if not existed and not left and os.path.isdir(out):
+            os.rmdir(out)  # the empty folder this run created
+        what = (f"left a partial report in {out} ({', '.join(left)}; the report is incomplete)"
+                if left else f"nothing left ({out} {'unchanged' if existed else 'removed'})")
+        print(f"\nrlwpr reproduce: interrupted; {what}", file=sys.stderr)
+        return 130
     return 0

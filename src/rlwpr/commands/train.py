@@ -14,6 +14,16 @@ import sys
 import time
 from typing import Any
 
+from ._args import (
+    MAX_PRESENTATIONS,
+    MAX_SEED,
+    UsageError,
+    input_file,
+    int_range,
+    output_file,
+    seed_type,
+)
+
 
 def register(subparsers: Any) -> None:
     """Add the ``train`` sub-parser."""
@@ -34,13 +44,16 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", required=True, metavar="FILE", help="output model file (.npz)")
     p.add_argument("--config", default=None, metavar="FILE",
                    help="configuration JSON deep-merged over paper.json")
-    p.add_argument("--presentations", type=int, default=None, metavar="N",
-                   help="training presentations (default: the config's e1.presentations)")
+    p.add_argument("--presentations", type=int_range(1, MAX_PRESENTATIONS), default=None,
+                   metavar="N", help="training presentations, 1 to "
+                   f"{MAX_PRESENTATIONS:.0e} (default: the config's e1.presentations; RLWPR "
+                   "learns whole movements, so it may present up to one movement more)")
     p.add_argument("--inputs", default=None, metavar="FIELDS",
                    help="comma-separated input fields (default: the config's)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="override a learner parameter (VALUE parsed as JSON), repeatable")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
+    p.add_argument("--seed", type=seed_type, default=0, metavar="S",
+                   help=f"random seed, 0 to {MAX_SEED} (default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.set_defaults(func=run)
 
@@ -68,6 +81,8 @@ def run(args: argparse.Namespace) -> int:
     from ..recurrent import RLWPR
 
     try:
+        output_file(args.out)
+        input_file(args.data, "dataset")
         cfg = load_config(args.config)["e1"]
         spec = cfg[args.model]
         params = {**spec.get("params", {}), **_params(args.param)}
@@ -80,22 +95,36 @@ def run(args: argparse.Namespace) -> int:
         tr, te = ds.train, ds.test
         X, Y = tr.inputs(inputs), tr.targets()
         model = cls(X.shape[1], Y.shape[1], **params)
-    except (ConfigError, ValueError, OSError, KeyError) as exc:
+    except (UsageError, ConfigError, ValueError, TypeError, OSError, KeyError) as exc:
         print(f"rlwpr train: error: {exc}", file=sys.stderr)
         return 2
     P = int(args.presentations or cfg["presentations"])
+    if not 1 <= P <= MAX_PRESENTATIONS:
+        print(f"rlwpr train: error: presentations {P} out of range [1, {MAX_PRESENTATIONS}]",
+              file=sys.stderr)
+        return 2
     evals = {"train": (X, Y, tr.movement),
              "test": (te.inputs(inputs), te.targets(), te.movement) if len(te) else
              (X, Y, tr.movement)}
+    from ..experiments.warmup import warm_up
+
     t0 = time.perf_counter()
-    with Progress(P, f"training {cls.__name__}", enabled=not args.quiet) as bar:
-        curve, secs = e1.train_with_curve(model, X, Y, tr.movement, P, P, evals,
-                                          seed=args.seed, progress=bar.update)
-    model.save(args.out)
+    try:
+        compile_s = warm_up()
+        with Progress(P, f"training {cls.__name__}", enabled=not args.quiet) as bar:
+            curve, secs = e1.train_with_curve(model, X, Y, tr.movement, P, P, evals,
+                                              seed=args.seed, progress=bar.update)
+        model.save(args.out)
+    except KeyboardInterrupt:
+        print(f"\nrlwpr train: interrupted; no model written ({args.out} unchanged)",
+              file=sys.stderr)
+        return 130
     if not args.quiet:
         test = f"{curve.test_nmse[-1]:.4f}" if len(te) else "— (no test split)"
-        print(f"{cls.__name__} on {inputs} ({X.shape[1]} inputs): {P} presentations in "
+        done = curve.presentations[-1]
+        print(f"{cls.__name__} on {inputs} ({X.shape[1]} inputs): {done} presentations in "
               f"{secs:.1f} s; train nMSE {curve.train_nmse[-1]:.4f}, test nMSE {test}; "
               f"RFs per output {model.num_rfs}; wrote {args.out} "
-              f"({time.perf_counter() - t0:.1f} s in all)")
+              f"({time.perf_counter() - t0:.1f} s in all, of which {compile_s:.1f} s numba "
+              "compilation or cache load)")
     return 0

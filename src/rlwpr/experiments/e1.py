@@ -117,6 +117,11 @@ def _evaluate(model: Network, X: FloatArray, Y: FloatArray, groups: NDArray[Any]
     return nmse(np.asarray(Y_hat), Y)
 
 
+#: Samples per ``partial_fit`` call of a feed-forward network in :func:`train_with_curve`
+#: (a progress report after each; the per-call overhead is negligible at this size).
+_CHUNK = 1000
+
+
 def train_with_curve(
     model: Network,
     X: FloatArray,
@@ -171,7 +176,8 @@ def train_with_curve(
             idx = rng.permutation(len(X))
             pos = 0
             while pos < len(idx) and done < presentations:
-                n = min(next_eval - done, len(idx) - pos, presentations - done)
+                # chunks of at most _CHUNK samples so that progress is reported often
+                n = min(next_eval - done, len(idx) - pos, presentations - done, _CHUNK)
                 t = time.perf_counter()
                 model.partial_fit(X[idx[pos:pos + n]], Y[idx[pos:pos + n]])
                 train_s += time.perf_counter() - t

@@ -74,27 +74,76 @@ def _merge(base: dict[str, Any], over: Mapping[str, Any], path: tuple[str, ...] 
 
 
 def _check_open(cfg: Mapping[str, Any]) -> None:
-    """Validate the free-form sections against the learners' and E3's parameters."""
+    """Validate the whole configuration before any work: sizes, the learners' parameters
+    (by building each network of E1, its variants and the ablation), input fields and the
+    E3 settings, so that a bad value fails at once rather than after minutes of work."""
+    from ..datasets import FIELDS
     from ..lwpr import LWPR
     from ..recurrent import RLWPR
     from .e3 import E3Config
 
+    def count(where: str, v: Any, lo: int, hi: int = 10**9) -> None:
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise ConfigError(f"{where} must be an integer in [{lo}, {hi}], got {v!r}")
+
+    count("seed", cfg["seed"], 0, 2**32 - 1)
+    d = cfg["dataset"]
+    count("dataset.n_samples", d["n_samples"], 100, 10_000_000)
+    count("dataset.n_test", d["n_test"], 0, d["n_samples"] - 100)
     e1 = cfg["e1"]
-    for name, cls in (("lwpr", LWPR), ("rlwpr", RLWPR)):
-        bad = set(e1[name].get("params", {})) - set(cls._DEFAULTS)
+    for k in ("presentations", "eval_every", "eval_train_samples", "eval_test_samples"):
+        count(f"e1.{k}", e1[k], 1, 100_000_000)
+    count("e1.ablation.presentations", e1["ablation"]["presentations"], 1, 100_000_000)
+    c2 = cfg["e2"]
+    count("e2.rounds", c2["rounds"], 1, 1000)
+    count("e2.eval_samples", c2["eval_samples"], 1, 10_000_000)
+    count("e2.scaling_train_samples", c2["scaling_train_samples"], 0, 10_000_000)
+
+    def build(where: str, cls: type, inputs: Any, params: Mapping[str, Any]) -> None:
+        fields = [f.strip() for f in str(inputs).split(",")]
+        bad_f = [f for f in fields if f not in FIELDS or FIELDS[f][2] != "joint"]
+        if not isinstance(inputs, str) or bad_f:
+            raise ConfigError(f"{where}.inputs: unknown data set field(s) {bad_f or inputs!r}; "
+                              f"known: {', '.join(k for k in FIELDS if FIELDS[k][2] == 'joint')}")
+        bad = set(params) - set(cls._DEFAULTS)
         if bad:
-            raise ConfigError(f"unknown {cls.__name__} parameter(s) in e1.{name}.params: "
+            raise ConfigError(f"unknown {cls.__name__} parameter(s) in {where}: "
                               f"{', '.join(sorted(bad))}")
-    for vname, over in [*e1["ablation"]["variants"].items(), *e1["rlwpr_variants"].items()]:
-        bad = set(over) - set(RLWPR._DEFAULTS)
-        if bad:
-            raise ConfigError(f"unknown RLWPR parameter(s) in variant '{vname}': "
-                              f"{', '.join(sorted(bad))}")
-    fields = set(E3Config.__dataclass_fields__)
-    bad = set(cfg["e3"]["settings"]) - fields
+        try:
+            cls(6 * len(fields), 6, **params)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"invalid {cls.__name__} parameter in {where}: {exc}") from None
+
+    build("e1.lwpr.params", LWPR, e1["lwpr"]["inputs"], e1["lwpr"].get("params", {}))
+    base = e1["rlwpr"].get("params", {})
+    build("e1.rlwpr.params", RLWPR, e1["rlwpr"]["inputs"], base)
+    for section in ("rlwpr_variants", "ablation"):
+        variants = e1[section] if section == "rlwpr_variants" else e1[section]["variants"]
+        for vname, over in variants.items():
+            if not isinstance(over, dict):
+                raise ConfigError(f"variant '{vname}' must be an object of RLWPR parameters")
+            build(f"variant '{vname}'", RLWPR, e1["rlwpr"]["inputs"], {**base, **over})
+    fields = E3Config.__dataclass_fields__
+    settings = cfg["e3"]["settings"]
+    bad = set(settings) - set(fields)
     if bad:
         raise ConfigError(f"unknown E3 setting(s) in e3.settings: {', '.join(sorted(bad))}; "
                           f"see rlwpr.experiments.e3.E3Config")
+    ref = E3Config()
+    for k, v in settings.items():
+        default = getattr(ref, k)
+        ok = (isinstance(v, bool) if isinstance(default, bool) else
+              isinstance(v, int) and not isinstance(v, bool) if isinstance(default, int) else
+              isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+              if isinstance(default, float) else
+              isinstance(v, str) if isinstance(default, str) else
+              v is None or (isinstance(v, list) and all(
+                  isinstance(t, (int, float)) and not isinstance(t, bool) and np.isfinite(t)
+                  for t in v) and (default is None or len(v) == len(default))))
+        if not ok:
+            raise ConfigError(f"e3.settings.{k} must be like the default {default!r}, got {v!r}")
+    if "repetitions" in settings:
+        count("e3.settings.repetitions", settings["repetitions"], 1, 10_000)
 
 
 def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False

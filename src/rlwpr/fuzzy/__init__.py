@@ -9,7 +9,8 @@ turned back into a network:
 * :func:`tsk_predict`, :func:`tsk_predict_sequence`: a standalone TSK
   evaluator that reproduces the network;
 * :func:`rule_texts`, :func:`rule_table`, :func:`format_table`,
-  :func:`make_partition`: rules as text and tables, with linguistic labels;
+  :func:`make_partition`, :func:`constrained`: rules as text and tables, with
+  linguistic labels, in full or as a summary of the inputs a rule constrains;
 * :func:`to_fis` (``model.to_fis``), :func:`from_fis`, :func:`to_fll`: MATLAB
   ``.fis`` and fuzzylite ``.fll`` export, ``.fis`` import;
 * :func:`from_rules` (``rlwpr.from_rules``): build or seed a network from rules;
@@ -23,6 +24,7 @@ from __future__ import annotations
 from .fis import from_fis, rule_base_to_fis, to_fis, to_fll
 from .linguistic import (
     best_label,
+    constrained,
     even_partition,
     format_table,
     make_partition,
@@ -38,6 +40,7 @@ from .tsk import firing_strengths, tsk_predict, tsk_predict_sequence
 __all__ = [
     "RuleBase",
     "best_label",
+    "constrained",
     "even_partition",
     "extract_rules",
     "firing_strengths",

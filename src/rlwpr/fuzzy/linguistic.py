@@ -7,6 +7,14 @@ sets (e.g. LOW / MID / HIGH), by the best-matching label and its similarity,
 ``S(A, B) = ∫min(A, B) / ∫max(A, B)`` (1: the same set, 0: disjoint), the usual
 measure of rule-base simplification (Setnes et al., IEEE TSMC-B 28(3), 1998),
 computed numerically.
+
+A summary of a big rule base (``rule_texts(..., only_constrained=True,
+max_terms=4)``, the default of ``rlwpr rules``) leaves out the memberships
+that do not constrain a rule — those whose degree stays at or above 0.5 over
+the input's whole range (:func:`constrained`), typically inputs along which
+the RF has grown wide, σ ≫ the range — and lists only the consequent terms
+that matter most over the range (``|a_i|·(hi − lo)/2``), naming how many
+smaller ones were left out.
 """
 
 from __future__ import annotations
@@ -65,6 +73,21 @@ def default_ranges(rb: RuleBase) -> list[tuple[float, float]]:
     hi = rb.centre.max(axis=0)
     pad = np.where(hi > lo, 0.0, 2.0 * rb.sigma.max(axis=0))
     return [(float(a - d), float(b + d)) for a, b, d in zip(lo, hi, pad, strict=True)]
+
+
+def constrained(rb: RuleBase, ranges: Sequence[tuple[float, float]] | None = None,
+                level: float = 0.5) -> np.ndarray:
+    """(K, n) bool: does rule k's membership on input i fall below ``level`` somewhere in
+    the input's range (``ranges``, default ``rb.extra["input_range"]``)? False means the
+    rule accepts the whole range on that input ("any"), so a summary can leave it out."""
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must be in (0, 1), got {level!r}")
+    if ranges is None:
+        ranges = rb.extra.get("input_range") or default_ranges(rb)
+    rr = np.asarray(ranges, dtype=float).reshape(rb.n_in, 2)
+    # farthest point of the range from the centre, in σ; degree there is exp(-d²/2)
+    far = np.maximum(np.abs(rb.centre - rr[:, 0]), np.abs(rb.centre - rr[:, 1]))
+    return far / rb.sigma > math.sqrt(-2.0 * math.log(level))
 
 
 def make_partition(rb: RuleBase, labels: Any,
@@ -143,55 +166,85 @@ def _unit(u: str) -> str:
     return f" {u}" if u else ""
 
 
-def _consequent(rb: RuleBase, k: int, p: int) -> str:
+def _consequent(rb: RuleBase, k: int, p: int, max_terms: int | None = None,
+                weights: np.ndarray | None = None) -> str:
     names = rb.input_names or ()
     a0 = rb.intercept_raw[k] if rb.is_recurrent else rb.intercept[k]
-    terms = [_fmt(a0, p)]
+    terms = []
     for i, name in enumerate(names):
         v = rb.slope[k, i]
-        terms.append(f"{'-' if v < 0 else '+'} {_fmt(abs(v), p)}·{name}")
+        terms.append((abs(v) * (1.0 if weights is None else weights[i]),
+                      f"{'-' if v < 0 else '+'} {_fmt(abs(v), p)}·{name}"))
+    if max_terms is not None and len(terms) > max_terms:
+        keep = sorted(range(len(terms)), key=lambda t: -terms[t][0])[:max_terms]
+        dropped = len(terms) - max_terms
+        terms = [terms[t] for t in sorted(keep)]
+        terms.append((0.0, f"+ … ({dropped} smaller input term{'s' if dropped > 1 else ''})"))
+    out = [_fmt(a0, p)] + [t for _, t in terms]
     if rb.is_recurrent:
         assert rb.beta_rec is not None
         who = "ρ" if rb.recurrence == "local" else rb.output_name
         for i in range(rb.order):
             v = rb.beta_rec[k, i]
-            terms.append(f"{'-' if v < 0 else '+'} {_fmt(abs(v), p)}·{who}[t-{i + 1}]")
-    return " ".join(terms)
+            out.append(f"{'-' if v < 0 else '+'} {_fmt(abs(v), p)}·{who}[t-{i + 1}]")
+    return " ".join(out)
 
 
 def rule_texts(rb: RuleBase, labels: Any = None,
                ranges: Sequence[tuple[float, float]] | None = None,
-               precision: int = 3, stats: bool = True) -> list[str]:
+               precision: int = 3, stats: bool = True, only_constrained: bool = False,
+               max_terms: int | None = None) -> list[str]:
     """One sentence per rule, e.g.
     ``IF q1 is near 0.35 rad (±0.12) AND q2 is MID (0.83) THEN tau2 = 0.1 + 2.3·q1 …``.
 
     labels: None (numeric memberships) or a partition spec of
     :func:`make_partition`, then each membership is named by its best label
-    and the similarity. Names and units come from the rule base
+    and the similarity; with labels given as names (an even partition), a
+    membership that does not constrain the rule (:func:`constrained`) reads
+    "is any". Names and units come from the rule base
     (``input_names``, ``input_units``, ``output_name``, ``output_unit``).
     For local recurrence, ``ρ[t-i]`` is the rule's own output i steps back
     (the network's where the rule did not fire then); for global recurrence
     the network's output.
+
+    only_constrained: leave out the memberships that do not constrain the rule
+    (:func:`constrained`; a rule constrained on no input reads "IF anywhere").
+    max_terms: at most this many input terms in the consequent, the largest
+    over the range (``|a_i|·(hi − lo)/2``); the count of the others is named.
     """
     if isinstance(precision, bool) or not isinstance(precision, numbers.Integral) \
             or not 1 <= precision <= 17:
         raise ValueError(f"precision must be an integer in [1, 17], got {precision!r}")
+    if max_terms is not None and (isinstance(max_terms, bool) or not isinstance(
+            max_terms, numbers.Integral) or max_terms < 0):
+        raise ValueError(f"max_terms must be None or a non-negative integer, got {max_terms!r}")
     part = None if labels is None else make_partition(rb, labels, ranges)
     names = rb.input_names or ()
     units = rb.input_units or ("",) * rb.n_in
+    rr = np.asarray(ranges if ranges is not None else
+                    rb.extra.get("input_range") or default_ranges(rb), dtype=float)
+    cons = constrained(rb, rr)
+    named = isinstance(labels, str) or (isinstance(labels, Sequence) and bool(labels)
+                                        and all(isinstance(v, str) for v in labels))
+    half = 0.5 * (rr[:, 1] - rr[:, 0])
     out = []
     for k in range(rb.n_rules):
         parts = []
         for i, name in enumerate(names):
+            if only_constrained and not cons[k, i]:
+                continue
             c, s = rb.centre[k, i], rb.sigma[k, i]
             num = f"{_fmt(c, precision)}{_unit(units[i])} (±{_fmt(s, precision)})"
             if part is None:
                 parts.append(f"{name} is near {num}")
+            elif named and not cons[k, i]:  # no even label fits a set wider than the range
+                parts.append(f"{name} is any (±{_fmt(s, precision)})")
             else:
                 lab, sim = best_label(c, s, part[i])
                 parts.append(f"{name} is {lab} ({sim:.2f})")
-        text = (f"IF {' AND '.join(parts)} THEN {rb.output_name} = "
-                f"{_consequent(rb, k, precision)}{_unit(rb.output_unit)}")
+        cond = " AND ".join(parts) if parts else "anywhere (no input constrained)"
+        text = (f"IF {cond} THEN {rb.output_name} = "
+                f"{_consequent(rb, k, precision, max_terms, half)}{_unit(rb.output_unit)}")
         if stats:
             text += f"   [n={rb.n_data[k]:.0f}, mse={_fmt(rb.mse[k], precision)}]"
         out.append(text)

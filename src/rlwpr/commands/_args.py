@@ -1,0 +1,128 @@
+"""Argument checks shared by the subcommands: ranges, output paths, input files.
+
+Every check runs before a command does any work (argparse ``type=`` functions
+run while the command line is parsed; the path checks at the top of each
+``run``), so a bad argument costs nothing and never leaves partial output.
+Errors are ``argparse.ArgumentTypeError`` (argparse prints the usage and exits
+2) or :class:`UsageError` (the command prints one line and exits 2).
+
+The upper bounds keep one argument from asking for unbounded memory or time;
+they are far above anything the experiments use and say so in ``--help``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import stat
+import zipfile
+from collections.abc import Callable
+
+#: Largest random seed accepted (numpy's SeedSequence takes any non-negative
+#: integer; 2³²−1 keeps seeds portable to other tools).
+MAX_SEED = 2**32 - 1
+#: Largest data set (100 Hz samples): about 10 h of simulated movement; the
+#: simulation needs ~5 min and ~1 GB per 10⁶ samples.
+MAX_SAMPLES = 10_000_000
+#: Largest number of training presentations (days of training at the
+#: learners' speed on the paper's data).
+MAX_PRESENTATIONS = 100_000_000
+
+
+class UsageError(ValueError):
+    """A command-line argument that is out of range or names an unusable path."""
+
+
+def int_range(lo: int, hi: int, what: str = "") -> Callable[[str], int]:
+    """An argparse ``type=``: an integer in [lo, hi] (decimal, ``1e6`` or ``10**6`` refused
+    with a clear message)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not an integer (write it out, e.g. 1000000)") from None
+        if not lo <= v <= hi:
+            extra = f" ({what})" if what else ""
+            raise argparse.ArgumentTypeError(f"{v} is out of range: must be in [{lo}, {hi}]"
+                                             f"{extra}")
+        return v
+
+    parse.__name__ = "integer"  # argparse names the type in its messages
+    return parse
+
+
+seed_type = int_range(0, MAX_SEED, "a random seed")
+
+
+def output_file(path: str, option: str = "--out") -> str:
+    """Check that ``path`` can be written as a file, before any work: not a folder, its
+    folder exists and is writable. Returns the path."""
+    if not path:
+        raise UsageError(f"{option}: empty path")
+    if os.path.isdir(path):
+        raise UsageError(f"{option} {path}: is a folder; give a file name")
+    if os.path.exists(path) and not os.path.isfile(path):
+        raise UsageError(f"{option} {path}: exists and is not a regular file")
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise UsageError(f"{option} {path}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
+        raise UsageError(f"{option} {path}: not writable")
+    return path
+
+
+def output_folder(path: str, option: str = "--out") -> tuple[str, bool]:
+    """Check that ``path`` can be used as an output folder: an existing writable folder, or a
+    new one whose parent exists (a missing parent is refused rather than created silently).
+    Returns (path, whether it already exists)."""
+    if not path:
+        raise UsageError(f"{option}: empty path")
+    if os.path.exists(path):
+        if not os.path.isdir(path):
+            raise UsageError(f"{option} {path}: exists and is not a folder")
+        if not os.access(path, os.W_OK):
+            raise UsageError(f"{option} {path}: folder is not writable")
+        return path, True
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise UsageError(f"{option} {path}: parent folder {parent} does not exist; "
+                         "create it first")
+    if not os.access(parent, os.W_OK):
+        raise UsageError(f"{option} {path}: cannot create it, {parent} is not writable")
+    return path, False
+
+
+def _kind(names: set[str]) -> str | None:
+    if {"header.npy", "F.npy", "G.npy", "S.npy", "lay.npy"} <= names:
+        return "model"
+    if "header.npy" in names and {"q.npy", "movement.npy"} & names:
+        return "dataset"
+    return None
+
+
+_WHAT = {"model": "an rlwpr model file (from model.save or 'rlwpr train')",
+         "dataset": "an rlwpr data set file (from 'rlwpr dataset')"}
+
+
+def input_file(path: str, expected: str) -> str:
+    """Check an input file before loading it: it exists, is a regular file and is an rlwpr
+    file of the ``expected`` kind ("model" or "dataset"); the message names what it is
+    instead. Returns the path. (Loading still validates the content in full.)"""
+    if not os.path.exists(path):
+        raise UsageError(f"{path}: no such file")
+    if os.path.isdir(path):
+        raise UsageError(f"{path}: is a folder, expected {_WHAT[expected]}")
+    if not stat.S_ISREG(os.stat(path).st_mode):
+        raise UsageError(f"{path}: not a regular file, expected {_WHAT[expected]}")
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+    except (zipfile.BadZipFile, OSError, ValueError):
+        raise UsageError(f"{path}: not {_WHAT[expected]} (not an .npz archive)") from None
+    kind = _kind(names)
+    if kind != expected:
+        got = f"is {_WHAT[kind]}" if kind else "is an .npz archive but not an rlwpr file"
+        raise UsageError(f"{path}: {got}; expected {_WHAT[expected]}")
+    return path
