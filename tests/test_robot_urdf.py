@@ -120,3 +120,14 @@ def test_urdf_overrides_and_errors(tmp_path):
     bad.write_text("<robot><link name='a'></robot")
     with pytest.raises(ValueError, match="could not parse"):
         from_urdf(bad)
+
+
+def test_urdf_without_inertial_is_refused(tmp_path):
+    """A link without <inertial> gets zero mass in Pinocchio: a singular mass matrix, refused
+    with a message naming the joint, instead of a simulation failing at t = 0.001 s."""
+    start = URDF.index('  <link name="link2">')
+    end = URDF.index("</link>", start) + len("</link>")
+    path = tmp_path / "no_inertial.urdf"
+    path.write_text(URDF[:start] + '  <link name="link2"/>' + URDF[end:])
+    with pytest.raises(ValueError, match=r"mass matrix is singular.*elbow.*<inertial>"):
+        from_urdf(path)

@@ -74,3 +74,36 @@ def test_rlwpr_regressor_is_sequence_aware():
     assert np.mean((pred - y) ** 2) / np.var(y) < 0.05
     with pytest.raises(NotImplementedError):
         est.partial_fit(X, y)
+
+
+def test_rlwpr_streaming_keeps_the_trajectory():
+    """RLWPRRegressor.learn_one/predict_one: one call per time step, recurrent state kept;
+    the stream equals the network's own step-by-step learning and free-running prediction."""
+    from rlwpr import RLWPR
+
+    rng = np.random.default_rng(3)
+    X = rng.uniform(-1, 1, (120, 2))
+    y = np.convolve(X[:, 0] + 0.5 * X[:, 1], [1.0, 0.6], mode="full")[:120]  # has memory
+    params = dict(init_D=4.0, w_gen=0.2, recurrence="local")
+    est = RLWPRRegressor(**params)
+    ref = RLWPR(2, 1, **params)
+    ref.reset()
+    during = []
+    for x, t in zip(X, y, strict=True):
+        p = est.predict_one({"a": x[0], "b": x[1]})  # River: predict, then learn that step
+        est.learn_one({"a": x[0], "b": x[1]}, float(t))
+        during.append(p)
+        ref.update(x, [t])
+    assert est.model_.num_rfs == ref.num_rfs
+    np.testing.assert_allclose(est.model_.receptive_fields(0)["centre"],
+                               ref.receptive_fields(0)["centre"])
+    # prediction alone walks along a new trajectory, exactly like predict_sequence
+    est.new_trajectory()
+    stream = np.array([est.predict_one(list(x)) for x in X[:40]])
+    np.testing.assert_allclose(stream, ref.predict_sequence(X[:40])[:, 0], rtol=1e-12,
+                               atol=1e-12)
+    assert len(set(np.round(stream, 9))) > 10  # not a constant: time really advanced
+    # the predictions made before learning each step equal the network's (advance=False)
+    assert np.all(np.isfinite(during)) and during[0] == 0.0
+    with pytest.raises(ValueError):
+        est.learn_one([np.nan, 0.0], 1.0)

@@ -407,7 +407,7 @@ class Network:
         if Xv.shape[0] != Yv.shape[0]:
             raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
                        f"{Yv.shape[0]})")
-        if not isinstance(epochs, numbers.Integral) or epochs < 1:
+        if isinstance(epochs, bool) or not isinstance(epochs, numbers.Integral) or epochs < 1:
             raise _bad(f"epochs must be a positive integer, got {epochs!r}")
         self._estimate_norms(Xv, Yv)
         rng = np.random.default_rng(seed)

@@ -126,7 +126,8 @@ class RLWPR(Network):
         prm[L.P_P0_REC] = num("p0", 0.0, None, True, False)
         prm[L.P_PREC_MAX] = num("p_max", 0.0, None, True, False)
         g = p["gain_max"]
-        prm[L.P_REC_GAIN_MAX] = 0.0 if g is None else num("gain_max", 0.0, None, True, False)
+        # Σ|β_rec| ≤ gain_max < 1 is what makes the guard a stability condition (module doc)
+        prm[L.P_REC_GAIN_MAX] = 0.0 if g is None else num("gain_max", 0.0, 1.0, True, True)
         prm[L.P_RLS_P0] = num("init_P", 0.0, None, True, False)
         prm[L.P_W_OWN] = num("w_own_history", 0.0, 1.0, False, False)
         if not isinstance(p["nonneg_recurrence"], bool | np.bool_):
@@ -230,7 +231,7 @@ class RLWPR(Network):
             seqs.append((Xv, Yv))
         if not seqs:
             raise _bad("no sequences given")
-        if not isinstance(epochs, numbers.Integral) or epochs < 1:
+        if isinstance(epochs, bool) or not isinstance(epochs, numbers.Integral) or epochs < 1:
             raise _bad(f"epochs must be a positive integer, got {epochs!r}")
         self._estimate_norms(np.concatenate([s[0] for s in seqs]),
                              np.concatenate([s[1] for s in seqs]))

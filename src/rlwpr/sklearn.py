@@ -16,6 +16,10 @@ order by design), so it is not run through ``check_estimator``.
 
 The River-style streaming API is here too: ``learn_one(x, y)`` and
 ``predict_one(x)`` take one sample as a dict ({feature: value}) or a sequence.
+For ``RLWPRRegressor`` the stream is one trajectory in time order: every call
+is the next time step (``predict_one(x)`` then ``learn_one(x, y)`` on the same
+x is one step, as in River's predict-then-learn loop), the recurrent state is
+kept between calls, and ``new_trajectory()`` starts another one.
 """
 
 from __future__ import annotations
@@ -137,7 +141,7 @@ class _RegressorBase(RegressorMixin, BaseEstimator):
 
 
 _COMMON_DOC = """
-    Parameters are those of :class:`rlwpr.LWPR` (``lwpr.md`` §3), plus
+    Parameters are those of :class:`rlwpr.LWPR` (the README's parameter guide), plus
     ``n_epochs`` (passes over the data in ``fit``) and ``random_state`` (seed of
     the presentation order). ``init_D="auto"`` (default here) sets one RF to
     about half the spread of the data in every direction, scaled for the input
@@ -209,6 +213,7 @@ class RLWPRRegressor(_RegressorBase):
         self.model_ = self._new_model(X, Y.shape[1])
         self.model_.fit(split_sequences(X, Y, g), epochs=self.n_epochs,
                         seed=self.random_state)
+        self.new_trajectory()
         return self
 
     def partial_fit(self, X: ArrayLike, y: ArrayLike) -> RLWPRRegressor:
@@ -216,9 +221,68 @@ class RLWPRRegressor(_RegressorBase):
                                   " or the RLWPR model's update()/learn_sequence()")
 
     def predict(self, X: ArrayLike, groups: ArrayLike | None = None) -> np.ndarray:
+        """Predict every trajectory of X (cut by ``groups``) from a reset state. Ends a
+        stream of ``learn_one``/``predict_one``: the next one starts a new trajectory."""
         check_is_fitted(self, "model_")
         X = _validate_data(self, X, reset=False, dtype=np.float64)
         g = np.zeros(X.shape[0]) if groups is None else np.asarray(groups)
         parts = [self.model_.predict_sequence(Xs) for Xs, _ in split_sequences(X, X, g)]
         out = np.concatenate(parts)
+        self._pending_ = None
+        self._stream_reset_ = True
         return out[:, 0] if self._y_1d else out
+
+    # ---- River-style streaming: one trajectory, one call per time step ----
+    def new_trajectory(self) -> RLWPRRegressor:
+        """Start a new trajectory of the stream (previous outputs 0, as after ``reset``)."""
+        self._pending_ = None
+        self._stream_reset_ = True
+        return self
+
+    def _stream_step(self, x: np.ndarray | None) -> None:
+        """Before a new step: reset if a trajectory starts, and commit a step that was
+        predicted but not learned (it advances time with its own prediction fed back, as
+        free-running prediction does). ``x``: the sample ``learn_one`` is about to learn;
+        if it is the one just predicted, that step is not committed but learned."""
+        if getattr(self, "_stream_reset_", True):
+            self.model_.reset()
+            self._stream_reset_ = False
+            self._pending_ = None
+        pending = getattr(self, "_pending_", None)
+        if pending is not None and not (x is not None and np.array_equal(pending, x)):
+            self.model_.predict_one(pending, advance=True)
+            self._pending_ = None
+
+    def learn_one(self, x: Mapping[Any, float] | Sequence[float], y: float | Sequence[float]
+                  ) -> RLWPRRegressor:
+        """Learn the next time step of the stream (River's API) and advance time; after
+        ``predict_one(x)`` with the same x, learns that step. The first call creates the
+        model (``norm_in``/``norm_out`` as given, else 1)."""
+        xv = self._one(x)
+        yv = np.atleast_1d(np.asarray(y, dtype=float)).reshape(1, -1)
+        if not hasattr(self, "model_"):
+            xv = _validate_data(self, xv, reset=True, dtype=np.float64)
+            self._y_1d = np.ndim(y) == 0
+            self.model_ = self._new_model(xv, yv.shape[1])
+            self._stream_reset_ = True
+        else:
+            xv = _validate_data(self, xv, reset=False, dtype=np.float64)
+            if yv.shape[1] != self.model_.n_out:
+                raise ValueError(f"y has {yv.shape[1]} outputs, the model has "
+                                 f"{self.model_.n_out}")
+        self._stream_step(xv[0])
+        self.model_.update(xv[0], yv[0])  # validates; leaves the model as it was on bad input
+        self._pending_ = None
+        return self
+
+    def predict_one(self, x: Mapping[Any, float] | Sequence[float]) -> float | np.ndarray:
+        """Predict the next time step of the stream (River's API) without learning; 0.0
+        before any learning. Consecutive calls walk along the trajectory, feeding each
+        prediction back as the network's previous output (free-running)."""
+        if not hasattr(self, "model_"):
+            return 0.0
+        xv = _validate_data(self, self._one(x), reset=False, dtype=np.float64)[0]
+        self._stream_step(None)
+        p = self.model_.predict_one(xv, advance=False)
+        self._pending_ = xv.copy()
+        return float(p[0]) if self._y_1d else np.array(p)

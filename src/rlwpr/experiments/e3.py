@@ -399,39 +399,61 @@ def e3_table(result: E3Result, k: int = 10) -> str:
 
 def plot_e3(result: E3Result, path: str) -> str:
     """Plot like the paper's Figs. 4-5: nMSE per repetition for RNE, RLWPR_OFF and
-    RLWPR_FEL (one panel each, same log scale), plus all three together and the
-    drawn disturbances. Saves a PNG to ``path`` and returns it."""
+    RLWPR_FEL (one panel each, same log scale), all three together, and the drawn
+    disturbances (payload [kg] and friction scale on their own labelled axes).
+
+    The paper reports only repetition 50; it is drawn (a star at x = 50) only when this
+    run has 50 or more repetitions, so that a shorter run is never set beside it. Saves a
+    PNG to ``path`` and returns it."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     runs = result.runs
-    reps = np.arange(1, len(result.payload_mass) + 1)
+    R = len(result.payload_mass)
+    reps = np.arange(1, R + 1)
     fig, axes = plt.subplots(len(runs) + 2, 1, figsize=(8, 2.2 * (len(runs) + 2)),
                              sharex=True, constrained_layout=True)
     allv = np.concatenate([result.nmse[r] for r in runs])
-    lo, hi = float(allv.min()) * 0.8, float(allv.max()) * 1.25
+    allv = allv[np.isfinite(allv) & (allv > 0)]
+    paper_drawn = R >= 50
+    if paper_drawn:
+        allv = np.concatenate([allv, [PAPER_NMSE[r] for r in runs if r in PAPER_NMSE]])
+    lo, hi = (float(allv.min()) * 0.8, float(allv.max()) * 1.25) if allv.size else (1e-6, 1.0)
     colours = {"RNE": "tab:blue", "RLWPR_OFF": "tab:orange", "RLWPR_FEL": "tab:green"}
     for ax, r in zip(axes, runs, strict=False):
         ax.plot(reps, result.nmse[r], "o-", ms=3, color=colours.get(r))
-        ax.set(ylabel="nMSE", yscale="log", ylim=(lo, hi),
-               title=f"{r}: last value {result.nmse[r][-1]:.3g} (paper, rep 50: "
-                     f"{PAPER_NMSE.get(r, math.nan):.4g})")
+        if paper_drawn and r in PAPER_NMSE:
+            title = (f"{r}: rep 50 {result.nmse[r][49]:.3g} (paper, rep 50: "
+                     f"{PAPER_NMSE[r]:.4g}, star)")
+            ax.plot([50], [PAPER_NMSE[r]], "*", ms=10, color=colours.get(r), mec="k")
+        else:
+            title = (f"{r}: rep {R} (last) {result.nmse[r][-1]:.3g}; the paper gives rep 50 "
+                     "only, not shown beside a shorter run")
+        ax.set(ylabel="tracking nMSE", yscale="log", ylim=(lo, hi))
+        ax.set_title(title, fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
     ax = axes[len(runs)]
     for r in runs:
         ax.plot(reps, result.nmse[r], "o-", ms=3, label=r, color=colours.get(r))
-    ax.set(ylabel="nMSE", yscale="log", title="all runs")
-    ax.legend(fontsize=8)
+    ax.set(ylabel="tracking nMSE", yscale="log")
+    ax.set_title("all runs", fontsize=9)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5))
     ax.grid(True, which="both", alpha=0.3)
     ax = axes[-1]
-    ax.plot(reps, result.payload_mass, "s-", ms=3, label="payload [kg]")
-    ax.plot(reps, result.friction_scale, "^-", ms=3, label="friction scale")
-    ax.set(xlabel="repetition", title="disturbance drawn at each repetition")
-    ax.legend(fontsize=8)
+    ax.plot(reps, result.payload_mass, "s-", ms=3, color="tab:purple")
+    ax.set_ylabel("payload [kg]", color="tab:purple")
+    ax.tick_params(axis="y", colors="tab:purple")
+    ax2 = ax.twinx()
+    ax2.plot(reps, result.friction_scale, "^--", ms=3, color="tab:brown")
+    ax2.set_ylabel("friction scale [× nominal]", color="tab:brown")
+    ax2.tick_params(axis="y", colors="tab:brown")
+    ax.set_xlabel("repetition")
+    ax.set_title("disturbance drawn at each repetition: payload (squares, left axis), "
+                 "friction scale (triangles, right axis)", fontsize=9)
     ax.grid(True, alpha=0.3)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
 

@@ -39,66 +39,111 @@ def _plt() -> Any:
 
 
 def plot_curves(r1: Any, path: str) -> str:
-    """Fig. 3: nMSE against presentations for LWPR and RLWPR, train and test (log scale)."""
+    """Fig. 3: nMSE against presentations for every E1 network, train (dashed, open markers)
+    and test (solid, filled), with the paper's final test values (dotted) and nMSE = 1 (the
+    error of predicting the mean) for reference; log scale, legends outside the axes."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
-    palette = iter(["tab:green", "tab:purple", "tab:brown", "tab:olive"])
+    from matplotlib.lines import Line2D
+
+    fig, ax = plt.subplots(figsize=(9.5, 4.8), constrained_layout=True)
+    palette = iter(["tab:green", "tab:purple", "tab:brown", "tab:olive", "tab:cyan"])
     colours = {"LWPR": "tab:blue", "RLWPR": "tab:red"}
+    nets = []
     for name, c in r1.curves.items():
-        col = colours.get(name) or next(palette, None)
+        col = colours.get(name) or next(palette, "tab:gray")
         n_in = r1.final[name]["n_in"]
-        ax.plot(c.presentations, c.train_nmse, "o--", ms=3, color=col,
-                label=f"{name} ({n_in} inputs), train")
-        ax.plot(c.presentations, c.test_nmse, "s-", ms=3, color=col,
-                label=f"{name} ({n_in} inputs), test")
+        ax.plot(c.presentations, c.train_nmse, "o--", ms=4, color=col, mfc="white", lw=1.2)
+        ax.plot(c.presentations, c.test_nmse, "s-", ms=4, color=col, lw=1.6)
+        nets.append(Line2D([], [], color=col, lw=3, label=f"{name} ({n_in} inputs)"))
         p = PAPER_TABLE1.get(name)
         if p:  # the paper's final test value, for LWPR and (main) RLWPR only
-            ax.axhline(p["test_nmse"], color=col, lw=0.8, ls=":",
-                       label=f"{name} paper test {p['test_nmse']}")
+            ax.axhline(p["test_nmse"], color=col, lw=1.0, ls=":")
+            ax.annotate(f"paper {name} test {p['test_nmse']}", (0.0, p["test_nmse"]),
+                        xycoords=("axes fraction", "data"), xytext=(4, 3),
+                        textcoords="offset points", ha="left", fontsize=7, color=col)
+    ax.axhline(1.0, color="0.3", lw=1.0, ls="-.")
     ax.set(xlabel="training presentations", ylabel="nMSE (mean over the 6 joints)",
            yscale="log", title="E1: off-line learning of the PUMA 560 feed-forward torque")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.savefig(path, dpi=90)
+    styles = [Line2D([], [], color="k", ls="--", marker="o", mfc="white", label="train"),
+              Line2D([], [], color="k", ls="-", marker="s", label="test (RLWPR free-running)"),
+              Line2D([], [], color="k", ls=":", label="paper's final test nMSE"),
+              Line2D([], [], color="0.3", ls="-.", label="nMSE = 1")]
+    fig.legend(handles=nets, title="network (colour)", fontsize=8, title_fontsize=8,
+               loc="outside right upper")
+    fig.legend(handles=styles, title="line", fontsize=8, title_fontsize=8,
+               loc="outside right lower")
+    fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
 
 
 def plot_arm(ds: Any, path: str, n_movements: int = 4) -> str:
-    """Desired vs measured joint trajectories of the first movements and the end-effector path."""
+    """The first reaching movements of the data set: per joint (panels row-wise) the
+    tracking error q − q_d (measured minus desired, which overlap at plotting scale) with
+    the desired q_d on a second axis, and the end-effector path in 3-D."""
+    from matplotlib.ticker import MaxNLocator
+
     from ..robots import puma560
 
     plt = _plt()
     sel = np.isin(ds.movement, np.unique(ds.movement)[:n_movements])
     t, q, q_d = ds.t[sel], ds.q[sel], ds.q_d[sel]
-    fig = plt.figure(figsize=(10, 5.2), constrained_layout=True)
-    gs = fig.add_gridspec(3, 3)
+    err = 1e3 * (q - q_d)  # mrad
+    fig = plt.figure(figsize=(13, 6.2), constrained_layout=True)
+    gs = fig.add_gridspec(2, 4, width_ratios=(1, 1, 1, 1.5))
     for j in range(6):
-        ax = fig.add_subplot(gs[j % 3, j // 3])
-        ax.plot(t, q_d[:, j], "k--", lw=1, label="desired $q_d$")
-        ax.plot(t, q[:, j], "tab:red", lw=1, label="measured $q$")
-        ax.set_ylabel(f"$q_{j + 1}$ [rad]", fontsize=8)
+        ax = fig.add_subplot(gs[j // 3, j % 3])
+        ax.plot(t, err[:, j], color="tab:red", lw=1)
+        ax.axhline(0.0, color="0.6", lw=0.6)
+        ax.set_ylabel(f"$q_{j + 1} - q_{{d,{j + 1}}}$ [mrad]", fontsize=8, color="tab:red")
         ax.tick_params(labelsize=7)
-        if j % 3 == 2:
+        ax.set_title(f"joint {j + 1}: max |error| {np.abs(err[:, j]).max():.2g} mrad",
+                     fontsize=8)
+        ax2 = ax.twinx()
+        ax2.plot(t, q_d[:, j], color="0.45", lw=0.8, ls="--")
+        ax2.set_ylabel(f"desired $q_{{d,{j + 1}}}$ [rad]", fontsize=8, color="0.35")
+        ax2.tick_params(labelsize=7)
+        if j >= 3:
             ax.set_xlabel("t [s]", fontsize=8)
-        if j == 0:
-            ax.legend(fontsize=7)
-    ax3 = fig.add_subplot(gs[:, 2], projection="3d")
+    ax3 = fig.add_subplot(gs[:, 3], projection="3d")
     robot = puma560()
-    for arr, style, lab in ((q_d, "k--", "desired"), (q, "tab:red", "measured")):
-        p = robot.fkine(arr)[:, :3, 3]
-        ax3.plot(p[:, 0], p[:, 1], p[:, 2], style, lw=1, label=lab)
-    ax3.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title="end-effector path")
-    ax3.legend(fontsize=7)
-    fig.suptitle(f"PUMA 560 reaching movements (first {n_movements} of the data set), "
-                 "tracked at 1 kHz by PD + gravity + RNE feed-forward", fontsize=9)
-    fig.savefig(path, dpi=80)
+    p_d = robot.fkine(q_d)[:, :3, 3]
+    p = robot.fkine(q)[:, :3, 3]
+    ax3.plot(p_d[:, 0], p_d[:, 1], p_d[:, 2], "k-", lw=1.2, label="desired")
+    ax3.plot(p[:, 0], p[:, 1], p[:, 2], color="tab:red", ls="--", lw=1, label="measured")
+    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
+        axis.set_major_locator(MaxNLocator(4))
+    ax3.tick_params(labelsize=7)
+    ax3.set_box_aspect(None, zoom=0.78)  # room for the z label inside the panel
+    ax3.set_xlabel("x [m]", fontsize=8, labelpad=2)
+    ax3.set_ylabel("y [m]", fontsize=8, labelpad=2)
+    ax3.set_zlabel("z [m]", fontsize=8, labelpad=0)
+    ax3.set_title(f"end-effector path (max |p − p_d| "
+                  f"{1e3 * np.linalg.norm(p - p_d, axis=1).max():.2g} mm)", fontsize=9)
+    ax3.legend(fontsize=7, loc="upper left")
+    fig.suptitle(f"PUMA 560 reaching movements (first {n_movements} of the data set) tracked at "
+                 "1 kHz by PD + gravity + RNE feed-forward: tracking error (red, left axes) "
+                 "and desired trajectory (grey, right axes)", fontsize=9)
+    fig.savefig(path, dpi=130)
     plt.close(fig)
     return path
 
 
+#: Caption of the torque figure (also under it in report.md).
+TORQUE_CAPTION = (
+    "RLWPR runs free here, as in its test nMSE: from a reset state every step feeds the "
+    "network's own previous output back, so an error made early is carried along the unseen "
+    "movement (drifts and steps); a fast period-2 oscillation is a rule with a negative "
+    "recurrent coefficient flipping the sign of the fed-back error (the E1 ablation's "
+    "nonneg_recurrence variant forbids it). LWPR sees q̈ and predicts each sample on its own.")
+
+
 def plot_torques(r1: Any, ds: Any, path: str) -> str:
-    """Target feed-forward torque and both networks' predictions on one test movement."""
+    """Target feed-forward torque and every E1 network's prediction on one test movement
+    (RLWPR free-running), one panel per joint, the legend and a caption below the panels."""
+    import textwrap
+
     plt = _plt()
     te = ds.test
     mv = te.movement == np.unique(te.movement)[0]
@@ -112,19 +157,22 @@ def plot_torques(r1: Any, ds: Any, path: str) -> str:
         else:
             preds[f"{name} (q, q̇, q̈)"] = model.predict(X)
     t = te.t[mv] - te.t[mv][0]
-    fig, axes = plt.subplots(2, 3, figsize=(10, 4.6), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(2, 3, figsize=(11, 5.6), sharex=True, constrained_layout=True)
     for j, ax in enumerate(axes.ravel()):
-        ax.plot(t, Y[:, j], "k", lw=1.2, label="target $\\tau_{FF}$")
+        ax.plot(t, Y[:, j], "k", lw=1.6, label="target $\\tau_{FF}$")
         for (lab, Yp), col in zip(preds.items(), ("tab:blue", "tab:red", "tab:green",
                                                    "tab:purple", "tab:brown"), strict=False):
             ax.plot(t, Yp[:, j], color=col, lw=1, label=lab)
         ax.set_ylabel(f"τ{j + 1} [N m]", fontsize=8)
         ax.tick_params(labelsize=7)
-    axes[0, 0].legend(fontsize=7)
+        ax.grid(True, alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]", fontsize=8)
-    fig.suptitle("E1: feed-forward torque on a test movement", fontsize=9)
-    fig.savefig(path, dpi=80)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=8)
+    fig.suptitle("E1: feed-forward torque on a test movement\n"
+                 + textwrap.fill(TORQUE_CAPTION, 170), fontsize=8)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
 
@@ -216,6 +264,8 @@ def _e1_section(res: Mapping[str, Any]) -> list[str]:
     lines.append("")
     lines.append(f"![torques]({res['figures']['torque']})")
     lines.append("")
+    lines.append(f"*Torque prediction on a test movement.* {TORQUE_CAPTION}")
+    lines.append("")
     if e1.get("ablation"):
         lines += ["### RLWPR ablation", "",
                   f"Each model trained for {e1['ablation'][0]['presentations']} presentations "
@@ -243,15 +293,27 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
              f"Off-line network: {'E1' if e3['network'] == 'E1' else 'E3'}'s RLWPR"
              + (f" (E1's network failed: {res['e3_fallback']})" if res.get("e3_fallback")
                 else "") + ". nMSE of joint tracking (q against q_d).", "",
-             f"| run | nMSE rep {R} | paper rep 50 | ratio | nMSE mean last {k} | nMSE rep 1 | "
+             f"| run | nMSE rep {R} | paper rep 50 | ratio at rep 50 | nMSE mean last {k} | "
+             "nMSE rep 1 | "
              f"effort [N m] | FF share |", "|---|---|---|---|---|---|---|---|"]
     s = e3["summary"]
     for run, d in s.items():
-        lines.append(f"| {run} | {_f(d['nmse_final'], '.3e')} | {d['paper_nmse_rep50']} | "
-                     f"{_ratio(d['nmse_final'], d['paper_nmse_rep50'])} | "
+        # like with like: the paper's value is repetition 50's, so only a run that has a
+        # repetition 50 is set beside it (and then at repetition 50)
+        if R >= 50:
+            at50 = float(e3["nmse"][run][49])
+            paper, ratio = f"{d['paper_nmse_rep50']}", _ratio(at50, d["paper_nmse_rep50"])
+        else:
+            paper, ratio = "— (rep 50 only)", "—"
+        lines.append(f"| {run} | {_f(d['nmse_final'], '.3e')} | {paper} | {ratio} | "
                      f"{_f(d[f'nmse_last{k}'], '.3e')} | {_f(d['nmse_first'], '.3e')} | "
                      f"{d[f'effort_last{k}']:.1f} | {d[f'ff_share_last{k}']:.2f} |")
     lines.append("")
+    if R < 50:
+        lines.append("The paper reports repetition 50 only (" + ", ".join(
+            f"{r} {d['paper_nmse_rep50']}" for r, d in s.items()) + f"); a {R}-repetition run "
+            "is not set beside it — run the full E3 (50 repetitions) for that comparison.")
+        lines.append("")
     fin = {r: d["nmse_final"] for r, d in s.items()}
     if all(r in fin for r in ("RNE", "RLWPR_OFF", "RLWPR_FEL")):
         order = sorted(fin, key=fin.get)  # type: ignore[arg-type]
@@ -294,8 +356,10 @@ def write_markdown(path: str, res: Mapping[str, Any], r2: Any) -> str:
     lines = [f"# RLWPR paper reproduction ({res['mode']} run)", "",
              f"rlwpr {res['rlwpr_version']}, seed {res['seed']}, Python {m['python']} on "
              f"{m['platform']} ({m['cpus']} CPUs). Wall time {sec['total']:.0f} s "
-             f"(data set {sec['dataset']:.0f} s, E1 {sec['e1']:.0f} s, E2 {sec['e2']:.0f} s, "
-             f"E3 {sec['e3']:.0f} s). Every number is in `results.json`; the configuration "
+             f"(numba compilation or cache load {sec.get('numba_warmup', 0.0):.0f} s, done "
+             f"first and in no training time; data set {sec['dataset']:.0f} s, E1 "
+             f"{sec['e1']:.0f} s, E2 {sec['e2']:.0f} s, E3 {sec['e3']:.0f} s). Every number "
+             "is in `results.json`; the configuration "
              f"(config_version {res['config']['config_version']}) is repeated there.", ""]
     if res["mode"] == "quick":
         lines += ["**Quick mode:** reduced data set, presentations and repetitions — a smoke "

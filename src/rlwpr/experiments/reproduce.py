@@ -103,7 +103,8 @@ def _check_open(cfg: Mapping[str, Any]) -> None:
         fields = [f.strip() for f in str(inputs).split(",")]
         bad_f = [f for f in fields if f not in FIELDS or FIELDS[f][2] != "joint"]
         if not isinstance(inputs, str) or bad_f:
-            raise ConfigError(f"{where}.inputs: unknown data set field(s) {bad_f or inputs!r}; "
+            raise ConfigError(f"e1.{'lwpr' if cls is LWPR else 'rlwpr'}.inputs: unknown data "
+                              f"set field(s) {bad_f or inputs!r}; "
                               f"known: {', '.join(k for k in FIELDS if FIELDS[k][2] == 'joint')}")
         bad = set(params) - set(cls._DEFAULTS)
         if bad:
@@ -219,6 +220,14 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
                                    "cpus": os.cpu_count()}}
     seconds: dict[str, float] = {}
 
+    # 0. numba: compile the kernels (or load them from numba's cache) before anything is
+    # timed, so that E1's training times are the learners' and not the compiler's
+    from .warmup import warm_up
+
+    seconds["numba_warmup"] = warm_up()
+    say(f"numba kernels compiled or loaded from the cache ({seconds['numba_warmup']:.1f} s, "
+        "not part of any timing below)")
+
     # 1. data set
     t = time.perf_counter()
     dcfg = cfg["dataset"]
@@ -279,16 +288,22 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
     settings = {k: tuple(v) if isinstance(v, list) else v for k, v in c3["settings"].items()}
     e3cfg = base3.replace(seed=s, **settings)
     net = r1.models["RLWPR"] if c3["use_e1_network"] else None
-    with Progress(3 * e3cfg.repetitions, "E3 repetitions", enabled=not quiet) as bar:
+    def rep_done(msg: str) -> None:  # one line per run and repetition (and other news)
+        if " rep " in msg:
+            bar.update(1)
+
+    with Progress(3 * e3cfg.repetitions, f"E3 (3 runs × {e3cfg.repetitions} repetitions)",
+                  enabled=not quiet) as bar:
         try:
-            r3 = e3.run_e3(e3cfg, network=net, progress=lambda _msg: bar.update(1))
+            r3 = e3.run_e3(e3cfg, network=net, progress=rep_done)
             e3_network = "E1" if net is not None else "E3 trainer"
         except Exception as exc:  # E1's network may make FEL unstable: fall back, say so
             if net is None:
                 raise
             results["e3_fallback"] = f"{type(exc).__name__}: {exc}"
             say(f"E3 with E1's network failed ({exc}); using E3's own off-line trainer")
-            r3 = e3.run_e3(e3cfg, network=None, progress=lambda _msg: bar.update(1))
+            bar.count = 0
+            r3 = e3.run_e3(e3cfg, network=None, progress=rep_done)
             e3_network = "E3 trainer"
     seconds["e3"] = time.perf_counter() - t
     results["e3"] = {
@@ -313,8 +328,16 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
     results["seconds"] = seconds
     results["figures"] = figs
     results["models"] = [model_file(k) for k in r1.models]
+    non_finite: dict[str, str] = {}
+    clean = _jsonable(results, non_finite)
+    if non_finite:
+        clean["non_finite"] = {
+            "why": "JSON has no NaN or infinity: these values are written as null. NaN: not "
+                   "measured (e.g. an optional peer that is not installed; see the row's "
+                   "note) or undefined; inf: a prediction that diverged.",
+            "values": non_finite}
     with open(os.path.join(out, "results.json"), "w", encoding="utf-8") as f:
-        json.dump(_jsonable(results), f, indent=1, allow_nan=True)
+        json.dump(clean, f, indent=1, allow_nan=False)
     report.write_markdown(os.path.join(out, "report.md"), results, r2)
     say(f"wrote {os.path.join(out, 'report.md')} ({seconds['total']:.0f} s in all)")
     return results
@@ -327,13 +350,19 @@ def model_file(name: str) -> str:
     return "_".join(t for t in slug.split("_") if t) + ".npz"
 
 
-def _jsonable(x: Any) -> Any:
+def _jsonable(x: Any, non_finite: dict[str, str] | None = None, where: str = "") -> Any:
+    """Plain JSON data; NaN and ±inf become None, recorded in ``non_finite`` (path → value)."""
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.generic):
-        return x.item()
+        return {str(k): _jsonable(v, non_finite, f"{where}.{k}" if where else str(k))
+                for k, v in x.items()}
     if isinstance(x, np.ndarray):
-        return x.tolist()
+        x = x.tolist()
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v, non_finite, f"{where}[{i}]") for i, v in enumerate(x)]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not np.isfinite(x):
+        if non_finite is not None:
+            non_finite[where] = repr(x)
+        return None
     return x

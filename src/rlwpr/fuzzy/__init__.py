@@ -1,4 +1,4 @@
-"""The neuro-fuzzy view of LWPR / RFWR / RLWPR networks (tsk.md; seed paper §III-B).
+"""The neuro-fuzzy view of LWPR / RFWR / RLWPR networks (docs/fuzzy.md; seed paper §III-B).
 
 Every trustworthy receptive field of one output is a first-order Takagi-Sugeno-Kang
 rule with Gaussian memberships, product AND and weighted-average

@@ -1,4 +1,4 @@
-"""Rules a person can read: text, a table, and linguistic labels (tsk.md, "What users get").
+"""Rules a person can read: text, a table, and linguistic labels (docs/fuzzy.md).
 
 A membership is stated either numerically — ``q1 is near 0.35 rad (±0.12)``,
 centre and σ — or, given a *partition* of an input into a few labelled fuzzy

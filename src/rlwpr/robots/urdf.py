@@ -42,7 +42,10 @@ def from_urdf(
 
     Joint limits come from the URDF ``<limit lower upper>`` (Pinocchio's
     ``lower/upperPositionLimit``). Continuous and floating joints are rejected:
-    they have more configuration coordinates than velocities.
+    they have more configuration coordinates than velocities. A robot whose
+    mass matrix is not positive definite (e.g. links without ``<inertial>``:
+    Pinocchio gives them zero mass, and forward dynamics would divide by zero)
+    is rejected with a ValueError naming the massless links.
     """
     p = os.fspath(path)
     if not os.path.isfile(p):
@@ -74,6 +77,7 @@ def from_urdf(
                 f"{p}: no frame {ee_frame!r}; frames: {[f.name for f in model.frames]}"
             )
         fid = model.getFrameId(ee_frame)
+    _check_inertia(model, p)  # after the armature: it adds to the mass matrix
     fr = np.asarray(model.friction, dtype=np.float64)
     all_poses = {"qz": np.zeros(n)}
     if poses:
@@ -88,3 +92,26 @@ def from_urdf(
         qlim=np.array([model.lowerPositionLimit, model.upperPositionLimit], dtype=np.float64),
         poses=all_poses,
     )
+
+
+def _check_inertia(model: pin.Model, p: str) -> None:
+    """Refuse a model whose joint-space mass matrix is singular: checked at q = 0 and at
+    three seeded configurations within the joint limits (±π where a limit is infinite)."""
+    data = model.createData()
+    lo = np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi)
+    hi = np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi)
+    rng = np.random.default_rng(0)
+    qs = [np.zeros(model.nq)] + [rng.uniform(lo, hi) for _ in range(3)]
+    worst = np.inf
+    for q in qs:
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        ev = np.linalg.eigvalsh(M)
+        worst = min(worst, ev[0] / max(1.0, abs(ev[-1])))
+    if not np.isfinite(worst) or worst <= 1e-12:
+        massless = [model.names[i] for i in range(1, model.njoints)
+                    if model.inertias[i].mass <= 0.0]
+        raise ValueError(
+            f"{p}: the mass matrix is singular (smallest relative eigenvalue {worst:.2g}): "
+            f"bodies moved by joint(s) {massless or '?'} have no mass; every moving link "
+            "needs an <inertial> with mass > 0 (and an inertia) so that the dynamics exist")
