@@ -64,7 +64,11 @@ def test_quick_report_files(quick_report):
 
 
 def test_quick_results_json(quick_report):
-    res = json.loads((quick_report / "results.json").read_text())
+    def strict(c):  # NaN / Infinity are not JSON (JavaScript's parser rejects them)
+        raise AssertionError(f"results.json contains {c}")
+
+    res = json.loads((quick_report / "results.json").read_text(), parse_constant=strict)
+    assert res["seconds"]["numba_warmup"] >= 0  # compilation timed apart from training
     assert {"e1", "e2", "e3", "dataset", "config", "seconds", "figures", "models",
             "seed", "mode"} <= set(res)
     assert res["mode"] == "quick" and res["config"]["config_version"] == CONFIG_VERSION
