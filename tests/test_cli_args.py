@@ -101,7 +101,11 @@ BAD_ARGS = [
     (["reproduce", "--seed", "-1"], "seed"),
     (["reproduce", "--out", "{model}"], "not a folder"),
     (["reproduce", "--out", "{tmp}/nonexist/dir"], "does not exist"),
-    (["reproduce", "--config", "{tmp}/missing.json"], "cannot read configuration"),
+    (["reproduce", "--config", "{tmp}/missing.json"], "missing.json: no such file"),
+    (["train", "{data}", "--out", "{tmp}/m.npz", "--config", "{tmp}/missing.json"],
+     "missing.json: no such file"),
+    (["train", "{data}", "--out", "{tmp}/m.npz", "--inputs", "q_d,bogus"], "bogus"),
+    (["train", "{data}", "--out", "{tmp}/m.npz", "--param", "init_D=-1"], "init_D"),
     (["demo", "--samples", "0"], "--samples"),
     (["demo", "--seed", "-2"], "seed"),
     (["demo", "--out", "{tmp}/nonexist/dir"], "does not exist"),
@@ -236,3 +240,76 @@ def test_real_sigint_during_train(files, tmp_path):
     assert err.strip().splitlines()[-1] == f"rlwpr train: interrupted; no model written " \
                                             f"({out} unchanged)"
     assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def six_joint_model(tmp_path_factory):
+    """A 6-input, 6-output LWPR (the shape of a q_d-only model of ``rlwpr train``) whose 15
+    rules constrain inputs 1-2 only: along inputs 3-6 they are 10⁶ wide, as RFs become
+    along inputs the target does not depend on."""
+    from rlwpr import from_rules
+    from rlwpr.fuzzy import RuleBase
+
+    rng = np.random.default_rng(1)
+    K = 15
+    centre = rng.uniform(-1, 1, (K, 6))
+    sigma = np.column_stack([np.full((K, 2), 0.3), np.full((K, 4), 1e6)])
+    rbs = [RuleBase(centre, sigma, rng.normal(size=(K, 6)), rng.normal(size=K))
+           for _ in range(6)]
+    m = from_rules(rbs)
+    path = tmp_path_factory.mktemp("rules") / "m6.npz"
+    m.save(path)
+    return path, m
+
+
+def test_rules_default_is_a_readable_summary(six_joint_model, capsys):
+    path, m = six_joint_model
+    assert _main(["rules", str(path)]) == 0
+    out = capsys.readouterr().out
+    rules = [s for s in out.splitlines() if s.startswith("R")]
+    assert len(rules) == min(10, m.rules().n_rules) and m.rules().n_rules > 10
+    assert "q_d1" in out and "tau_ff1" in out and "x1" not in out  # named inputs
+    assert "(--names to rename)" in out
+    full = m.rules()
+    wide = full.top(10).sigma > 1e3  # memberships that accept the whole range
+    assert wide.any()
+    # only the dimensions a rule constrains: no huge widths, fewer memberships than inputs
+    assert not re.search(r"±\d(\.\d+)?e\+\d\d", out)
+    assert all(s.count(" is near ") < 6 for s in rules)
+    assert all("smaller input term" in s for s in rules)  # at most 4 consequent terms
+    assert len(out) < 200 * len(rules) + 1000
+    # the full dump is behind --all: every membership and term of every rule
+    assert _main(["rules", str(path), "--all"]) == 0
+    out_all = capsys.readouterr().out
+    all_rules = [s for s in out_all.splitlines() if s.startswith("R")]
+    assert len(all_rules) == full.n_rules
+    assert all(s.count(" is near ") == 6 for s in all_rules)
+
+
+def test_rules_labels_and_plot(six_joint_model, tmp_path, monkeypatch, capsys):
+    pytest.importorskip("matplotlib")
+    import matplotlib.figure
+
+    path, m = six_joint_model
+    assert _main(["rules", str(path), "--labels", "LOW,MID,HIGH", "--top", "5"]) == 0
+    out = capsys.readouterr().out
+    rules = [s for s in out.splitlines() if s.startswith("R")]
+    assert len(rules) == 5
+    sims = [float(v) for v in re.findall(r"is (?:LOW|MID|HIGH) \((\d\.\d\d)\)", out)]
+    assert sims and min(sims) > 0.0  # no "LOW (0.00)" for a membership wider than the range
+    assert _main(["rules", str(path), "--labels", "LOW,MID,HIGH", "--top", "5", "--all"]) == 0
+    assert " is any (±" in capsys.readouterr().out
+    # --plot draws the --top rules over the data range (not ±1e102)
+    seen = {}
+
+    def capture(fig, fname, *a, **k):
+        seen["xlims"] = [ax.get_xlim() for ax in fig.axes if ax.get_ylabel() == "membership"]
+        seen["lines"] = [len(ax.lines) for ax in fig.axes if ax.get_ylabel() == "membership"]
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", capture)
+    assert _main(["rules", str(path), "--top", "3", "--plot", str(tmp_path / "r.png")]) == 0
+    assert "(3 rules)" in capsys.readouterr().out
+    rng = m.rules().extra["input_range"]
+    assert len(seen["xlims"]) == 6 and all(n == 3 for n in seen["lines"])
+    for (lo, hi), (a, b) in zip(seen["xlims"], rng, strict=True):
+        assert lo >= a - 0.11 * (b - a) - 1e-9 and hi <= b + 0.11 * (b - a) + 1e-9

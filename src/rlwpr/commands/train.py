@@ -90,8 +90,16 @@ def run(args: argparse.Namespace) -> int:
         unknown = set(params) - set(cls._DEFAULTS)
         if unknown:
             raise ValueError(f"unknown {cls.__name__} parameter(s): {', '.join(sorted(unknown))}")
-        ds = load_dataset(args.data)
         inputs = args.inputs or spec["inputs"]
+        from ..datasets import FIELDS
+
+        fields = [f.strip() for f in inputs.split(",")]
+        bad = [f for f in fields if FIELDS.get(f, ("", "", ""))[2] != "joint"]
+        if bad:
+            raise UsageError(f"--inputs: unknown field(s) {bad}; known: "
+                             f"{', '.join(k for k, v in FIELDS.items() if v[2] == 'joint')}")
+        cls(6 * len(fields), 6, **params)  # every parameter value checked before the data
+        ds = load_dataset(args.data)
         tr, te = ds.train, ds.test
         X, Y = tr.inputs(inputs), tr.targets()
         model = cls(X.shape[1], Y.shape[1], **params)

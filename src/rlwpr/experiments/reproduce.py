@@ -156,6 +156,8 @@ def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False
     """
     cfg = default_config()
     if path is not None:
+        if not os.path.isfile(path):
+            raise ConfigError(f"{os.fspath(path)}: no such file")
         try:
             with open(path, encoding="utf-8") as f:
                 over = json.load(f)

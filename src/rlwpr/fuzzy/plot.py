@@ -69,6 +69,7 @@ def plot_rules(rb: RuleBase, path: str | os.PathLike[str],
                     color=cmap(k % 20), lw=lw[k], ls="-" if cons[k, i] else ":")
         ax.set_xlabel(f"{names[i]}{' [' + units[i] + ']' if units[i] else ''}")
         ax.set_ylabel("membership")
+        ax.set_xlim(*rr[i])
         ax.set_ylim(0, 1.05)
         ax.set_title(f"{names[i]}: constrains {int(cons[:, i].sum())} of {rb.n_rules} rules",
                      fontsize=10)
