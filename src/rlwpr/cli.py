@@ -80,8 +80,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         # the commands that write files catch it themselves and say what they left
-        print("\nrlwpr: interrupted", file=sys.stderr)
-        return 130
+        from .commands._args import interrupted
+
+        return interrupted("rlwpr: interrupted")
     except ModuleNotFoundError as exc:
         # subcommands import their optional dependencies (Pinocchio, matplotlib, ...)
         # when they run; a missing one is reported here, once for every command

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import os
 import stat
+import sys
 import zipfile
 from collections.abc import Callable
 
@@ -31,6 +32,14 @@ MAX_PRESENTATIONS = 100_000_000
 
 class UsageError(ValueError):
     """A command-line argument that is out of range or names an unusable path."""
+
+
+def interrupted(message: str) -> int:
+    """Report Ctrl-C in one line on stderr (after ending a terminal progress bar's line);
+    returns the exit code 130 (128 + SIGINT)."""
+    sys.stderr.write(("\n" if sys.stderr.isatty() else "") + message + "\n")
+    sys.stderr.flush()
+    return 130
 
 
 def int_range(lo: int, hi: int, what: str = "") -> Callable[[str], int]:

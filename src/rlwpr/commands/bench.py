@@ -13,7 +13,15 @@ import json
 import sys
 from typing import Any
 
-from ._args import MAX_PRESENTATIONS, MAX_SEED, UsageError, input_file, int_range, seed_type
+from ._args import (
+    MAX_PRESENTATIONS,
+    MAX_SEED,
+    UsageError,
+    input_file,
+    int_range,
+    interrupted,
+    seed_type,
+)
 
 
 def register(subparsers: Any) -> None:
@@ -93,8 +101,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"rlwpr bench: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("\nrlwpr bench: interrupted; nothing written", file=sys.stderr)
-        return 130
+        return interrupted("rlwpr bench: interrupted; nothing written")
     if args.json:
         print(json.dumps(res.to_dict(), indent=1, default=float))
     else:

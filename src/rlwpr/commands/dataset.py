@@ -12,7 +12,7 @@ import sys
 import time
 from typing import Any
 
-from ._args import MAX_SAMPLES, MAX_SEED, UsageError, int_range, output_file, seed_type
+from ._args import MAX_SAMPLES, MAX_SEED, UsageError, int_range, interrupted, output_file, seed_type
 
 
 def register(subparsers: Any) -> None:
@@ -67,9 +67,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"rlwpr dataset: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print(f"\nrlwpr dataset: interrupted; no data set written ({args.out} unchanged)",
-              file=sys.stderr)
-        return 130
+        return interrupted(f"rlwpr dataset: interrupted; no data set written ({args.out} "
+                           "unchanged)")
     if not args.quiet:
         el = time.perf_counter() - t0
         print(

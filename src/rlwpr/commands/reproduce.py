@@ -15,7 +15,7 @@ import os
 import sys
 from typing import Any
 
-from ._args import MAX_SEED, UsageError, output_folder, seed_type
+from ._args import MAX_SEED, UsageError, interrupted, output_folder, seed_type
 
 
 def register(subparsers: Any) -> None:
@@ -71,6 +71,5 @@ def run(args: argparse.Namespace) -> int:
             os.rmdir(out)  # the empty folder this run created
         what = (f"left a partial report in {out} ({', '.join(left)}; the report is incomplete)"
                 if left else f"nothing left ({out} {'unchanged' if existed else 'removed'})")
-        print(f"\nrlwpr reproduce: interrupted; {what}", file=sys.stderr)
-        return 130
+        return interrupted(f"rlwpr reproduce: interrupted; {what}")
     return 0

@@ -20,6 +20,7 @@ from ._args import (
     UsageError,
     input_file,
     int_range,
+    interrupted,
     output_file,
     seed_type,
 )
@@ -124,9 +125,7 @@ def run(args: argparse.Namespace) -> int:
                                               seed=args.seed, progress=bar.update)
         model.save(args.out)
     except KeyboardInterrupt:
-        print(f"\nrlwpr train: interrupted; no model written ({args.out} unchanged)",
-              file=sys.stderr)
-        return 130
+        return interrupted(f"rlwpr train: interrupted; no model written ({args.out} unchanged)")
     if not args.quiet:
         test = f"{curve.test_nmse[-1]:.4f}" if len(te) else "— (no test split)"
         done = curve.presentations[-1]
