@@ -47,7 +47,7 @@ def register(subparsers: Any) -> None:
                    help="configuration JSON deep-merged over paper.json")
     p.add_argument("--presentations", type=int_range(1, MAX_PRESENTATIONS), default=None,
                    metavar="N", help="training presentations, 1 to "
-                   f"{MAX_PRESENTATIONS:.0e} (default: the config's e1.presentations; RLWPR "
+                   f"{MAX_PRESENTATIONS} (default: the config's e1.presentations; RLWPR "
                    "learns whole movements, so it may present up to one movement more)")
     p.add_argument("--inputs", default=None, metavar="FIELDS",
                    help="comma-separated input fields (default: the config's)")
