@@ -200,6 +200,7 @@ def test_cli_dataset_command(tmp_path, capsys):
     got = load_dataset(out)
     assert len(got) == 300 and len(got.test) == 100 and got.generation["seed"] == 5
     assert capsys.readouterr().out == ""
-    args = parser.parse_args(["dataset", "--out", str(out), "--samples", "50", "--quiet"])
-    assert args.func(args) == 1
-    assert "at least 100" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # refused while parsing, before any simulation
+        parser.parse_args(["dataset", "--out", str(out), "--samples", "50", "--quiet"])
+    assert exc.value.code == 2
+    assert "[100, 10000000] (at least one movement)" in capsys.readouterr().err
