@@ -1,8 +1,8 @@
 """``rlwpr reproduce``: run the paper's experiments E1-E3 and write a report folder.
 
 Example: ``rlwpr reproduce --quick`` (a reduced run, about 2 minutes on 2
-cores) or ``rlwpr reproduce --out report_full`` (the full run, about 10 minutes
-on 2 cores). Hyper-parameters come from the versioned ``rlwpr/configs/paper.json``;
+cores) or ``rlwpr reproduce --out report_full`` (the full run, about 5 minutes
+on 2 idle cores). Hyper-parameters come from the versioned ``rlwpr/configs/paper.json``;
 ``--config FILE`` deep-merges a variant over it. See
 :mod:`rlwpr.experiments.reproduce`.
 """
