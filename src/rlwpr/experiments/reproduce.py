@@ -74,27 +74,77 @@ def _merge(base: dict[str, Any], over: Mapping[str, Any], path: tuple[str, ...] 
 
 
 def _check_open(cfg: Mapping[str, Any]) -> None:
-    """Validate the free-form sections against the learners' and E3's parameters."""
+    """Validate the whole configuration before any work: sizes, the learners' parameters
+    (by building each network of E1, its variants and the ablation), input fields and the
+    E3 settings, so that a bad value fails at once rather than after minutes of work."""
+    from ..datasets import FIELDS
     from ..lwpr import LWPR
     from ..recurrent import RLWPR
     from .e3 import E3Config
 
+    def count(where: str, v: Any, lo: int, hi: int = 10**9) -> None:
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise ConfigError(f"{where} must be an integer in [{lo}, {hi}], got {v!r}")
+
+    count("seed", cfg["seed"], 0, 2**32 - 1)
+    d = cfg["dataset"]
+    count("dataset.n_samples", d["n_samples"], 100, 10_000_000)
+    count("dataset.n_test", d["n_test"], 0, d["n_samples"] - 100)
     e1 = cfg["e1"]
-    for name, cls in (("lwpr", LWPR), ("rlwpr", RLWPR)):
-        bad = set(e1[name].get("params", {})) - set(cls._DEFAULTS)
+    for k in ("presentations", "eval_every", "eval_train_samples", "eval_test_samples"):
+        count(f"e1.{k}", e1[k], 1, 100_000_000)
+    count("e1.ablation.presentations", e1["ablation"]["presentations"], 1, 100_000_000)
+    c2 = cfg["e2"]
+    count("e2.rounds", c2["rounds"], 1, 1000)
+    count("e2.eval_samples", c2["eval_samples"], 1, 10_000_000)
+    count("e2.scaling_train_samples", c2["scaling_train_samples"], 0, 10_000_000)
+
+    def build(where: str, cls: type, inputs: Any, params: Mapping[str, Any]) -> None:
+        fields = [f.strip() for f in str(inputs).split(",")]
+        bad_f = [f for f in fields if f not in FIELDS or FIELDS[f][2] != "joint"]
+        if not isinstance(inputs, str) or bad_f:
+            raise ConfigError(f"e1.{'lwpr' if cls is LWPR else 'rlwpr'}.inputs: unknown data "
+                              f"set field(s) {bad_f or inputs!r}; "
+                              f"known: {', '.join(k for k in FIELDS if FIELDS[k][2] == 'joint')}")
+        bad = set(params) - set(cls._DEFAULTS)
         if bad:
-            raise ConfigError(f"unknown {cls.__name__} parameter(s) in e1.{name}.params: "
+            raise ConfigError(f"unknown {cls.__name__} parameter(s) in {where}: "
                               f"{', '.join(sorted(bad))}")
-    for vname, over in [*e1["ablation"]["variants"].items(), *e1["rlwpr_variants"].items()]:
-        bad = set(over) - set(RLWPR._DEFAULTS)
-        if bad:
-            raise ConfigError(f"unknown RLWPR parameter(s) in variant '{vname}': "
-                              f"{', '.join(sorted(bad))}")
-    fields = set(E3Config.__dataclass_fields__)
-    bad = set(cfg["e3"]["settings"]) - fields
+        try:
+            cls(6 * len(fields), 6, **params)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"invalid {cls.__name__} parameter in {where}: {exc}") from None
+
+    build("e1.lwpr.params", LWPR, e1["lwpr"]["inputs"], e1["lwpr"].get("params", {}))
+    base = e1["rlwpr"].get("params", {})
+    build("e1.rlwpr.params", RLWPR, e1["rlwpr"]["inputs"], base)
+    for section in ("rlwpr_variants", "ablation"):
+        variants = e1[section] if section == "rlwpr_variants" else e1[section]["variants"]
+        for vname, over in variants.items():
+            if not isinstance(over, dict):
+                raise ConfigError(f"variant '{vname}' must be an object of RLWPR parameters")
+            build(f"variant '{vname}'", RLWPR, e1["rlwpr"]["inputs"], {**base, **over})
+    fields = E3Config.__dataclass_fields__
+    settings = cfg["e3"]["settings"]
+    bad = set(settings) - set(fields)
     if bad:
         raise ConfigError(f"unknown E3 setting(s) in e3.settings: {', '.join(sorted(bad))}; "
                           f"see rlwpr.experiments.e3.E3Config")
+    ref = E3Config()
+    for k, v in settings.items():
+        default = getattr(ref, k)
+        ok = (isinstance(v, bool) if isinstance(default, bool) else
+              isinstance(v, int) and not isinstance(v, bool) if isinstance(default, int) else
+              isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+              if isinstance(default, float) else
+              isinstance(v, str) if isinstance(default, str) else
+              v is None or (isinstance(v, list) and all(
+                  isinstance(t, (int, float)) and not isinstance(t, bool) and np.isfinite(t)
+                  for t in v) and (default is None or len(v) == len(default))))
+        if not ok:
+            raise ConfigError(f"e3.settings.{k} must be like the default {default!r}, got {v!r}")
+    if "repetitions" in settings:
+        count("e3.settings.repetitions", settings["repetitions"], 1, 10_000)
 
 
 def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False
@@ -106,6 +156,8 @@ def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False
     """
     cfg = default_config()
     if path is not None:
+        if not os.path.isfile(path):
+            raise ConfigError(f"{os.fspath(path)}: no such file")
         try:
             with open(path, encoding="utf-8") as f:
                 over = json.load(f)
@@ -170,6 +222,14 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
                                    "cpus": os.cpu_count()}}
     seconds: dict[str, float] = {}
 
+    # 0. numba: compile the kernels (or load them from numba's cache) before anything is
+    # timed, so that E1's training times are the learners' and not the compiler's
+    from .warmup import warm_up
+
+    seconds["numba_warmup"] = warm_up()
+    say(f"numba kernels compiled or loaded from the cache ({seconds['numba_warmup']:.1f} s, "
+        "not part of any timing below)")
+
     # 1. data set
     t = time.perf_counter()
     dcfg = cfg["dataset"]
@@ -230,16 +290,22 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
     settings = {k: tuple(v) if isinstance(v, list) else v for k, v in c3["settings"].items()}
     e3cfg = base3.replace(seed=s, **settings)
     net = r1.models["RLWPR"] if c3["use_e1_network"] else None
-    with Progress(3 * e3cfg.repetitions, "E3 repetitions", enabled=not quiet) as bar:
+    def rep_done(msg: str) -> None:  # one line per run and repetition (and other news)
+        if " rep " in msg:
+            bar.update(1)
+
+    with Progress(3 * e3cfg.repetitions, f"E3 (3 runs × {e3cfg.repetitions} repetitions)",
+                  enabled=not quiet) as bar:
         try:
-            r3 = e3.run_e3(e3cfg, network=net, progress=lambda _msg: bar.update(1))
+            r3 = e3.run_e3(e3cfg, network=net, progress=rep_done)
             e3_network = "E1" if net is not None else "E3 trainer"
         except Exception as exc:  # E1's network may make FEL unstable: fall back, say so
             if net is None:
                 raise
             results["e3_fallback"] = f"{type(exc).__name__}: {exc}"
             say(f"E3 with E1's network failed ({exc}); using E3's own off-line trainer")
-            r3 = e3.run_e3(e3cfg, network=None, progress=lambda _msg: bar.update(1))
+            bar.count = 0
+            r3 = e3.run_e3(e3cfg, network=None, progress=rep_done)
             e3_network = "E3 trainer"
     seconds["e3"] = time.perf_counter() - t
     results["e3"] = {
@@ -264,8 +330,16 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
     results["seconds"] = seconds
     results["figures"] = figs
     results["models"] = [model_file(k) for k in r1.models]
+    non_finite: dict[str, str] = {}
+    clean = _jsonable(results, non_finite)
+    if non_finite:
+        clean["non_finite"] = {
+            "why": "JSON has no NaN or infinity: these values are written as null. NaN: not "
+                   "measured (e.g. an optional peer that is not installed; see the row's "
+                   "note) or undefined; inf: a prediction that diverged.",
+            "values": non_finite}
     with open(os.path.join(out, "results.json"), "w", encoding="utf-8") as f:
-        json.dump(_jsonable(results), f, indent=1, allow_nan=True)
+        json.dump(clean, f, indent=1, allow_nan=False)
     report.write_markdown(os.path.join(out, "report.md"), results, r2)
     say(f"wrote {os.path.join(out, 'report.md')} ({seconds['total']:.0f} s in all)")
     return results
@@ -278,13 +352,19 @@ def model_file(name: str) -> str:
     return "_".join(t for t in slug.split("_") if t) + ".npz"
 
 
-def _jsonable(x: Any) -> Any:
+def _jsonable(x: Any, non_finite: dict[str, str] | None = None, where: str = "") -> Any:
+    """Plain JSON data; NaN and ±inf become None, recorded in ``non_finite`` (path → value)."""
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.generic):
-        return x.item()
+        return {str(k): _jsonable(v, non_finite, f"{where}.{k}" if where else str(k))
+                for k, v in x.items()}
     if isinstance(x, np.ndarray):
-        return x.tolist()
+        x = x.tolist()
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v, non_finite, f"{where}[{i}]") for i, v in enumerate(x)]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not np.isfinite(x):
+        if non_finite is not None:
+            non_finite[where] = repr(x)
+        return None
     return x
