@@ -43,7 +43,6 @@ from ._layout import (
     L_BREC,
     L_DD,
     L_G_NNB,
-    L_G_VISIT,
     L_H,
     L_HF,
     L_HM,
@@ -111,7 +110,6 @@ from ._layout import (
     S_N_UPDATES,
     S_NUM_RFS,
     S_PREV_WIN,
-    S_SEARCH,
     S_STEP,
     W_D2,
     W_DJ,
@@ -146,6 +144,19 @@ _SCAN = {**_JIT, "fastmath": {"reassoc", "contract"}}
 OK = 0
 BAD_X = -1
 BAD_Y = -2
+BIG_X = -3
+BIG_Y = -4
+
+# Overflow guards (documented in docs/robustness.md). A sample whose normalised
+# input or target exceeds VALUE_MAX in magnitude is refused (BIG_X / BIG_Y,
+# nothing changed): the learning statistics hold products of up to about eight
+# such values, which stay finite below 1e300 only for values below ~1e20.
+VALUE_MAX = 1e20
+# Every element of an RF's distance-metric factor M is kept within ±M_MAX
+# (D = MᵀM ≤ M_MAX² on normalised inputs: an RF at least 1e-10 normalised units
+# wide); the gradient step of §6 otherwise grows M without bound on data that
+# an RF can fit ever more narrowly (many epochs on a small data set).
+M_MAX = 1e10
 
 
 # ============================================================================ parameters
@@ -206,7 +217,7 @@ def _active_set(F, G, S, prm, lay, ws, j, x, cut):
     """
     n = lay[L_N]
     kernel = int(prm[P_KERNEL])
-    nrf = int(S[j, S_NUM_RFS])
+    nrf = _n_rfs(F, G, S, j)
     ia = lay[L_WS]
     iw = ia + F.shape[1]
     qc = _q_cut(cut, kernel)
@@ -230,6 +241,19 @@ def _active_set(F, G, S, prm, lay, ws, j, x, cut):
     wmax = _kernel_w(qmin, kernel) if imax >= 0 else 0.0
     wsec = _kernel_w(qsec, kernel) if isec >= 0 else 0.0
     return na, wmax, imax, wsec, isec
+
+
+@njit(**_HOT)
+def _n_rfs(F, G, S, j):
+    """The RF count of output j, bounded by the arrays' capacity: a reader that
+    overlaps an update (other thread) may see a count of the grown arrays with
+    the old ones; it then gets a wrong answer that it discards, never an
+    out-of-bounds access."""
+    nrf = int(S[j, S_NUM_RFS])
+    cap = min(F.shape[1], G.shape[1])
+    if nrf > cap:
+        return cap
+    return nrf if nrf > 0 else 0
 
 
 @njit(**_HOT)
@@ -272,7 +296,7 @@ def _active_set_nv(F, G, S, prm, lay, ws, j, x, cut):
     w_sec are over the RFs evaluated, so a caller that needs the global
     maximum (RF creation) must confirm with a full scan.
     """
-    nrf = int(S[j, S_NUM_RFS])
+    nrf = _n_rfs(F, G, S, j)
     seed = int(S[j, S_PREV_WIN])
     if seed < 0 or seed >= nrf:
         return _active_set(F, G, S, prm, lay, ws, j, x, cut)
@@ -284,12 +308,14 @@ def _active_set_nv(F, G, S, prm, lay, ws, j, x, cut):
     ia = lay[L_WS]
     iw = ia + F.shape[1]
     iq = iw + F.shape[1]
+    iv = iq + F.shape[1]  # visit stamps: in the caller's scratch, so a search writes no state
+    nbmax = lay[L_NB_MAX]
     qc = _q_cut(cut, kernel)
     qx = min(2.0 * qc, 1400.0) if kernel == 0 else 4.0
     qe = qc + prm[P_NB_MARGIN] * (qx - qc)  # widen from RFs with q < qe
-    search = S[j, S_SEARCH] + 1.0
-    S[j, S_SEARCH] = search
-    G[j, seed, lay[L_G_VISIT]] = search
+    search = ws[ia - 1] + 1.0  # search counter: the last slot of the fixed scratch
+    ws[ia - 1] = search
+    ws[iv + seed] = search
     q = _rf_q(F, G, j, seed, x, n, diag, om)
     if not q < qx:
         return _active_set(F, G, S, prm, lay, ws, j, x, cut)
@@ -305,11 +331,11 @@ def _active_set_nv(F, G, S, prm, lay, ws, j, x, cut):
     while head < nq:
         k = int(ws[iq + head])
         head += 1
-        for t in range(int(G[j, k, lay[L_G_NNB]])):
+        for t in range(min(int(G[j, k, lay[L_G_NNB]]), nbmax)):
             nb = int(G[j, k, onb + t])
-            if nb >= nrf or G[j, nb, lay[L_G_VISIT]] == search:
+            if nb < 0 or nb >= nrf or ws[iv + nb] == search:
                 continue
-            G[j, nb, lay[L_G_VISIT]] = search
+            ws[iv + nb] = search
             q = _rf_q(F, G, j, nb, x, n, diag, om)
             qmin, imax, qsec, isec = _track(q, nb, qmin, imax, qsec, isec)
             if q < qc:
@@ -865,7 +891,14 @@ def _dm_update(row, g, lay, prm, x, w, h, W, E, dj1, d2j1, ws):
             if dm > lim:
                 row[oal + idx] *= 0.5
                 dm = 0.0
-            row[om + idx] -= dm
+            elif not dm == dm:  # NaN step (degenerate statistics): no step
+                dm = 0.0
+            v = row[om + idx] - dm
+            if v > M_MAX:  # overflow guard, see M_MAX
+                v = M_MAX
+            elif v < -M_MAX:
+                v = -M_MAX
+            row[om + idx] = v
     _metric_from_m(row, g, lay, n, diag)
     return T
 
@@ -1260,10 +1293,15 @@ def update(F, G, S, prm, lay, ws, x, y, out):
     xn = ws[lay[W_XN]:lay[W_XN] + n]
     if not _normalise_x(x, prm, n, xn):
         return BAD_X
+    for i in range(n):
+        if not abs(xn[i]) <= VALUE_MAX:
+            return BIG_X
     ono = _prm_off_norm_in(n) + n
     for j in range(nout):
         if not math.isfinite(y[j]):
             return BAD_Y
+        if not abs(y[j] / prm[ono + j]) <= VALUE_MAX:
+            return BIG_Y
     biggest = 0
     for j in range(nout):
         no = prm[ono + j]
@@ -1315,7 +1353,7 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
     swy2 = 0.0
     sws2 = 0.0
     na, wmax, imax, _, _ = _find_active(F, G, S, prm, lay, ws, j, x, cutoff, nv)
-    if nv and prm[P_LOOKUP] != 0.0:
+    if advance and nv and prm[P_LOOKUP] != 0.0:  # a read-only prediction writes nothing
         S[j, S_PREV_WIN] = imax if wmax > cutoff else -1.0
     ia = lay[L_WS]
     iw = ia + F.shape[1]
@@ -1328,6 +1366,10 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
         if not (trust or (advance and m > 0)):
             continue
         R = int(row[F_NREG])
+        if R > n:  # bounded as _n_rfs (a reader overlapping an update)
+            R = n
+        elif R < 1:
+            R = 1
         ssum = 0.0
         if lm == LM_PLS:
             omx = lay[L_MEAN_X]
@@ -1501,7 +1543,7 @@ def _slope_intercept(row, g, lay, n, lm, slope):
             slope[a] = row[obf + a]
             icpt -= row[obf + a] * g[a]
         return icpt
-    R = int(row[F_NREG])
+    R = min(max(int(row[F_NREG]), 1), n)
     ob, ou, op = lay[L_BETA], lay[L_U], lay[L_P]
     masked = row[lay[L_N_DATA] + R - 1] <= 2.0 * n
     for a in range(n):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import threading
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -60,6 +61,43 @@ def _bad(msg: str) -> ValueError:
     return ValueError(msg)
 
 
+class _Scratch(threading.local):
+    """Per-thread scratch of the read-only kernels (prediction, Jacobian): the
+    workspace and the confidence buffer. One per model and thread, so that
+    predictions from several threads never share memory; grown with capacity."""
+
+    ws: np.ndarray | None = None
+    conf: np.ndarray | None = None
+
+
+class _Writer:
+    """``with net._writer:`` — exclusive access for a call that changes the state.
+
+    Holds the model's re-entrant lock and keeps the state version ``_ver`` odd
+    while the outermost such call runs, so that a concurrent read-only call
+    can tell that it may have seen a half-updated state (and then repeats its
+    work under the lock; see :class:`Network`, "Threads")."""
+
+    __slots__ = ("_net",)
+
+    def __init__(self, net: Network) -> None:
+        self._net = net
+
+    def __enter__(self) -> None:
+        net = self._net
+        net._lock.acquire()
+        net._depth += 1
+        if net._depth == 1:
+            net._ver += 1
+
+    def __exit__(self, *exc: object) -> None:
+        net = self._net
+        net._depth -= 1
+        if net._depth == 0:
+            net._ver += 1
+        net._lock.release()
+
+
 def _as_float_array(a: ArrayLike, name: str) -> np.ndarray:
     """Convert to a float64 array, raising TypeError on non-numeric data."""
     if isinstance(a, np.ndarray):
@@ -106,6 +144,27 @@ class Network:
     Parameters are those of ``lwpr.md`` §3 (see the README's parameter guide);
     ``norm_in`` / ``norm_out`` divide inputs / outputs before learning (None:
     ones, or estimated from the data by :meth:`fit` before the first update).
+
+    Threads (the concurrency contract; tested in ``tests/test_faults.py``):
+
+    * Read-only calls — ``predict`` of LWPR/RFWR (any ``lookup``, single
+      samples and batches), RLWPR ``predict_one(..., advance=False)``,
+      ``jacobian``, ``receptive_fields``, ``rules``, ``save`` and the counts —
+      may run from any number of threads at once: each thread has its own
+      scratch space, so the results equal those of one thread.
+    * Calls that change the state — ``update``, ``partial_fit``, ``fit``,
+      ``set_normalisation``, ``set_lookup``, RLWPR ``reset`` /
+      ``predict_one`` (advancing) / ``predict_sequence`` / ``learn_sequence``,
+      ``from_rules(..., model=)`` — hold the model's lock: they run one at a
+      time, in some order.
+    * A read-only call that overlaps a state-changing one never sees a
+      half-updated model: it detects the overlap (a version counter) and
+      repeats its work under the lock, so it returns the prediction of the
+      state before or after that update. No combination of calls can crash
+      the interpreter (the compiled kernels bound every index they read from
+      the state).
+    * Running the kernels with the GIL released (``nogil``) is what lets
+      predictions of several threads run in parallel.
     """
 
     _LM: ClassVar[int] = L.LM_PLS
@@ -130,13 +189,30 @@ class Network:
         self._norm_auto = (self._params["norm_in"] is None, self._params["norm_out"] is None)
         self._lay = self._make_layout(self._params["lookup"])
         cap = self._INITIAL_CAPACITY
-        self._ws = np.zeros(int(self._lay[L.L_WS]) + 3 * cap)
+        self._ws = np.zeros(int(self._lay[L.L_WS]) + 4 * cap)
         stride = int(self._lay[L.L_STRIDE])
         self._F = np.zeros((self.n_out, cap, stride))
         self._G = np.zeros((self.n_out, cap, int(self._lay[L.L_GW])))
         self._S = np.zeros((self.n_out, int(self._lay[L.L_S_NS])))
-        self._out = np.zeros(self.n_out)
-        self._conf = np.zeros(self.n_out)
+        self._init_sync()
+
+    def _init_sync(self) -> None:
+        """The lock, version counter and per-thread scratch (not pickled)."""
+        self._lock = threading.RLock()
+        self._depth = 0
+        self._ver = 0
+        self._writer = _Writer(self)
+        self._tls = _Scratch()
+
+    def _scratch(self, cap: int) -> tuple[Array, Array]:
+        """This thread's workspace for kernels on arrays of capacity ``cap``, and
+        its confidence buffer (n_out,)."""
+        tls = self._tls
+        ws = tls.ws
+        if ws is None or ws.shape[0] < int(self._lay[L.L_WS]) + 4 * cap:
+            ws = tls.ws = np.zeros(int(self._lay[L.L_WS]) + 4 * cap)
+            tls.conf = np.zeros(self.n_out)
+        return ws, tls.conf  # type: ignore[return-value]
 
     # ------------------------------------------------------------------ parameters
     def _order(self) -> int:
@@ -248,18 +324,22 @@ class Network:
     def set_normalisation(self, norm_in: ArrayLike | None = None,
                           norm_out: ArrayLike | None = None) -> None:
         """Set norm_in / norm_out; only allowed before the first update."""
-        if self.n_data > 0 or any(self.num_rfs):
-            raise _bad("normalisation can only be changed before the first update "
-                       "(or RF seeded from rules)")
-        o = L.N_PARAMS + 3 * self.n_in ** 2
-        if norm_in is not None:
-            self._prm[o:o + self.n_in] = self._norm(norm_in, self.n_in, "norm_in")
-            self._params["norm_in"] = self._prm[o:o + self.n_in].tolist()
-            self._norm_auto = (False, self._norm_auto[1])
-        if norm_out is not None:
-            self._prm[o + self.n_in:] = self._norm(norm_out, self.n_out, "norm_out")
-            self._params["norm_out"] = self._prm[o + self.n_in:].tolist()
-            self._norm_auto = (self._norm_auto[0], False)
+        # validate both before writing either: a failing call changes nothing
+        ni = None if norm_in is None else self._norm(norm_in, self.n_in, "norm_in")
+        no = None if norm_out is None else self._norm(norm_out, self.n_out, "norm_out")
+        with self._writer:
+            if self.n_data > 0 or any(self.num_rfs):
+                raise _bad("normalisation can only be changed before the first update "
+                           "(or RF seeded from rules)")
+            o = L.N_PARAMS + 3 * self.n_in ** 2
+            if ni is not None:
+                self._prm[o:o + self.n_in] = ni
+                self._params["norm_in"] = ni.tolist()
+                self._norm_auto = (False, self._norm_auto[1])
+            if no is not None:
+                self._prm[o + self.n_in:] = no
+                self._params["norm_out"] = no.tolist()
+                self._norm_auto = (self._norm_auto[0], False)
 
     # ------------------------------------------------------------------ validation
     def _vec(self, a: ArrayLike, size: int, name: str) -> Array:
@@ -291,6 +371,25 @@ class Network:
             raise _bad("x contains NaN or inf; the model was not changed")
         if status == K.BAD_Y:
             raise _bad("y contains NaN or inf; the model was not changed")
+        if status == K.BIG_X:
+            raise _bad(f"x is too large: |x / norm_in| must be <= {K.VALUE_MAX:g} (a value "
+                       "that large would overflow the learning statistics; check norm_in); "
+                       "the model was not changed")
+        if status == K.BIG_Y:
+            raise _bad(f"y is too large: |y / norm_out| must be <= {K.VALUE_MAX:g} (a value "
+                       "that large would overflow the learning statistics; check norm_out); "
+                       "the model was not changed")
+
+    def _check_range(self, X: Array, Y: Array, norm_in: Array, norm_out: Array) -> None:
+        """Refuse a batch with a normalised value beyond the kernels' VALUE_MAX (before
+        any of it is learned, so that a failing call changes nothing)."""
+        for A, nrm, name in ((X, norm_in, "X"), (Y, norm_out, "Y")):
+            big = ~(np.abs(A / nrm) <= K.VALUE_MAX).all(axis=1)
+            if big.any():
+                which = "norm_in" if name == "X" else "norm_out"
+                raise _bad(f"{name} is too large in row {int(np.argmax(big))}: |{name} / "
+                           f"{which}| must be <= {K.VALUE_MAX:g} (check {which}); the model "
+                           "was not changed")
 
     def _make_layout(self, lookup: str) -> np.ndarray:
         nb = int(self._params["max_neighbours"]) if lookup == "neighbours" else 0
@@ -301,17 +400,18 @@ class Network:
         rlwpr.md §4); switching to neighbours builds every RF's list (O(K²·n))."""
         if lookup not in _LOOKUPS:
             raise _bad(f"lookup must be one of {sorted(_LOOKUPS)}, got {lookup!r}")
-        if lookup == self._params["lookup"]:
-            return
-        n2 = 2 * self.n_in
-        lay = self._make_layout(lookup)
-        G = np.zeros((self.n_out, self.capacity, int(lay[L.L_GW])))
-        G[:, :, :n2] = self._G[:, :, :n2]
-        self._G, self._lay = G, lay
-        self._prm[L.P_LOOKUP] = _LOOKUPS[lookup]
-        self._params["lookup"] = lookup
-        if lookup == "neighbours":
-            K.rebuild_neighbours(self._F, self._G, self._S, self._prm, self._lay)
+        with self._writer:
+            if lookup == self._params["lookup"]:
+                return
+            n2 = 2 * self.n_in
+            lay = self._make_layout(lookup)
+            G = np.zeros((self.n_out, self.capacity, int(lay[L.L_GW])))
+            G[:, :, :n2] = self._G[:, :, :n2]
+            self._G, self._lay = G, lay
+            self._prm[L.P_LOOKUP] = _LOOKUPS[lookup]
+            self._params["lookup"] = lookup
+            if lookup == "neighbours":
+                K.rebuild_neighbours(self._F, self._G, self._S, self._prm, self._lay)
 
     # ------------------------------------------------------------------ capacity
     @property
@@ -326,7 +426,8 @@ class Network:
         F[:, :cap] = self._F
         G[:, :cap] = self._G
         self._F, self._G = F, G
-        self._ws = np.zeros(int(self._lay[L.L_WS]) + 6 * cap)  # scratch incl. active lists
+        # scratch incl. active lists (indices, activations, search queue, visit stamps)
+        self._ws = np.zeros(int(self._lay[L.L_WS]) + 8 * cap)
 
     def _ensure_capacity(self, count: int) -> None:
         """Grow until an output with ``count`` RFs has room for one more."""
@@ -344,13 +445,14 @@ class Network:
         """
         xv = self._vec(x, self.n_in, "x")
         yv = self._vec(y, self.n_out, "y")
-        buf = self._out if out is None else self._check_out(out)
-        r = K.update(self._F, self._G, self._S, self._prm, self._lay, self._ws, xv, yv, buf)
+        buf = np.empty(self.n_out) if out is None else self._check_out(out)
+        with self._writer:
+            r = K.update(self._F, self._G, self._S, self._prm, self._lay, self._ws, xv, yv, buf)
+            if r >= self.capacity:
+                self._ensure_capacity(r)
         if r < 0:
             self._raise_status(r)
-        if r >= self.capacity:
-            self._ensure_capacity(r)
-        return buf.copy() if out is None else buf
+        return buf
 
     def _check_out(self, out: Any) -> Array:
         if type(out) is not np.ndarray or out.dtype != np.float64:
@@ -362,17 +464,32 @@ class Network:
         return out
 
     def _estimate_norms(self, X: Array, Y: Array) -> None:
-        """Before the first update, set auto norms to the data's standard deviations."""
-        if self.n_data > 0 or any(self.num_rfs):
-            return
-        auto_in, auto_out = self._norm_auto
-        o = L.N_PARAMS + 3 * self.n_in ** 2
-        if auto_in:
-            s = X.std(axis=0)
-            self._prm[o:o + self.n_in] = np.where(s > 1e-12, s, 1.0)
-        if auto_out:
-            s = Y.std(axis=0)
-            self._prm[o + self.n_in:] = np.where(s > 1e-12, s, 1.0)
+        """Before the first update, set auto norms to the data's standard deviations.
+
+        Checks first (an overflowing standard deviation, a batch whose normalised
+        values exceed the kernels' VALUE_MAX) and raises ValueError having
+        changed nothing."""
+        with self._writer:
+            ni, no = self.norm_in, self.norm_out
+            fresh = self.n_data == 0 and not any(self.num_rfs)
+            if fresh:
+                auto_in, auto_out = self._norm_auto
+                with np.errstate(over="ignore", invalid="ignore"):
+                    if auto_in:
+                        s = X.std(axis=0)
+                        ni = np.where(s > 1e-12, s, 1.0)
+                    if auto_out:
+                        s = Y.std(axis=0)
+                        no = np.where(s > 1e-12, s, 1.0)
+                for v, name in ((ni, "X"), (no, "Y")):
+                    if not np.isfinite(v).all():
+                        raise _bad(f"the standard deviation of {name} overflows (values of "
+                                   "1e154 or more): scale the data or give norm_in/norm_out")
+            self._check_range(X, Y, ni, no)
+            if fresh:
+                o = L.N_PARAMS + 3 * self.n_in ** 2
+                self._prm[o:o + self.n_in] = ni
+                self._prm[o + self.n_in:] = no
 
     def partial_fit(self, X: ArrayLike, Y: ArrayLike) -> Array:
         """Learn from the rows of (X, Y) once each, in the given order; returns the
@@ -383,10 +500,13 @@ class Network:
         if Xv.shape[0] != Yv.shape[0]:
             raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
                        f"{Yv.shape[0]})")
-        return self._learn_batch(Xv, Yv)
+        with self._writer:
+            self._check_range(Xv, Yv, self.norm_in, self.norm_out)
+            return self._learn_batch(Xv, Yv)
 
     def _learn_batch(self, X: Array, Y: Array) -> Array:
-        """Update with every row of X, Y in order (validated); returns the predictions."""
+        """Update with every row of X, Y in order (validated, range-checked; the
+        caller holds the writer lock); returns the predictions."""
         out = np.empty((X.shape[0], self.n_out))
         i = 0
         while i < X.shape[0]:
@@ -394,6 +514,19 @@ class Network:
                                X, Y, i, out, self.capacity)
             self._ensure_capacity(int(self._S[:, L.S_NUM_RFS].max()))
         return out
+
+    @staticmethod
+    def _rng(seed: Any) -> np.random.Generator:
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral)
+                                 or seed < 0):
+            raise TypeError(f"seed must be None or a non-negative integer, got {seed!r}")
+        return np.random.default_rng(seed)
+
+    @staticmethod
+    def _check_epochs(epochs: Any) -> int:
+        if isinstance(epochs, bool) or not isinstance(epochs, numbers.Integral) or epochs < 1:
+            raise _bad(f"epochs must be a positive integer, got {epochs!r}")
+        return int(epochs)
 
     def fit(self, X: ArrayLike, Y: ArrayLike, epochs: int = 1, shuffle: bool = True,
             seed: int | None = 0) -> Network:
@@ -407,16 +540,16 @@ class Network:
         if Xv.shape[0] != Yv.shape[0]:
             raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
                        f"{Yv.shape[0]})")
-        if not isinstance(epochs, numbers.Integral) or epochs < 1:
-            raise _bad(f"epochs must be a positive integer, got {epochs!r}")
-        self._estimate_norms(Xv, Yv)
-        rng = np.random.default_rng(seed)
-        for _ in range(int(epochs)):
-            if shuffle:
-                idx = rng.permutation(Xv.shape[0])
-                self._learn_batch(Xv[idx], Yv[idx])
-            else:
-                self._learn_batch(Xv, Yv)
+        epochs = self._check_epochs(epochs)
+        rng = self._rng(seed)
+        with self._writer:
+            self._estimate_norms(Xv, Yv)
+            for _ in range(epochs):
+                if shuffle:
+                    idx = rng.permutation(Xv.shape[0])
+                    self._learn_batch(Xv[idx], Yv[idx])
+                else:
+                    self._learn_batch(Xv, Yv)
         return self
 
     # ------------------------------------------------------------------ prediction
@@ -449,26 +582,54 @@ class Network:
                     raise _bad("out= is for a single sample; a batch returns a new array")
                 return self._predict_batch(arr, cutoff, return_conf, advance)
             X = self._vec(arr, self.n_in, "x")
-        buf = self._out if out is None else self._check_out(out)
-        r = K.predict_one(self._F, self._G, self._S, self._prm, self._lay, self._ws, X,
-                          cutoff, advance, bool(return_conf), buf, self._conf)
+        buf = np.empty(self.n_out) if out is None else self._check_out(out)
+        want = bool(return_conf)
+        if advance:  # moves a recurrent model's time: a state change
+            with self._writer:
+                conf = np.empty(self.n_out)
+                r = K.predict_one(self._F, self._G, self._S, self._prm, self._lay, self._ws, X,
+                                  cutoff, True, want, buf, conf)
+        else:  # read-only: this thread's scratch, repeated under the lock if an update overlapped
+            v = self._ver
+            F = self._F
+            ws, conf = self._scratch(F.shape[1])
+            r = K.predict_one(F, self._G, self._S, self._prm, self._lay, ws, X, cutoff, False,
+                              want, buf, conf)
+            if v & 1 or self._ver != v:
+                with self._lock:
+                    ws, conf = self._scratch(self._F.shape[1])
+                    r = K.predict_one(self._F, self._G, self._S, self._prm, self._lay, ws, X,
+                                      cutoff, False, want, buf, conf)
         if r < 0:
             self._raise_status(r)
-        y = buf.copy() if out is None else buf
-        return (y, self._conf.copy()) if return_conf else y
+        return (buf, conf.copy()) if want else buf
 
     def _predict_batch(self, arr: np.ndarray, cut: float, return_conf: bool, advance: bool):
         Xv = self._batch(arr, self.n_in, "X")
         out = np.empty((Xv.shape[0], self.n_out))
         conf = np.empty((Xv.shape[0], self.n_out))
-        if advance or Xv.shape[0] < 4096 or numba.get_num_threads() < 2:
-            K.predict_batch(self._F, self._G, self._S, self._prm, self._lay, self._ws, Xv, cut,
-                            advance, bool(return_conf), out, conf)
-        else:  # large feed-forward batches: rows are independent, use every thread
-            K.predict_batch_parallel(self._F, self._G, self._S, self._prm, self._lay, self._ws,
-                                     Xv, cut, bool(return_conf), out, conf,
-                                     numba.get_num_threads())
+        want = bool(return_conf)
+        if advance:
+            with self._writer:
+                K.predict_batch(self._F, self._G, self._S, self._prm, self._lay, self._ws, Xv,
+                                cut, True, want, out, conf)
+            return (out, conf) if return_conf else out
+        v = self._ver
+        self._predict_rows(Xv, cut, want, out, conf)
+        if v & 1 or self._ver != v:  # an update overlapped: repeat under the lock
+            with self._lock:
+                self._predict_rows(Xv, cut, want, out, conf)
         return (out, conf) if return_conf else out
+
+    def _predict_rows(self, Xv: Array, cut: float, want: bool, out: Array, conf: Array) -> None:
+        F = self._F
+        ws, _ = self._scratch(F.shape[1])
+        if Xv.shape[0] < 4096 or numba.get_num_threads() < 2:
+            K.predict_batch(F, self._G, self._S, self._prm, self._lay, ws, Xv, cut, False, want,
+                            out, conf)
+        else:  # large feed-forward batches: rows are independent, use every thread
+            K.predict_batch_parallel(F, self._G, self._S, self._prm, self._lay, ws, Xv, cut,
+                                     want, out, conf, numba.get_num_threads())
 
     def jacobian(self, x: ArrayLike, cutoff: float = 0.001) -> Array:
         """∂ŷ/∂x at one input: (n_out, n_in), user units, from the local linear
@@ -477,7 +638,14 @@ class Network:
         cut = self._check_cutoff(cutoff)
         xv = self._vec(x, self.n_in, "x")
         out = np.empty((self.n_out, self.n_in))
-        r = K.jacobian(self._F, self._G, self._S, self._prm, self._lay, self._ws, xv, cut, out)
+        v = self._ver
+        F = self._F
+        ws, _ = self._scratch(F.shape[1])
+        r = K.jacobian(F, self._G, self._S, self._prm, self._lay, ws, xv, cut, out)
+        if v & 1 or self._ver != v:
+            with self._lock:
+                ws, _ = self._scratch(self._F.shape[1])
+                r = K.jacobian(self._F, self._G, self._S, self._prm, self._lay, ws, xv, cut, out)
         if r < 0:
             self._raise_status(r)
         return out
@@ -516,6 +684,10 @@ class Network:
         ``sum_e_cv2``, ``sum_e2``, ``trustworthy`` (bool), ``w`` (last activation).
         """
         j = self._check_output(output)
+        with self._lock:
+            return self._receptive_fields(j)
+
+    def _receptive_fields(self, j: int) -> dict[str, Array]:
         n, k = self.n_in, self.num_rfs[j]
         ni, no = self.norm_in, self.norm_out[j]
         F = self._F[j, :k]
@@ -586,9 +758,17 @@ class Network:
     # ------------------------------------------------------------------ state
     def _state(self) -> dict[str, Array]:
         """The learned state, trimmed to the RFs in use (for saving and for tests)."""
-        k = max([*self.num_rfs, 0])
-        return {"F": self._F[:, :k].copy(), "G": self._G[:, :k].copy(), "S": self._S.copy(),
-                "prm": self._prm.copy()}
+        with self._lock:
+            k = max([*self.num_rfs, 0])
+            return {"F": self._F[:, :k].copy(), "G": self._G[:, :k].copy(),
+                    "S": self._S.copy(), "prm": self._prm.copy()}
+
+    _UNPICKLED: ClassVar[tuple[str, ...]] = ("_lock", "_depth", "_ver", "_writer", "_tls")
+
+    def __getstate__(self) -> dict[str, Any]:
+        with self._lock:  # a consistent copy, not one taken half-way through an update
+            d = {k: v for k, v in self.__dict__.items() if k not in self._UNPICKLED}
+            return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in d.items()}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         # pickling is supported (joblib, multiprocessing), but is not the file format
@@ -596,7 +776,9 @@ class Network:
         for k, v in state.items():
             if isinstance(v, np.ndarray) and not v.flags.writeable:
                 state[k] = v.copy()
+        state = {k: v for k, v in state.items() if k not in self._UNPICKLED}
         self.__dict__.update(state)
+        self._init_sync()
 
     def save(self, path: Any) -> None:
         """Save to a versioned, code-free ``.npz`` file (see :mod:`rlwpr.io`)."""

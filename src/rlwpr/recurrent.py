@@ -161,7 +161,8 @@ class RLWPR(Network):
             if not np.isfinite(a).all():
                 raise _bad("y_prev contains NaN or inf")
             y0 = (a / self.norm_out).T.copy()
-        K.reset_recurrence(self._S, self._lay, y0)
+        with self._writer:
+            K.reset_recurrence(self._S, self._lay, y0)
 
     def predict_one(self, x: ArrayLike, cutoff: float = 0.001, return_conf: bool = False,
                     advance: bool = True, out: Array | None = None
@@ -189,8 +190,9 @@ class RLWPR(Network):
         before starting another one with :meth:`predict_one`).
         """
         Xv = self._batch(X, self.n_in, "X")
-        self.reset(y_prev)
-        return self._predict(Xv, cutoff, return_conf, advance=True)
+        with self._writer:  # reset and trajectory as one call: no other update in between
+            self.reset(y_prev)
+            return self._predict(Xv, cutoff, return_conf, advance=True)
 
     def predict(self, X: ArrayLike, cutoff: float = 0.001, return_conf: bool = False,
                 *, sequence: bool | None = None) -> Array | tuple[Array, Array]:
@@ -230,16 +232,16 @@ class RLWPR(Network):
             seqs.append((Xv, Yv))
         if not seqs:
             raise _bad("no sequences given")
-        if not isinstance(epochs, numbers.Integral) or epochs < 1:
-            raise _bad(f"epochs must be a positive integer, got {epochs!r}")
-        self._estimate_norms(np.concatenate([s[0] for s in seqs]),
-                             np.concatenate([s[1] for s in seqs]))
-        rng = np.random.default_rng(seed)
-        for _ in range(int(epochs)):
-            order = rng.permutation(len(seqs)) if shuffle else range(len(seqs))
-            for i in order:
-                self.reset()
-                self._learn_batch(*seqs[i])
+        epochs = self._check_epochs(epochs)
+        rng = self._rng(seed)
+        with self._writer:
+            self._estimate_norms(np.concatenate([s[0] for s in seqs]),
+                                 np.concatenate([s[1] for s in seqs]))
+            for _ in range(epochs):
+                order = rng.permutation(len(seqs)) if shuffle else range(len(seqs))
+                for i in order:
+                    self.reset()
+                    self._learn_batch(*seqs[i])
         return self
 
     def learn_sequence(self, X: ArrayLike, Y: ArrayLike) -> Array:
@@ -249,8 +251,10 @@ class RLWPR(Network):
         Yv = self._batch(Y, self.n_out, "Y")
         if Xv.shape[0] != Yv.shape[0]:
             raise _bad(f"X and Y lengths differ ({Xv.shape[0]} != {Yv.shape[0]})")
-        self.reset()
-        return self._learn_batch(Xv, Yv)
+        with self._writer:
+            self._check_range(Xv, Yv, self.norm_in, self.norm_out)
+            self.reset()
+            return self._learn_batch(Xv, Yv)
 
     # ------------------------------------------------------------------ inspection
     def _extra_fields(self, j: int, rfs: dict[str, Array]) -> None:

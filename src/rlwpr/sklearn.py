@@ -90,13 +90,16 @@ class _RegressorBase(RegressorMixin, BaseEstimator):
                               reset=first)
         Y = self._check_y(y)
         if first:
+            model = self._new_model(X, Y.shape[1])
+            model._estimate_norms(X, Y)
+        else:
+            model = self.model_
+            if Y.shape[1] != model.n_out:
+                raise ValueError(f"y has {Y.shape[1]} outputs, the model has {model.n_out}")
+        model.partial_fit(X, Y)
+        if first:  # only a call that succeeded creates the model
             self._y_1d = np.ndim(y) == 1
-            self.model_ = self._new_model(X, Y.shape[1])
-            self.model_._estimate_norms(X, Y)
-        elif Y.shape[1] != self.model_.n_out:
-            raise ValueError(f"y has {Y.shape[1]} outputs, the model has {self.model_.n_out}")
-        self.model_._learn_batch(self.model_._batch(X, X.shape[1], "X"),
-                                 self.model_._batch(Y, Y.shape[1], "y"))
+            self.model_ = model
         return self
 
     def predict(self, X: ArrayLike) -> np.ndarray:
