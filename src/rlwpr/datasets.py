@@ -64,8 +64,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
-import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -75,6 +73,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import __version__
+from ._files import NpzReader, atomic_write
 
 __all__ = [
     "FIELDS",
@@ -251,27 +250,22 @@ class Dataset:
 
 
 def save_dataset(path: str | os.PathLike[str], ds: Dataset) -> None:
-    """Write ``ds`` to ``path`` (the ``.npz`` format of the module docstring), atomically."""
-    p = os.fspath(path)
+    """Write ``ds`` to ``path`` (the ``.npz`` format of the module docstring), atomically
+    (:func:`rlwpr._files.atomic_write`: a killed or interrupted save leaves the
+    previous file, and no temporary file once the next save runs)."""
     header = json.dumps(ds.header(), indent=1, sort_keys=True)
     arrays = {k: np.ascontiguousarray(v) for k, v in ds.data.items()}
-    d = os.path.dirname(os.path.abspath(p))
-    fd, tmp = tempfile.mkstemp(prefix=".rlwpr-dataset-", suffix=".tmp", dir=d)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, header=np.array(header), **arrays)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file normal permissions
-        os.replace(tmp, p)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write(path, lambda f: np.savez(f, header=np.array(header), **arrays))
+
+
+_DTYPES = {"float64": np.float64, "int64": np.int64, "bool": np.bool_}
 
 
 def load_dataset(path: str | os.PathLike[str]) -> Dataset:
     """Read a data set written by :func:`save_dataset`.
+
+    Reads through :class:`rlwpr._files.NpzReader` (regular files only, sizes
+    checked against the header before any array is read).
 
     Raises:
         ValueError: the file is missing, not an ``.npz`` archive, not an rlwpr
@@ -279,30 +273,21 @@ def load_dataset(path: str | os.PathLike[str]) -> Dataset:
             inconsistent with the header (the message says which).
     """
     p = os.fspath(path)
-    if not os.path.isfile(p):
+    if not os.path.exists(p):
         raise ValueError(f"{p}: no such file")
     try:
-        with open(p, "rb") as f:
-            magic = f.read(4)
-    except OSError as exc:
-        raise ValueError(f"{p}: unreadable data set file: {exc}") from None
-    if magic != b"PK\x03\x04":
-        raise ValueError(f"{p}: not a valid rlwpr data set: not an .npz (zip) archive")
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            names = set(z.files)
+        with NpzReader(p, "rlwpr data set") as z:
+            names = z.names
             if "header" not in names:
                 raise ValueError("no 'header' entry: not an rlwpr data set")
-            raw = z["header"]
-            if raw.dtype.kind != "U" or raw.shape != ():
-                raise ValueError("'header' is not a JSON string")
             try:
-                header = json.loads(str(raw))
-            except json.JSONDecodeError as exc:
+                header = json.loads(z.read_text("header"))
+            except (json.JSONDecodeError, RecursionError) as exc:
                 raise ValueError(f"'header' is not valid JSON ({exc})") from None
             if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
                 fmt = header.get("format") if isinstance(header, dict) else None
-                raise ValueError(f"format is {fmt!r}, expected {FORMAT_NAME!r}")
+                hint = " (it is an rlwpr model file)" if fmt == "rlwpr-model" else ""
+                raise ValueError(f"format is {fmt!r}, expected {FORMAT_NAME!r}{hint}")
             if header.get("version") != FORMAT_VERSION:
                 raise ValueError(
                     f"format version {header.get('version')!r} is not supported "
@@ -315,14 +300,24 @@ def load_dataset(path: str | os.PathLike[str]) -> Dataset:
                     f"arrays do not match the format: missing {sorted(missing)}, "
                     f"unexpected {sorted(unknown)}"
                 )
-            data = {k: z[k] for k in FIELDS}
+            n = header.get("n_samples")
+            if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+                raise ValueError(f"invalid n_samples {n!r} in the header")
+            data = {}
+            for k, (_, _, kind, dt) in FIELDS.items():
+                shape, _ = z.info(k)
+                if shape[:1] != (n,):
+                    raise ValueError(f"arrays do not have the header's n_samples={n!r} rows "
+                                     f"({k} has shape {shape})")
+                want = (n,) if kind == "scalar" else (n, None)
+                data[k] = z.read(k, _DTYPES[dt], want)
     except ValueError as exc:
+        msg = str(exc)
+        if msg.startswith(repr(p)):
+            raise
         raise ValueError(f"{p}: not a valid rlwpr data set: {exc}") from None
-    except (OSError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+    except OSError as exc:
         raise ValueError(f"{p}: corrupt or unreadable data set file: {exc}") from None
-    n = header.get("n_samples")
-    if any(a.shape[:1] != (n,) for a in data.values()):
-        raise ValueError(f"{p}: arrays do not have the header's n_samples={n!r} rows")
     gen = header.get("generation", {})
     if not isinstance(gen, dict):
         raise ValueError(f"{p}: 'generation' in the header is not an object")

@@ -12,11 +12,24 @@ uncompressed one reads the same) holding:
     the state arrays of :mod:`rlwpr._layout`, trimmed to the receptive fields
     in use (float64, ``lay`` int64).
 
-Loading never unpickles (``allow_pickle=False``): a file can only contain
-numbers and one JSON string. The loader checks the format name and version,
-the class, that ``lay`` equals the layout this version computes for the
-saved shapes, and that every number is finite; anything else raises
-``ValueError`` naming the problem.
+Saving is atomic (:func:`rlwpr._files.atomic_write`: a temporary file in the
+same folder, fsync, ``os.replace``): an interrupted or killed save leaves the
+previous file intact, concurrent saves leave one complete file.
+
+Loading never unpickles: a file can only contain numbers and one JSON string.
+It reads through :class:`rlwpr._files.NpzReader`, so a file cannot make it
+block (FIFOs and other non-regular files are refused) or allocate without
+bound: the header is read first (at most 1 MB of text), the memory the model
+will need is computed from it and checked against the read budget (64 MB plus
+256 times the file size; ``max_bytes`` overrides), and every array's declared
+shape and type is checked against the header before its data are
+decompressed. The loaded state is then validated: the layout, the parameter
+vector equal to the one the header's parameters give (normalisation: finite,
+positive, and equal to the header's when given there), every number finite,
+RF counts integers consistent with the arrays, every RF's projection count in
+range, its distance metric D = MᵀM symmetric positive definite and mirrored in
+G, neighbour lists in range. Any failure is a ``ValueError`` naming the file
+and the problem (a missing file: ``FileNotFoundError``).
 
 Versions: 1 — LWPR, RFWR, RLWPR (recurrent state included in F and S).
 A later library reads every version up to its own; a file from a newer
@@ -26,13 +39,15 @@ format version is refused with a message saying so.
 from __future__ import annotations
 
 import json
+import math
 import os
-import zipfile
 from typing import Any
 
 import numpy as np
 
+from . import _kernels as K
 from . import _layout as L
+from ._files import NpzReader, atomic_write
 from .network import Network
 
 FORMAT_NAME = "rlwpr-model"
@@ -57,88 +72,231 @@ def _jsonable(v: Any) -> Any:
 
 
 def save(model: Network, path: str | os.PathLike[str]) -> None:
-    """Write ``model`` to ``path`` (conventionally ``*.npz``)."""
+    """Write ``model`` to ``path`` (conventionally ``*.npz``), atomically."""
     name = type(model).__name__
     if name not in _classes():
         raise TypeError(f"cannot save objects of type {name}")
     from . import __version__
 
-    header = {
-        "format": FORMAT_NAME,
-        "format_version": FORMAT_VERSION,
-        "class": name,
-        "n_in": model.n_in,
-        "n_out": model.n_out,
-        "params": {k: _jsonable(v) for k, v in model._params.items()},
-        "norm_auto": list(model._norm_auto),
-        "library_version": __version__,
-    }
-    st = model._state()
-    with open(path, "wb") as fh:  # compressed: most of an RF row is unused projections
-        np.savez_compressed(fh, header=np.array(json.dumps(header)), lay=model._lay, **st)
+    with model._lock:  # one consistent state, not one half-way through an update
+        header = {
+            "format": FORMAT_NAME,
+            "format_version": FORMAT_VERSION,
+            "class": name,
+            "n_in": model.n_in,
+            "n_out": model.n_out,
+            "params": {k: _jsonable(v) for k, v in model._params.items()},
+            "norm_auto": list(model._norm_auto),
+            "library_version": __version__,
+        }
+        st = model._state()
+        lay = model._lay.copy()
+    text = np.array(json.dumps(header))
+
+    def write(fh: Any) -> None:  # compressed: most of an RF row is unused projections
+        np.savez_compressed(fh, header=text, lay=lay, **st)
+
+    atomic_write(path, write)
 
 
-def load(path: str | os.PathLike[str]) -> Network:
-    """Read a model written by :func:`save`; returns an instance of the saved class."""
+_NEED = ("header", "F", "G", "S", "prm", "lay")
+#: Largest n_in / n_out / order a header may declare (a layout is O(n²) per RF).
+_MAX_DIM = 100_000
+
+
+def _int_field(header: dict[str, Any], key: str, lo: int, hi: int, where: str) -> int:
+    v = header.get(key)
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise ValueError(f"{where}: header field {key!r} must be an integer in [{lo}, {hi}], "
+                         f"got {v!r}")
+    return v
+
+
+def _expected_layout(cls: type[Network], n_in: int, n_out: int, params: dict[str, Any],
+                     where: str) -> np.ndarray:
+    """The layout a model of the header will have, without building it (which
+    would allocate its arrays)."""
+    m = 0
+    lm = cls._LM
+    if cls.__name__ == "RLWPR":
+        order = params.get("order", 1)
+        if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= _MAX_DIM:
+            raise ValueError(f"{where}: invalid RLWPR order {order!r}")
+        m = order
+        lm = L.LM_RLS if params.get("local_model", "pls") == "rls" else L.LM_PLS
+    nb = 0
+    if params.get("lookup", "full") == "neighbours":
+        nbm = params.get("max_neighbours", 32)
+        if isinstance(nbm, bool) or not isinstance(nbm, int) or not 1 <= nbm <= 4096:
+            raise ValueError(f"{where}: invalid max_neighbours {nbm!r}")
+        nb = nbm
+    return L.make_layout(n_in, n_out, m, lm, nb)
+
+
+def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Network:
+    """Read a model written by :func:`save`; returns an instance of the saved class.
+
+    ``max_bytes``: the most memory (decompressed arrays and the model's own
+    arrays) the file may make this call allocate; default 64 MB + 256 × the
+    file size. Raises ValueError naming the problem (see the module docstring).
+    """
+    where = repr(os.fspath(path))
+    with NpzReader(path, "rlwpr model file", budget=max_bytes) as z:
+        if "header" not in z.names:
+            missing = sorted(set(_NEED) - z.names)
+            raise ValueError(f"{where} is not an rlwpr model file: missing entries {missing}")
+        text = z.read_text("header")
+        try:
+            header = json.loads(text)
+        except (json.JSONDecodeError, RecursionError, ValueError) as exc:
+            raise ValueError(f"corrupt model header in {where}: {type(exc).__name__}: "
+                             f"{str(exc)[:200]}") from None
+        if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
+            fmt = header.get("format") if isinstance(header, dict) else None
+            hint = " (it is an rlwpr data set)" if fmt == "rlwpr-dataset" else ""
+            raise ValueError(f"{where} is not an rlwpr model file (format={fmt!r}){hint}")
+        ver = header.get("format_version")
+        if isinstance(ver, bool) or not isinstance(ver, int) or ver < 1:
+            raise ValueError(f"invalid format_version {ver!r} in {where}")
+        if ver > FORMAT_VERSION:
+            raise ValueError(f"{where} has format version {ver}, newer than this "
+                             f"library reads ({FORMAT_VERSION}); upgrade rlwpr")
+        missing = sorted(set(_NEED) - z.names)
+        if missing:
+            raise ValueError(f"{where} is not a complete rlwpr model file: missing entries "
+                             f"{missing}")
+        cname = header.get("class")
+        cls = _classes().get(cname) if isinstance(cname, str) else None
+        if cls is None:
+            raise ValueError(f"unknown model class {cname!r} in {where}")
+        n_in = _int_field(header, "n_in", 1, _MAX_DIM, where)
+        n_out = _int_field(header, "n_out", 1, _MAX_DIM, where)
+        params = header.get("params")
+        if not isinstance(params, dict):
+            raise ValueError(f"{where}: header field 'params' must be an object")
+        auto = header.get("norm_auto", [False, False])
+        if not (isinstance(auto, list) and len(auto) == 2
+                and all(isinstance(a, bool) for a in auto)):
+            raise ValueError(f"{where}: header field 'norm_auto' must be two booleans")
+        lay = _expected_layout(cls, n_in, n_out, params, where)
+        stride, gw, ns = int(lay[L.L_STRIDE]), int(lay[L.L_GW]), int(lay[L.L_S_NS])
+        nprm = L.N_PARAMS + 3 * n_in * n_in + n_in + n_out
+        fshape, _ = z.info("F")
+        if len(fshape) != 3 or fshape[0] != n_out or fshape[2] != stride:
+            raise ValueError(f"state arrays in {where} have unexpected shapes: F is {fshape}, "
+                             f"expected ({n_out}, K, {stride}) for a {cname}({n_in}, {n_out})")
+        k = fshape[1]
+        cap = cls._INITIAL_CAPACITY
+        while cap <= k:
+            cap *= 2
+        # what loading allocates: the arrays read, then the model (capacity > k)
+        need = 8 * (n_out * k * (stride + gw) + n_out * cap * (stride + gw) + n_out * ns
+                    + 4 * nprm + int(lay[L.L_WS]) + 8 * cap)
+        if need > z.budget:
+            raise ValueError(f"{where}: a {cname}({n_in}, {n_out}) with {k} RFs per output "
+                             f"needs {need} bytes, more than the {z.budget} allowed for a file "
+                             f"of {z.size} bytes (pass max_bytes= to allow more)")
+        arrays = {
+            "lay": z.read("lay", np.int64, (L.N_LAYOUT,)),
+            "F": z.read("F", np.float64, (n_out, k, stride)),
+            "G": z.read("G", np.float64, (n_out, k, gw)),
+            "S": z.read("S", np.float64, (n_out, ns)),
+            "prm": z.read("prm", np.float64, (nprm,)),
+        }
+    if not np.array_equal(arrays["lay"], lay):
+        raise ValueError(f"state layout in {where} does not match a "
+                         f"{cname}({n_in}, {n_out}) of this version")
     try:
-        with np.load(path, allow_pickle=False) as z:
-            files = set(z.files)
-            need = {"header", "F", "G", "S", "prm", "lay"}
-            if not need <= files:
-                raise ValueError(f"missing entries {sorted(need - files)}")
-            arrays = {k: z[k] for k in need}
-    except FileNotFoundError:
-        raise
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as exc:
-        raise ValueError(f"{os.fspath(path)!r} is not a readable rlwpr model file: {exc}") \
-            from None
-    try:
-        header = json.loads(str(arrays["header"]))
-    except (json.JSONDecodeError, TypeError) as exc:
-        raise ValueError(f"corrupt model header in {os.fspath(path)!r}: {exc}") from None
-    if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
-        raise ValueError(f"{os.fspath(path)!r} is not an rlwpr model file (format="
-                         f"{header.get('format') if isinstance(header, dict) else None!r})")
-    ver = header.get("format_version")
-    if not isinstance(ver, int) or ver < 1:
-        raise ValueError(f"invalid format_version {ver!r} in {os.fspath(path)!r}")
-    if ver > FORMAT_VERSION:
-        raise ValueError(f"{os.fspath(path)!r} has format version {ver}, newer than this "
-                         f"library reads ({FORMAT_VERSION}); upgrade rlwpr")
-    cls = _classes().get(header.get("class"))
-    if cls is None:
-        raise ValueError(f"unknown model class {header.get('class')!r} in {os.fspath(path)!r}")
-    try:
-        model = cls(header["n_in"], header["n_out"], **header["params"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"invalid parameters in {os.fspath(path)!r}: {exc}") from None
-    F, G, S, prm, lay = (arrays[k] for k in ("F", "G", "S", "prm", "lay"))
-    if lay.dtype != np.int64 or not np.array_equal(lay, model._lay):
-        raise ValueError(f"state layout in {os.fspath(path)!r} does not match a "
-                         f"{cls.__name__}({model.n_in}, {model.n_out}) of this version")
-    k = F.shape[1] if F.ndim == 3 else -1
-    shapes_ok = (
-        F.dtype == np.float64 and G.dtype == np.float64 and S.dtype == np.float64
-        and prm.dtype == np.float64
-        and F.shape == (model.n_out, k, model._F.shape[2])
-        and G.shape == (model.n_out, k, model._G.shape[2])
-        and S.shape == model._S.shape and prm.shape == model._prm.shape
-    )
-    if not shapes_ok:
-        raise ValueError(f"state arrays in {os.fspath(path)!r} have unexpected shapes or types")
-    for name, a in (("F", F), ("G", G), ("S", S), ("prm", prm)):
-        if not np.isfinite(a).all():
-            raise ValueError(f"state array {name} in {os.fspath(path)!r} has NaN or inf")
-    counts = S[:, L.S_NUM_RFS]
-    if np.any(counts < 0) or np.any(counts > k) or np.any(counts != np.round(counts)):
-        raise ValueError(f"inconsistent RF counts in {os.fspath(path)!r}")
-    while model.capacity <= k:
-        model._grow()
+        model = cls(n_in, n_out, **params)
+    except (KeyError, TypeError, ValueError, OverflowError, np.linalg.LinAlgError) as exc:
+        raise ValueError(f"invalid parameters in {where}: {exc}") from None
+    if not np.array_equal(model._lay, lay):
+        raise ValueError(f"state layout in {where} does not match its parameters")
+    _validate_state(model, arrays, where)
+    F, G, S, prm = arrays["F"], arrays["G"], arrays["S"], arrays["prm"]
+    model._ensure_capacity(k)
     model._F[:, :k] = F
     model._G[:, :k] = G
     model._S[:] = S
     model._prm[:] = prm
-    auto = header.get("norm_auto", [False, False])
-    model._norm_auto = (bool(auto[0]), bool(auto[1]))
-    model._ensure_capacity(int(counts.max()) if counts.size else 0)
+    model._norm_auto = (auto[0], auto[1])
     return model
+
+
+def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -> None:
+    """Refuse a state that the header's parameters cannot have produced, or that
+    the kernels cannot run on (see the module docstring)."""
+    F, G, S, prm = arrays["F"], arrays["G"], arrays["S"], arrays["prm"]
+    n, n_out, k = model.n_in, model.n_out, F.shape[1]
+    for name, a in (("F", F), ("G", G), ("S", S), ("prm", prm)):
+        if not np.isfinite(a).all():
+            raise ValueError(f"state array {name} in {where} has NaN or inf")
+    o = L.N_PARAMS + 3 * n * n
+    if not np.allclose(prm[:o], model._prm[:o], rtol=1e-12, atol=0.0):
+        bad = int(np.argmax(~np.isclose(prm[:o], model._prm[:o], rtol=1e-12, atol=0.0)))
+        raise ValueError(f"the parameter vector in {where} differs from the header's "
+                         f"parameters (first at index {bad})")
+    for key, sl, size in (("norm_in", slice(o, o + n), n), ("norm_out", slice(o + n, None),
+                                                             n_out)):
+        v = prm[sl]
+        if v.shape != (size,) or not np.all(v > 0):
+            raise ValueError(f"{key} in {where} must be positive")
+        if model._params.get(key) is not None and not np.allclose(v, model._prm[sl],
+                                                                 rtol=1e-12, atol=0.0):
+            raise ValueError(f"{key} in {where} differs from the header's parameters")
+
+    def integral(a: np.ndarray, lo: float, hi: float) -> bool:
+        return bool(np.all((a == np.round(a)) & (a >= lo) & (a <= hi)))
+
+    counts = S[:, L.S_NUM_RFS]
+    if not integral(counts, 0, k) or (k > 0 and int(counts.max()) != k):
+        raise ValueError(f"inconsistent RF counts in {where}: {counts.tolist()} for arrays "
+                         f"of {k} RFs")
+    if not integral(S[:, L.S_N_PRUNED], 0, math.inf) or not integral(
+            S[:, L.S_N_UPDATES], 0, math.inf):
+        raise ValueError(f"inconsistent update/prune counters in {where}")
+    m = int(model._lay[L.L_M])
+    if not integral(S[:, L.S_N_HIST], 0, m):
+        raise ValueError(f"inconsistent recurrent history length in {where}")
+    lay = model._lay
+    nb_max = int(lay[L.L_NB_MAX])
+    od, om = int(lay[L.L_DD]), int(lay[L.L_MM])
+    lm = int(lay[L.L_LM])
+    for j in range(n_out):
+        c = int(counts[j])
+        if not -1 <= S[j, L.S_PREV_WIN] < max(c, 1) or S[j, L.S_PREV_WIN] != round(
+                S[j, L.S_PREV_WIN]):
+            raise ValueError(f"inconsistent neighbour-search state of output {j} in {where}")
+        if c == 0:
+            continue
+        rows = F[j, :c]
+        nreg = rows[:, L.F_NREG]
+        if not integral(nreg, 1, n if lm == L.LM_PLS else 1):
+            raise ValueError(f"output {j} in {where}: an RF has an invalid number of "
+                             "projections")
+        D = rows[:, od:od + n * n].reshape(c, n, n)
+        M = rows[:, om:om + n * n].reshape(c, n, n)
+        if np.abs(M).max() > K.M_MAX * (1 + 1e-12):
+            raise ValueError(f"output {j} in {where}: a distance metric is out of range")
+        scale = np.maximum(np.abs(D).max(axis=(1, 2)), 1e-300)[:, None, None]
+        if not np.allclose(D / scale, np.swapaxes(D, 1, 2) / scale, rtol=0, atol=1e-9) or \
+                not np.allclose(D / scale, np.einsum("kca,kcb->kab", M, M) / scale, rtol=0,
+                                atol=1e-6):
+            raise ValueError(f"output {j} in {where}: a distance metric D is not MᵀM")
+        diag = np.diagonal(D, axis1=1, axis2=2)
+        if not np.all(diag > 0) or not np.allclose(G[j, :c, n:2 * n], diag, rtol=1e-12,
+                                                    atol=0):
+            raise ValueError(f"output {j} in {where}: a distance metric D is not positive "
+                             "definite or does not match G")
+        if n > 1 and np.linalg.eigvalsh(D / scale).min() <= 0:
+            raise ValueError(f"output {j} in {where}: a distance metric D is not positive "
+                             "definite")
+        if nb_max:
+            nnb = G[j, :c, int(lay[L.L_G_NNB])]
+            if not integral(nnb, 0, nb_max):
+                raise ValueError(f"output {j} in {where}: invalid neighbour list length")
+            onb = int(lay[L.L_NB])
+            for kk in range(c):
+                ids = G[j, kk, onb:onb + int(nnb[kk])]
+                if not integral(ids, 0, c - 1):
+                    raise ValueError(f"output {j} in {where}: neighbour index out of range")

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import save_figure
+
 
 def cross(X: np.ndarray) -> np.ndarray:
     """The cross function on [-1, 1]²: max of two ridges and a bump."""
@@ -84,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     ax2.set_title(f"{model.num_rfs[0]} receptive fields (w = 0.7 contours)")
     fig.tight_layout()
     path = out / "cross.png"
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     print(f"wrote {path}")
     return 0
 

@@ -76,6 +76,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._files import save_figure, write_text
 from ..control import (
     PUMA560_TORQUE_LIMITS,
     CoactivationController,
@@ -431,7 +432,7 @@ def plot_e3(result: E3Result, path: str) -> str:
     ax.set(xlabel="repetition", title="disturbance drawn at each repetition")
     ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -462,8 +463,7 @@ def main(argv: Sequence[str] | None = None) -> E3Result:
         f"{k} {v:.1f} s" for k, v in res.seconds.items()) + f"; total {wall:.1f} s\n" + \
         f"info: {res.info}\n"
     print(table)
-    with open(os.path.join(a.out, "e3.txt"), "w") as f:
-        f.write(table)
+    write_text(os.path.join(a.out, "e3.txt"), table)
     print("wrote", plot_e3(res, os.path.join(a.out, "e3.png")))
     gains = CoactivationGains.from_bandwidth(puma560(), cfg.f_min, cfg.f_max, cfg.damping_ratio)
     print("wrote", plot_gains(gains, os.path.join(a.out, "coactivation_gains.png")))

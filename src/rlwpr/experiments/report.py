@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .._files import save_figure, write_text
 from .e1 import PAPER_TABLE1
 
 __all__ = ["figures", "write_markdown"]
@@ -59,7 +60,7 @@ def plot_curves(r1: Any, path: str) -> str:
            yscale="log", title="E1: off-line learning of the PUMA 560 feed-forward torque")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    fig.savefig(path, dpi=90)
+    save_figure(fig, path, dpi=90)
     plt.close(fig)
     return path
 
@@ -92,7 +93,7 @@ def plot_arm(ds: Any, path: str, n_movements: int = 4) -> str:
     ax3.legend(fontsize=7)
     fig.suptitle(f"PUMA 560 reaching movements (first {n_movements} of the data set), "
                  "tracked at 1 kHz by PD + gravity + RNE feed-forward", fontsize=9)
-    fig.savefig(path, dpi=80)
+    save_figure(fig, path, dpi=80)
     plt.close(fig)
     return path
 
@@ -124,7 +125,7 @@ def plot_torques(r1: Any, ds: Any, path: str) -> str:
     for ax in axes[-1]:
         ax.set_xlabel("t [s]", fontsize=8)
     fig.suptitle("E1: feed-forward torque on a test movement", fontsize=9)
-    fig.savefig(path, dpi=80)
+    save_figure(fig, path, dpi=80)
     plt.close(fig)
     return path
 
@@ -327,6 +328,5 @@ def write_markdown(path: str, res: Mapping[str, Any], r2: Any) -> str:
               "(`rlwpr.load`, `rlwpr evaluate`, `rlwpr rules`);",
               "* `dataset.npz` — the data set (`rlwpr.datasets.load_dataset`).", "",
               f"![arm]({res['figures']['arm']})", ""]
-    with open(path, "w", encoding="utf-8") as f:
-        f.write("\n".join(lines))
+    write_text(path, "\n".join(lines))
     return path

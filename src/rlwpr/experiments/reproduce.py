@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from .._files import write_text
+
 __all__ = ["CONFIG_VERSION", "ConfigError", "default_config", "load_config", "model_file",
            "reproduce"]
 
@@ -264,8 +266,8 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
     results["seconds"] = seconds
     results["figures"] = figs
     results["models"] = [model_file(k) for k in r1.models]
-    with open(os.path.join(out, "results.json"), "w", encoding="utf-8") as f:
-        json.dump(_jsonable(results), f, indent=1, allow_nan=True)
+    write_text(os.path.join(out, "results.json"),
+               json.dumps(_jsonable(results), indent=1, allow_nan=True))
     report.write_markdown(os.path.join(out, "report.md"), results, r2)
     say(f"wrote {os.path.join(out, 'report.md')} ({seconds['total']:.0f} s in all)")
     return results

@@ -53,6 +53,7 @@ from typing import Any
 
 import numpy as np
 
+from .._files import write_text
 from .rules import Array, RuleBase, extract_rules
 
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
@@ -181,8 +182,7 @@ def to_fis(model: Any, output: int = 0, path: str | os.PathLike[str] | None = No
     text = rule_base_to_fis(rb, name=name, recurrent=recurrent, input_ranges=input_ranges,
                             output_range=output_range)
     if path is not None:
-        with open(path, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        write_text(path, text)
     return text
 
 
@@ -223,8 +223,7 @@ def to_fll(model: Any, output: int = 0, path: str | os.PathLike[str] | None = No
         lines.append(f"  rule: if {ante} then {rb.output_name} is r{k + 1}")
     text = "\n".join(lines) + "\n"
     if path is not None:
-        with open(path, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        write_text(path, text)
     return text
 
 

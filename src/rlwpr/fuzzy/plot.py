@@ -11,6 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .._files import save_figure
 from .rules import RuleBase
 
 
@@ -90,6 +91,6 @@ def plot_rules(rb: RuleBase, path: str | os.PathLike[str],
         fig.suptitle(title)
     fig.tight_layout()
     out = os.fspath(path)
-    fig.savefig(out, dpi=dpi)
+    save_figure(fig, out, dpi=dpi)
     plt.close(fig)
     return out
