@@ -115,8 +115,9 @@ def test_kinetic_energy_conserved_without_control_friction_gravity(robot):
     qd0 = np.random.default_rng(0).uniform(-1.0, 1.0, 6)
     drift = {}
     for integrator in ("rk4", "euler"):
+        # a free-swinging arm passes its joint limits: this tests the integrator only
         rec = simulate(plant, zero_torque, rest(robot.qn, 10.0), q0=robot.qn, qd0=qd0,
-                       integrator=integrator)
+                       integrator=integrator, joint_limits="ignore")
         assert rec.t[-1] == pytest.approx(9.99)
         E = robot.kinetic_energy(rec.q, rec.qd)
         drift[integrator] = np.abs(E / E[0] - 1.0).max()

@@ -50,6 +50,7 @@ BASE_DEFAULTS: dict[str, Any] = {
     "lookup": "full",
     "max_neighbours": 32,
     "neighbour_margin": 0.0,
+    "robust": None,
 }
 
 _KERNELS = {"gaussian": 0, "bisquare": 1}
@@ -59,6 +60,10 @@ _LOOKUPS = {"full": 0, "neighbours": 1}
 
 def _bad(msg: str) -> ValueError:
     return ValueError(msg)
+
+
+#: One parallel batch prediction at a time in the process (see _predict_rows).
+_PARALLEL = threading.Lock()
 
 
 class _Scratch(threading.local):
@@ -273,6 +278,10 @@ class Network:
                                or mr < 1):
             raise _bad(f"max_rfs must be None or a positive integer, got {mr!r}")
         prm[L.P_MAX_RFS] = 0.0 if mr is None else float(mr)
+        rb = p["robust"]
+        if rb is not None:
+            rb = num("robust", 0.0, lo_open=True)
+        self._robust = 0.0 if rb is None else rb
         D = _square_param(p["init_D"], n, "init_D", True)
         if p["diag_only"] and not np.allclose(D, np.diag(np.diag(D))):
             raise _bad("init_D must be diagonal when diag_only=True")
@@ -447,12 +456,29 @@ class Network:
         yv = self._vec(y, self.n_out, "y")
         buf = np.empty(self.n_out) if out is None else self._check_out(out)
         with self._writer:
+            if self._robust:
+                yv = self._robust_target(xv, yv)
             r = K.update(self._F, self._G, self._S, self._prm, self._lay, self._ws, xv, yv, buf)
             if r >= self.capacity:
                 self._ensure_capacity(r)
         if r < 0:
             self._raise_status(r)
         return buf
+
+    def _robust_target(self, x: Array, y: Array) -> Array:
+        """Robust mode (``robust=c``): the target limited to ŷ(x) ± c·s(x), with s the
+        model's one-sigma confidence at x (lwpr.md §7), or norm_out where no
+        trustworthy RF is active (a new model). Bounds one sample's influence on
+        every statistic; NaN/inf and range checks are left to the update."""
+        if not (np.isfinite(x).all() and np.isfinite(y).all()):
+            return y
+        yh = np.empty(self.n_out)
+        conf = np.empty(self.n_out)
+        K.predict_one(self._F, self._G, self._S, self._prm, self._lay, self._ws, x,
+                      float(self._prm[L.P_W_CUTOFF]), False, True, yh, conf)
+        scale = np.where(np.isfinite(conf) & (conf > 0), conf, self.norm_out)
+        c = self._robust
+        return np.clip(y, yh - c * scale, yh + c * scale)
 
     def _check_out(self, out: Any) -> Array:
         if type(out) is not np.ndarray or out.dtype != np.float64:
@@ -474,13 +500,11 @@ class Network:
             fresh = self.n_data == 0 and not any(self.num_rfs)
             if fresh:
                 auto_in, auto_out = self._norm_auto
-                with np.errstate(over="ignore", invalid="ignore"):
-                    if auto_in:
-                        s = X.std(axis=0)
-                        ni = np.where(s > 1e-12, s, 1.0)
-                    if auto_out:
-                        s = Y.std(axis=0)
-                        no = np.where(s > 1e-12, s, 1.0)
+                spread = self._robust_spread if self._robust else self._spread
+                if auto_in:
+                    ni = spread(X)
+                if auto_out:
+                    no = spread(Y)
                 for v, name in ((ni, "X"), (no, "Y")):
                     if not np.isfinite(v).all():
                         raise _bad(f"the standard deviation of {name} overflows (values of "
@@ -490,6 +514,20 @@ class Network:
                 o = L.N_PARAMS + 3 * self.n_in ** 2
                 self._prm[o:o + self.n_in] = ni
                 self._prm[o + self.n_in:] = no
+
+    @staticmethod
+    def _spread(A: Array) -> Array:
+        with np.errstate(over="ignore", invalid="ignore"):
+            s = A.std(axis=0)
+        return np.where(s > 1e-12, s, 1.0)
+
+    @staticmethod
+    def _robust_spread(A: Array) -> Array:
+        """Robust mode's auto normalisation: 1.4826 × the median absolute deviation
+        (the standard deviation for normal data, unmoved by a few outliers)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            mad = 1.4826 * np.median(np.abs(A - np.median(A, axis=0)), axis=0)
+        return np.where(mad > 1e-12, mad, Network._spread(A))
 
     def partial_fit(self, X: ArrayLike, Y: ArrayLike) -> Array:
         """Learn from the rows of (X, Y) once each, in the given order; returns the
@@ -508,6 +546,14 @@ class Network:
         """Update with every row of X, Y in order (validated, range-checked; the
         caller holds the writer lock); returns the predictions."""
         out = np.empty((X.shape[0], self.n_out))
+        if self._robust:  # one sample at a time: each target is limited by the model so far
+            for i in range(X.shape[0]):
+                y = self._robust_target(X[i], Y[i])
+                r = K.update(self._F, self._G, self._S, self._prm, self._lay, self._ws, X[i],
+                             y, out[i])
+                if r >= self.capacity:
+                    self._ensure_capacity(r)
+            return out
         i = 0
         while i < X.shape[0]:
             i = K.update_batch(self._F, self._G, self._S, self._prm, self._lay, self._ws,
@@ -627,9 +673,16 @@ class Network:
         if Xv.shape[0] < 4096 or numba.get_num_threads() < 2:
             K.predict_batch(F, self._G, self._S, self._prm, self._lay, ws, Xv, cut, False, want,
                             out, conf)
-        else:  # large feed-forward batches: rows are independent, use every thread
-            K.predict_batch_parallel(F, self._G, self._S, self._prm, self._lay, ws, Xv, cut,
-                                     want, out, conf, numba.get_num_threads())
+        elif _PARALLEL.acquire(blocking=False):  # large batches: rows are independent
+            try:
+                K.predict_batch_parallel(F, self._G, self._S, self._prm, self._lay, ws, Xv, cut,
+                                         want, out, conf, numba.get_num_threads())
+            finally:
+                _PARALLEL.release()
+        else:  # another thread runs a parallel batch: numba's "workqueue" threading layer
+            # aborts the process on concurrent parallel launches, so predict in this thread
+            K.predict_batch(F, self._G, self._S, self._prm, self._lay, ws, Xv, cut, False, want,
+                            out, conf)
 
     def jacobian(self, x: ArrayLike, cutoff: float = 0.001) -> Array:
         """∂ŷ/∂x at one input: (n_out, n_in), user units, from the local linear

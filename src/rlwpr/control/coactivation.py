@@ -30,6 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._files import save_figure
+
 __all__ = [
     "Coactivation",
     "CoactivationGains",
@@ -227,6 +229,6 @@ def plot_gains(gains: CoactivationGains, path: str, joint_names: Sequence[str] |
     axes[0].legend(fontsize=7, title="f_n at c = 0 / 0.5 / 1", title_fontsize=7)
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path

@@ -130,20 +130,23 @@ class FELFeedForward(NetworkFeedForward):
             return self._held
         model = self.model
         pend = self._pending
+        pd = self._pd_last
+        if self.pd_average and self._pd_count:
+            pd = self._pd_sum / self._pd_count
+        # consume this tick's τ_PD and pending pair before learning: if the update
+        # refuses a bad sample (NaN, overflow), the next tick starts clean
+        self._pd_sum[:] = 0.0
+        self._pd_count = 0
+        self._pd_last = None
+        self._pending = None
         if pend is not None:
             x_prev, y_prev = pend
-            pd = self._pd_last
-            if self.pd_average and self._pd_count:
-                pd = self._pd_sum / self._pd_count
             if self.enabled and pd is not None:
                 model.update(x_prev, pseudo_target(y_prev, pd, self.gain))
                 self.n_updates += 1
                 self.sum_abs_pd += float(np.abs(pd).sum())
             elif self.recurrent:
                 model.predict_one(x_prev, self.cutoff)  # keep one step per tick
-        self._pd_sum[:] = 0.0
-        self._pd_count = 0
-        self._pd_last = None
         x = self.network_input(desired)
         y = predict_no_advance(model, x, self.cutoff)
         self._pending = (x, y)

@@ -54,7 +54,7 @@ from typing import Any
 import numpy as np
 
 from .._files import write_text
-from .rules import Array, RuleBase, extract_rules
+from .rules import SIGMA_MIN, Array, RuleBase, extract_rules
 
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 
@@ -401,6 +401,9 @@ def from_fis(text: str, output: int = 0, cutoff: float = 0.0) -> RuleBase:
                              f"'linear' with {n_inputs + 1} or 'constant' with 1")
     if np.any(sigma <= 0):
         raise ValueError(".fis: gaussmf sigma must be > 0")
+    if np.any(sigma < SIGMA_MIN):
+        raise ValueError(f".fis: gaussmf sigma must be >= {SIGMA_MIN:g} (1/sigma² of a "
+                         "narrower membership overflows)")
     return RuleBase(
         centre=centre, sigma=sigma, slope=slope, intercept=icpt,
         beta_rec=brec if rec else None, beta0=np.zeros(K),

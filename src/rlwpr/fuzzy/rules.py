@@ -73,6 +73,10 @@ def _float_array(value: Any, name: str, shape: tuple[int, ...] | None = None) ->
     return a
 
 
+#: Narrowest membership width a rule may have: 1/σ² must be a finite float.
+SIGMA_MIN = 1e-150
+
+
 @dataclass
 class RuleBase:
     """A first-order TSK rule base of one output (all arrays in user units).
@@ -136,6 +140,9 @@ class RuleBase:
         self.sigma = _mat(self.sigma, "sigma", K, n)
         if np.any(self.sigma <= 0):
             raise ValueError("sigma (membership widths) must be > 0")
+        if np.any(self.sigma < SIGMA_MIN):
+            raise ValueError(f"sigma (membership widths) must be >= {SIGMA_MIN:g}: 1/sigma² "
+                             "of a narrower membership overflows")
         self.slope = _mat(self.slope, "slope", K, n)
         self.intercept = _vecK(self.intercept, "intercept", K)
         if self.beta_rec is None:

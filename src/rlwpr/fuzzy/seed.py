@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 
 from .. import _layout as L
+from .._kernels import M_MAX, VALUE_MAX
 from ..network import Network
 from .rules import KINDS, Array, RuleBase
 
@@ -180,9 +181,15 @@ def from_rules(rules: Any, n_in: int | None = None, kind: str | None = None,
             targets = list(range(model.n_out))
         else:
             raise ValueError(f"{len(rbs)} rule bases for a model with {model.n_out} outputs")
-        _fix_normalisation(model, rbs, targets)
-        for j, rb in zip(targets, rbs, strict=True):
-            _write_rules(model, j, rb, float(strength), replace)
+        with model._writer:  # all or nothing: a failing call leaves the model as it was
+            snap = _snapshot(model)
+            try:
+                _fix_normalisation(model, rbs, targets)
+                for j, rb in zip(targets, rbs, strict=True):
+                    _write_rules(model, j, rb, float(strength), replace)
+            except BaseException:
+                model.__dict__.update(snap)
+                raise
         return model
     if kind is None:
         kind = rbs[0].kind
@@ -216,6 +223,13 @@ def from_rules(rules: Any, n_in: int | None = None, kind: str | None = None,
     for j, rb in enumerate(rbs):
         _write_rules(net, j, rb, float(strength), replace=False)
     return net
+
+
+def _snapshot(model: Network) -> dict[str, Any]:
+    """Copies of everything _fix_normalisation and _write_rules may change."""
+    return {"_F": model._F.copy(), "_G": model._G.copy(), "_S": model._S.copy(),
+            "_prm": model._prm.copy(), "_ws": model._ws, "_params": dict(model._params),
+            "_norm_auto": model._norm_auto}
 
 
 def _fix_normalisation(model: Network, rbs: Sequence[RuleBase], targets: list[int]) -> None:
@@ -268,6 +282,16 @@ def _write_rules(model: Network, j: int, rb: RuleBase, strength: float, replace:
     while model.capacity <= total:
         model._grow()
     ni, no = model.norm_in, float(model.norm_out[j])
+    s_all = rb.sigma / ni
+    narrow = s_all < 1.0 / M_MAX
+    if narrow.any():
+        r, i = (int(v) for v in np.argwhere(narrow)[0])
+        raise ValueError(f"rule {r}: the width of input {i + 1} is {rb.sigma[r, i]:.3g}, "
+                         f"{s_all[r, i]:.3g} in normalised units: narrower than the network "
+                         f"holds ({1.0 / M_MAX:g})")
+    if not np.all(np.abs(rb.centre / ni) <= VALUE_MAX):
+        raise ValueError(f"a rule centre is beyond {VALUE_MAX:g} normalised units")
+    icpt_raw = rb.intercept_raw  # once: the property computes the whole array
     o_prm = L.N_PARAMS
     alpha = prm[o_prm + 2 * n * n:o_prm + 3 * n * n]
     tau, lam0, lamf = prm[L.P_TAU_LAMBDA], prm[L.P_INIT_LAMBDA], prm[L.P_FINAL_LAMBDA]
@@ -290,7 +314,7 @@ def _write_rules(model: Network, j: int, rb: RuleBase, strength: float, replace:
         a = rb.slope[r]
         ac = float(a @ rb.centre[r])
         Bsum = float(B[r].sum()) if m else 0.0
-        a0 = (float(rb.intercept_raw[r]) + Bsum * ac) / (1.0 - Bsum)
+        a0 = (float(icpt_raw[r]) + Bsum * ac) / (1.0 - Bsum)
         beta0_n = (a0 + ac) / no
         mse_n = float(rb.mse[r]) / no ** 2
         k = start + r
@@ -357,5 +381,9 @@ def _write_rules(model: Network, j: int, rb: RuleBase, strength: float, replace:
         if m:
             put(row, L.L_BREC, B[r])
             put(row, L.L_PREC, np.eye(m) / (1.0 / prm[L.P_P0_REC] + S))
+    if not (np.isfinite(model._F[j, start:total]).all()
+            and np.isfinite(model._G[j, start:total]).all()):
+        raise ValueError("the rules give a non-finite network state (consequents or widths "
+                         "too large or too small for float64)")
     model._S[j, L.S_NUM_RFS] = float(total)
     model._ensure_capacity(total)

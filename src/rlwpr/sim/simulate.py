@@ -23,6 +23,10 @@ order; that is a property of the friction model (no stiction), not a bug.
 Safety. If the controller returns a torque with NaN/inf entries or the
 wrong shape, or the state becomes non-finite, the loop stops with a
 :class:`SimulationError` saying when and why, instead of integrating garbage.
+By default it also stops as soon as a joint leaves the robot's limits (the
+start and the desired trajectory are checked too, naming the joint and the
+time) or moves faster than ``max_speed`` (an unstable loop is caught within
+milliseconds, not when the state has reached ~1e160).
 """
 
 from __future__ import annotations
@@ -76,6 +80,8 @@ def simulate(
     control_every: int = 1,
     integrator: Literal["rk4", "euler"] = "rk4",
     progress: Callable[[int], object] | None = None,
+    joint_limits: Literal["raise", "ignore"] = "raise",
+    max_speed: float | None = 100.0,
 ) -> Recording:
     """Simulate ``plant`` under ``controller`` tracking ``trajectory``.
 
@@ -93,6 +99,16 @@ def simulate(
         integrator: ``"rk4"`` (default) or ``"euler"`` (semi-implicit), see the module docstring.
         progress: called with the number of steps done since the last call
             (e.g. ``rlwpr._progress.Progress.update``), every few thousand steps.
+        joint_limits: ``"raise"`` (default): a start, a desired position or a
+            simulated position outside the robot's ``qlim`` is an error naming
+            the joint and the time (``ValueError`` for the start, checked before
+            any work; :class:`SimulationError` during the run); ``"ignore"``:
+            no check.
+        max_speed: bound on |q̇| [rad/s] of every joint (default 100, some 30
+            times the PUMA 560's fastest joint): an unstable closed loop is
+            stopped with :class:`SimulationError` as soon as a joint exceeds
+            it, long before the state overflows. None: only non-finite states
+            stop the run.
 
     Returns:
         The :class:`~rlwpr.sim.recorder.Recording` of samples at steps 0,
@@ -106,6 +122,10 @@ def simulate(
         raise ValueError(f"dt must be finite and > 0, got {dt}")
     if record_every < 1 or control_every < 1:
         raise ValueError("record_every and control_every must be >= 1")
+    if joint_limits not in ("raise", "ignore"):
+        raise ValueError(f"joint_limits must be 'raise' or 'ignore', got {joint_limits!r}")
+    if max_speed is not None and not (max_speed > 0 and math.isfinite(max_speed)):
+        raise ValueError(f"max_speed must be None or finite and > 0, got {max_speed}")
     if t0 is None:
         t0 = float(getattr(trajectory, "t0", 0.0))
     if duration is None:
@@ -124,6 +144,16 @@ def simulate(
         raise ValueError(f"q0 and qd0 must have shape ({n},), got {q.shape} and {qd.shape}")
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
         raise ValueError("q0 and qd0 must be finite")
+    qlim = getattr(getattr(plant, "robot", None), "qlim", None)
+    check_q = joint_limits == "raise" and qlim is not None
+    if check_q:
+        lo, hi = np.asarray(qlim[0], dtype=np.float64), np.asarray(qlim[1], dtype=np.float64)
+        bad = np.flatnonzero((q < lo) | (q > hi))
+        if bad.size:
+            j = int(bad[0])
+            raise ValueError(f"the start position of joint {j + 1} ({q[j]:.4g} rad) is outside "
+                             f"its limits [{lo[j]:.4g}, {hi[j]:.4g}] rad")
+    vmax = math.inf if max_speed is None else float(max_speed)
 
     rec = Recorder((n_steps + record_every - 1) // record_every, n)
     accel = plant.acceleration
@@ -137,6 +167,13 @@ def simulate(
         Qd, QDd, QDDd = (np.ascontiguousarray(a, dtype=np.float64) for a in trajectory(times))
         for a in (Qd, QDd, QDDd):
             a.setflags(write=False)
+        if check_q:
+            out = (Qd < lo) | (Qd > hi)
+            if out.any():
+                i, j = (int(v) for v in np.argwhere(out)[0])
+                raise SimulationError(
+                    f"the desired position of joint {j + 1} ({Qd[i, j]:.4g} rad) is outside its "
+                    f"limits [{lo[j]:.4g}, {hi[j]:.4g}] rad at t={float(times[i]):.3f} s")
         for j in range(c1 - c0):
             k = c0 + j
             t = float(times[j])
@@ -174,6 +211,17 @@ def simulate(
                     f"the plant state became non-finite at t={t + dt:.3f} s "
                     f"(q={q}, qd={qd}, last torque {tau})"
                 )
+            if check_q and not ((q >= lo).all() and (q <= hi).all()):
+                jj = int(np.flatnonzero((q < lo) | (q > hi))[0])
+                raise SimulationError(
+                    f"joint {jj + 1} left its limits [{lo[jj]:.4g}, {hi[jj]:.4g}] rad at "
+                    f"t={t + dt:.3f} s (q={q[jj]:.4g} rad; the controller cannot hold it, or "
+                    "the start/trajectory is too close to a limit)")
+            if np.abs(qd).max() > vmax:
+                jj = int(np.argmax(np.abs(qd)))
+                raise SimulationError(
+                    f"unstable: joint {jj + 1} reached |qd| = {abs(qd[jj]):.4g} rad/s > "
+                    f"max_speed = {vmax:g} rad/s at t={t + dt:.3f} s (check the gains)")
         if progress is not None:
             progress(c1 - c0)
     return rec.result()
