@@ -32,7 +32,9 @@ class LWPR(Network):
     final_lambda, tau_lambda, init_S2, kernel ("gaussian" | "bisquare"),
     w_cutoff, prune_rule ("narrower" deletes the RF with the larger trace(D), as
     in the papers; "wider" the other one, as the C library does), max_rfs,
-    add_projections, norm_in, norm_out.
+    add_projections, norm_in, norm_out, and ``robust`` (None, or c > 0: each
+    target is limited to ŷ ± c·confidence before it is learned, bounding an
+    outlier's influence; docs/robustness.md).
 
     Example::
 

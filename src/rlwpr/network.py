@@ -67,12 +67,13 @@ _PARALLEL = threading.Lock()
 
 
 class _Scratch(threading.local):
-    """Per-thread scratch of the read-only kernels (prediction, Jacobian): the
-    workspace and the confidence buffer. One per model and thread, so that
-    predictions from several threads never share memory; grown with capacity."""
+    """Per-thread scratch of the read-only kernels (prediction, Jacobian): one per
+    model and thread, so that predictions from several threads never share
+    memory. ``sc`` = (the F array it was sized for, workspace, confidence
+    buffer): one attribute read on the hot path; the F reference (not its
+    capacity, nor its id, which may be reused) tells that the arrays grew."""
 
-    ws: np.ndarray | None = None
-    conf: np.ndarray | None = None
+    sc: tuple[Any, Any, Any] = (None, None, None)
 
 
 class _Writer:
@@ -209,15 +210,16 @@ class Network:
         self._writer = _Writer(self)
         self._tls = _Scratch()
 
-    def _scratch(self, cap: int) -> tuple[Array, Array]:
-        """This thread's workspace for kernels on arrays of capacity ``cap``, and
-        its confidence buffer (n_out,)."""
-        tls = self._tls
-        ws = tls.ws
-        if ws is None or ws.shape[0] < int(self._lay[L.L_WS]) + 4 * cap:
-            ws = tls.ws = np.zeros(int(self._lay[L.L_WS]) + 4 * cap)
-            tls.conf = np.zeros(self.n_out)
-        return ws, tls.conf  # type: ignore[return-value]
+    def _scratch(self, F: Array) -> tuple[Array, Array]:
+        """This thread's workspace for kernels on the state arrays whose F is ``F``,
+        and its confidence buffer (n_out,)."""
+        sc = self._tls.sc
+        if sc[0] is not F:
+            ws = sc[1]
+            if ws is None or ws.shape[0] < int(self._lay[L.L_WS]) + 4 * F.shape[1]:
+                ws = np.zeros(int(self._lay[L.L_WS]) + 4 * F.shape[1])
+            sc = self._tls.sc = (F, ws, np.zeros(self.n_out))
+        return sc[1], sc[2]
 
     # ------------------------------------------------------------------ parameters
     def _order(self) -> int:
@@ -455,12 +457,17 @@ class Network:
         xv = self._vec(x, self.n_in, "x")
         yv = self._vec(y, self.n_out, "y")
         buf = np.empty(self.n_out) if out is None else self._check_out(out)
-        with self._writer:
-            if self._robust:
-                yv = self._robust_target(xv, yv)
-            r = K.update(self._F, self._G, self._S, self._prm, self._lay, self._ws, xv, yv, buf)
-            if r >= self.capacity:
-                self._ensure_capacity(r)
+        with self._lock:  # the writer protocol of _Writer, inlined on the hot path
+            self._ver += 1
+            try:
+                if self._robust:
+                    yv = self._robust_target(xv, yv)
+                r = K.update(self._F, self._G, self._S, self._prm, self._lay, self._ws, xv, yv,
+                             buf)
+                if r >= self.capacity:
+                    self._ensure_capacity(r)
+            finally:
+                self._ver += 1
         if r < 0:
             self._raise_status(r)
         return buf
@@ -638,12 +645,16 @@ class Network:
         else:  # read-only: this thread's scratch, repeated under the lock if an update overlapped
             v = self._ver
             F = self._F
-            ws, conf = self._scratch(F.shape[1])
-            r = K.predict_one(F, self._G, self._S, self._prm, self._lay, ws, X, cutoff, False,
+            sc = self._tls.sc
+            if sc[0] is not F:
+                self._scratch(F)
+                sc = self._tls.sc
+            conf = sc[2]
+            r = K.predict_one(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff, False,
                               want, buf, conf)
             if v & 1 or self._ver != v:
                 with self._lock:
-                    ws, conf = self._scratch(self._F.shape[1])
+                    ws, conf = self._scratch(self._F)
                     r = K.predict_one(self._F, self._G, self._S, self._prm, self._lay, ws, X,
                                       cutoff, False, want, buf, conf)
         if r < 0:
@@ -669,7 +680,7 @@ class Network:
 
     def _predict_rows(self, Xv: Array, cut: float, want: bool, out: Array, conf: Array) -> None:
         F = self._F
-        ws, _ = self._scratch(F.shape[1])
+        ws, _ = self._scratch(F)
         if Xv.shape[0] < 4096 or numba.get_num_threads() < 2:
             K.predict_batch(F, self._G, self._S, self._prm, self._lay, ws, Xv, cut, False, want,
                             out, conf)
@@ -693,11 +704,11 @@ class Network:
         out = np.empty((self.n_out, self.n_in))
         v = self._ver
         F = self._F
-        ws, _ = self._scratch(F.shape[1])
+        ws, _ = self._scratch(F)
         r = K.jacobian(F, self._G, self._S, self._prm, self._lay, ws, xv, cut, out)
         if v & 1 or self._ver != v:
             with self._lock:
-                ws, _ = self._scratch(self._F.shape[1])
+                ws, _ = self._scratch(self._F)
                 r = K.jacobian(self._F, self._G, self._S, self._prm, self._lay, ws, xv, cut, out)
         if r < 0:
             self._raise_status(r)
