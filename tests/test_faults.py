@@ -254,6 +254,20 @@ def test_fit_with_an_overflowing_target_is_refused_before_any_change():
         m2.fit(X, y)
 
 
+def test_regressor_fit_with_one_huge_target_raises_instead_of_nan():
+    pytest.importorskip("sklearn")
+    from rlwpr.sklearn import LWPRRegressor
+
+    X, y = _data(300)
+    y[5] = 1e300
+    est = LWPRRegressor(n_epochs=1)
+    with pytest.raises(ValueError, match="overflows|too large"):
+        est.fit(X, y)
+    with pytest.raises(ValueError, match="overflows|too large"):
+        est.partial_fit(X, y)
+    assert not hasattr(est, "model_")  # a failing first call creates no model
+
+
 def test_metric_stays_bounded_on_many_epochs_of_a_small_data_set():
     """The campaign's overflow: 14+ epochs on a small PUMA data set drove the
     distance metric of joint 4 to inf (D = MᵀM overflowed at epoch 17)."""
@@ -269,6 +283,20 @@ def test_metric_stays_bounded_on_many_epochs_of_a_small_data_set():
     o = int(m._lay[L.L_MM])
     assert np.abs(st["F"][..., o:o + 18 * 18]).max() <= K.M_MAX
     assert np.isfinite(m.predict(X[:50])).all()
+
+
+@pytest.mark.parametrize("cls", [RFWR, LWPR])
+def test_rls_covariance_wind_up_stays_finite(cls):
+    """An input direction the data never excite: with forgetting λ = 0.9, RFWR's P
+    grew by 1/λ per update and overflowed after ~6,600 updates (NaN predictions)."""
+    rng = np.random.default_rng(0)
+    m = cls(2, 1, init_lambda=0.9, final_lambda=0.9, tau_lambda=0.0, init_D=1.0,
+            update_D=False)
+    for _ in range(12000):
+        x = np.array([rng.uniform(-0.1, 0.1), 0.0])
+        m.update(x, 2 * x[0] + 0.01 * rng.normal())
+    assert all(np.isfinite(a).all() for a in m._state().values())
+    assert m.predict(np.array([0.05, 0.0]))[0] == pytest.approx(0.1, abs=0.01)
 
 
 def test_trained_model_always_saves_and_loads(tmp_path):
@@ -592,7 +620,7 @@ def test_inconsistent_state_is_refused(tmp_path):
     cases.append(({"prm": prm}, "differs from the header"))
     F = arr["F"].copy()
     F[0, 0, od] = -3.0
-    cases.append(({"F": F}, "not MᵀM|positive definite"))
+    cases.append(({"F": F}, "not MᵀM|negative"))
     F = arr["F"].copy()
     F[0, 1, om] *= -2.0
     F[0, 1, od] = F[0, 1, om] ** 2

@@ -157,6 +157,11 @@ VALUE_MAX = 1e20
 # wide); the gradient step of §6 otherwise grows M without bound on data that
 # an RF can fit ever more narrowly (many epochs on a small data set).
 M_MAX = 1e10
+# The inverse covariance P of an RFWR local model grows by 1/λ per update along
+# directions the data do not excite; it is rescaled when its largest diagonal
+# element exceeds RLS_P_MAX (far above any value learning produces; an overflow
+# guard only, as p_max is for the recurrent weights).
+RLS_P_MAX = 1e100
 
 
 # ============================================================================ parameters
@@ -737,6 +742,22 @@ def _rls_fit(row, g, lay, x, y, w, n, ws):
 
 
 @njit(**_HOT)
+def _rls_bound(row, lay, n):
+    """Overflow guard on P (see RLS_P_MAX)."""
+    opf = lay[L_PF]
+    n1 = n + 1
+    big = 0.0
+    for a in range(n1):
+        v = row[opf + a * n1 + a]
+        if v > big:
+            big = v
+    if big > RLS_P_MAX:
+        f = RLS_P_MAX / big
+        for a in range(n1 * n1):
+            row[opf + a] *= f
+
+
+@njit(**_HOT)
 def _rls_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
     """§6 quantities for the RLS local model: P x̃ plays the part of Ps."""
     oxt, opx = lay[W_XT], lay[W_PX]
@@ -1226,6 +1247,7 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
             yfit, e_cv, e_fit = _pls_fit(row, lay, prm, x, yt, w, n, ws)
         else:
             yfit, e_cv, e_fit = _rls_fit(row, g, lay, x, yt, w, n, ws)
+            _rls_bound(row, lay, n)
         if m > 0:
             _rec_rls(row, lay, prm, w, e_cv, m, ws)
             yfit += _rec_contribution(row, lay, m)

@@ -27,8 +27,8 @@ decompressed. The loaded state is then validated: the layout, the parameter
 vector equal to the one the header's parameters give (normalisation: finite,
 positive, and equal to the header's when given there), every number finite,
 RF counts integers consistent with the arrays, every RF's projection count in
-range, its distance metric D = MᵀM symmetric positive definite and mirrored in
-G, neighbour lists in range. Any failure is a ``ValueError`` naming the file
+range, its distance metric D = MᵀM symmetric positive semi-definite and mirrored
+in G, neighbour lists in range. Any failure is a ``ValueError`` naming the file
 and the problem (a missing file: ``FileNotFoundError``).
 
 Versions: 1 — LWPR, RFWR, RLWPR (recurrent state included in F and S).
@@ -284,13 +284,16 @@ def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -
                                 atol=1e-6):
             raise ValueError(f"output {j} in {where}: a distance metric D is not MᵀM")
         diag = np.diagonal(D, axis1=1, axis2=2)
-        if not np.all(diag > 0) or not np.allclose(G[j, :c, n:2 * n], diag, rtol=1e-12,
-                                                    atol=0):
+        if not np.all(diag >= 0):
+            raise ValueError(f"output {j} in {where}: a distance metric D has a negative "
+                             "diagonal element")
+        if not np.array_equal(G[j, :c, n:2 * n], diag):
+            raise ValueError(f"output {j} in {where}: the diagonal of a distance metric D "
+                             "does not match G")
+        # positive semi-definite: learning can drive a width to exactly 0 (D_ii = 0)
+        if n > 1 and np.linalg.eigvalsh(D / scale).min() < -1e-9:
             raise ValueError(f"output {j} in {where}: a distance metric D is not positive "
-                             "definite or does not match G")
-        if n > 1 and np.linalg.eigvalsh(D / scale).min() <= 0:
-            raise ValueError(f"output {j} in {where}: a distance metric D is not positive "
-                             "definite")
+                             "semi-definite")
         if nb_max:
             nnb = G[j, :c, int(lay[L.L_G_NNB])]
             if not integral(nnb, 0, nb_max):
