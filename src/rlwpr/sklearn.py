@@ -78,9 +78,10 @@ class _RegressorBase(RegressorMixin, BaseEstimator):
         """Learn from (X, y): ``n_epochs`` passes in random order (``random_state``)."""
         X, y = _validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         Y = self._check_y(y)
+        model = self._new_model(X, Y.shape[1])
+        model.fit(X, Y, epochs=self.n_epochs, shuffle=True, seed=self.random_state)
         self._y_1d = np.ndim(y) == 1
-        self.model_ = self._new_model(X, Y.shape[1])
-        self.model_.fit(X, Y, epochs=self.n_epochs, shuffle=True, seed=self.random_state)
+        self.model_ = model  # only a fit that succeeded replaces the model
         return self
 
     def partial_fit(self, X: ArrayLike, y: ArrayLike) -> _RegressorBase:
