@@ -35,10 +35,11 @@ from rlwpr._files import NpzReader, atomic_write
 CAMPAIGN: dict[str, list[int]] = {}  # name -> [tried, clear errors, loaded fine, lost]
 
 
-def _count(name: str, outcome: str) -> None:
+def _count(name: str, outcome: str, n: int = 1) -> None:
+    """Record n cases: "error" (a clear error), "loaded" (a valid result) or "lost"."""
     c = CAMPAIGN.setdefault(name, [0, 0, 0, 0])
-    c[0] += 1
-    c[{"error": 1, "loaded": 2, "lost": 3}[outcome]] += 1
+    c[0] += n
+    c[{"error": 1, "loaded": 2, "lost": 3}[outcome]] += n
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -100,6 +101,9 @@ def test_single_predictions_from_threads_equal_one_thread(cls, lookup):
         return f
 
     _run_threads([work(i) for i in range(4)])
+    wrong = sum(int((r != ref).any(axis=1).sum()) for r in results)
+    _count("threaded single predictions", "lost", wrong)
+    _count("threaded single predictions", "loaded", 12 * len(P) - wrong)
     for r in results:
         assert np.array_equal(r, ref)
     assert_same_state(before, state_snapshot(m))  # prediction is read-only (also neighbours)
@@ -120,6 +124,8 @@ def test_batch_predictions_from_threads_equal_one_thread():
                     bad.append(1)
 
     _run_threads([f] * 4)
+    _count("threaded batch predictions", "lost", len(bad))
+    _count("threaded batch predictions", "loaded", 4 * 5 * len(batches) - len(bad))
     assert not bad
 
 
@@ -140,6 +146,8 @@ def test_jacobian_and_rlwpr_lookahead_from_threads():
                 bad.append("rlwpr")
 
     _run_threads([f] * 4)
+    _count("threaded Jacobians / RLWPR look-aheads", "lost", len(bad))
+    _count("threaded Jacobians / RLWPR look-aheads", "loaded", 8 * len(P) - len(bad))
     assert not bad
     assert_same_state(before, state_snapshot(r))
 
@@ -174,6 +182,8 @@ for cls, lookup in ((LWPR, "full"), (LWPR, "neighbours"), (RFWR, "full"), (RLWPR
                 m.update(X[i], y[i])
                 if i % 500 == 0:
                     m.receptive_fields(); m.num_rfs
+                if i % 1000 == 999 and cls is not RLWPR:  # relayout G under the readers
+                    m.set_lookup("full" if m.params["lookup"] == "neighbours" else "neighbours")
         finally:
             stop.set()
     ts = [threading.Thread(target=reader, args=(s,)) for s in range(3)]
@@ -200,6 +210,8 @@ def _stress(rounds, timeout):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     r = subprocess.run([sys.executable, "-c", _STRESS, str(rounds)], capture_output=True,
                        text=True, timeout=timeout, env=env)
+    _count("3 readers + 1 writer (child process, 4 model kinds)",
+            "loaded" if r.returncode == 0 else "lost")
     assert r.returncode == 0, (r.returncode, r.stdout[-2000:], r.stderr[-3000:])
     assert r.stdout.count(" ok") == 4
 
@@ -235,6 +247,7 @@ def test_huge_sample_is_refused_and_changes_nothing(cls):
         with pytest.raises(ValueError, match=what):
             m.update(np.array(x), y)
         assert_same_state(snap, state_snapshot(m))
+        _count("huge samples", "error")
     with pytest.raises(ValueError, match="too large in row 3"):
         m.partial_fit(np.zeros((5, 2)), np.array([0, 0, 0, 1e25, 0.0]))
     assert_same_state(snap, state_snapshot(m))
@@ -261,9 +274,9 @@ def test_regressor_fit_with_one_huge_target_raises_instead_of_nan():
     X, y = _data(300)
     y[5] = 1e300
     est = LWPRRegressor(n_epochs=1)
-    with pytest.raises(ValueError, match="overflows|too large"):
+    with pytest.raises(ValueError, match=r"overflows|too large"):
         est.fit(X, y)
-    with pytest.raises(ValueError, match="overflows|too large"):
+    with pytest.raises(ValueError, match=r"overflows|too large"):
         est.partial_fit(X, y)
     assert not hasattr(est, "model_")  # a failing first call creates no model
 
@@ -411,6 +424,7 @@ def test_interrupted_save_keeps_the_old_file_and_leaves_no_temp(tmp_path, monkey
     monkeypatch.setattr(np, "savez_compressed", real)
     assert path.read_bytes() == ref
     assert _tmp_files(tmp_path) == []
+    _count("Ctrl-C during save", "loaded")
     with pytest.raises(IsADirectoryError):
         new.save(tmp_path)
 
@@ -429,6 +443,7 @@ def test_concurrent_writers_leave_one_complete_file(tmp_path):
     _run_threads([f(m) for m in models])
     assert load(path).num_rfs[0] in counts
     assert _tmp_files(tmp_path) == []
+    _count("concurrent writers (threads, processes)", "loaded")
     # concurrent processes
     code = textwrap.dedent(f"""
         import sys, numpy as np
@@ -444,6 +459,7 @@ def test_concurrent_writers_leave_one_complete_file(tmp_path):
     assert all(p.wait(timeout=300) == 0 for p in ps)
     load(path)
     assert _tmp_files(tmp_path) == []
+    _count("concurrent writers (threads, processes)", "loaded")
 
 
 _SAVER = """

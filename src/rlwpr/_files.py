@@ -37,7 +37,6 @@ import stat
 import tempfile
 import threading
 import zipfile
-import zlib
 from collections.abc import Callable
 from typing import IO, Any
 
@@ -137,9 +136,10 @@ def save_figure(fig: Any, path: str | os.PathLike[str], **kwargs: Any) -> None:
 
 
 # ============================================================================ reading
-_READ_ERRORS = (OSError, EOFError, zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error,
-                ValueError, KeyError, TypeError, IndexError, OverflowError, RecursionError,
-                MemoryError, SyntaxError, UnicodeDecodeError, NotImplementedError, RuntimeError)
+# what parsing a hostile archive can raise (zipfile, zlib, numpy's .npy header parser,
+# which may use tokenize/ast: TokenError, SyntaxError, RecursionError, MemoryError, …):
+# every Exception is turned into a ValueError naming the file and the entry
+_READ_ERRORS = (Exception,)
 
 
 class NpzReader:

@@ -43,6 +43,7 @@ from ._layout import (
     L_BREC,
     L_DD,
     L_G_NNB,
+    L_GW,
     L_H,
     L_HF,
     L_HM,
@@ -361,8 +362,12 @@ def _active_set_nv(F, G, S, prm, lay, ws, j, x, cut):
 
 @njit(**_JIT)
 def _find_active(F, G, S, prm, lay, ws, j, x, cut, nv):
-    """The active RFs of output j: neighbour search if enabled (and nv), else full scan."""
-    if nv and prm[P_LOOKUP] != 0.0:
+    """The active RFs of output j: neighbour search if enabled (and nv), else full scan.
+
+    The search also needs G rows wide enough for the layout's neighbour fields: a
+    reader overlapping ``set_lookup`` (another thread) may see the new lookup
+    flag with the old arrays, and then scans."""
+    if nv and prm[P_LOOKUP] != 0.0 and lay[L_NB_MAX] > 0 and G.shape[2] >= lay[L_GW]:
         return _active_set_nv(F, G, S, prm, lay, ws, j, x, cut)
     return _active_set(F, G, S, prm, lay, ws, j, x, cut)
 
