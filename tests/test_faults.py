@@ -568,6 +568,20 @@ def test_fifo_and_directory_are_refused_without_blocking(tmp_path):
     assert isinstance(out.get("exc"), ValueError) and "FIFO" in str(out["exc"])
     out = _load_in_thread(tmp_path)
     assert isinstance(out.get("exc"), ValueError) and "directory" in str(out["exc"])
+    from rlwpr.datasets import load_dataset
+
+    done = {}
+
+    def read():
+        try:
+            load_dataset(fifo)
+        except ValueError as exc:
+            done["exc"] = exc
+
+    t = threading.Thread(target=read, daemon=True)
+    t.start()
+    t.join(10.0)
+    assert not t.is_alive() and "FIFO" in str(done.get("exc"))
     with pytest.raises(FileNotFoundError):
         load(tmp_path / "missing.npz")
 
