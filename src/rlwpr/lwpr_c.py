@@ -877,11 +877,13 @@ def load(path: str | os.PathLike[str]) -> Any:
 
 def save(model: Any, path: str | os.PathLike[str], fmt: str) -> None:
     """Write ``model`` as the C library would (fmt "lwpr-binary" or "lwpr-xml")."""
-    cm = from_lwpr(model)
+    from ._files import atomic_write
+
+    with model._lock:  # one consistent state, not one half-way through an update
+        cm = from_lwpr(model)
     data = format_binary(cm) if fmt == "lwpr-binary" else \
         format_xml(cm).encode("ascii", errors="xmlcharrefreplace")
-    with open(path, "wb") as fh:
-        fh.write(data)
+    atomic_write(path, lambda fh: fh.write(data))  # as the project's own files
 
 
 __all__ = ["CModel", "CSubModel", "c_format_problems", "format_binary", "format_xml",

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import save_figure
 from ._args import MAX_SAMPLES, MAX_SEED, UsageError, int_range, output_folder, seed_type
 
 
@@ -102,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     ax2.set_title(f"{model.num_rfs[0]} receptive fields (w = 0.7 contours, dots: centres)")
     fig.tight_layout()
     path = out / "cross.png"
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     print(f"wrote {path}")
     return 0

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .._files import save_figure, write_text
 from .e1 import PAPER_TABLE1
 
 __all__ = ["figures", "write_markdown"]
@@ -73,7 +74,7 @@ def plot_curves(r1: Any, path: str) -> str:
                loc="outside right upper")
     fig.legend(handles=styles, title="line", fontsize=8, title_fontsize=8,
                loc="outside right lower")
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path
 
@@ -125,7 +126,7 @@ def plot_arm(ds: Any, path: str, n_movements: int = 4) -> str:
     fig.suptitle(f"PUMA 560 reaching movements (first {n_movements} of the data set) tracked at "
                  "1 kHz by PD + gravity + RNE feed-forward: tracking error (red, left axes) "
                  "and desired trajectory (grey, right axes)", fontsize=9)
-    fig.savefig(path, dpi=130)
+    save_figure(fig, path, dpi=130)
     plt.close(fig)
     return path
 
@@ -172,7 +173,7 @@ def plot_torques(r1: Any, ds: Any, path: str) -> str:
     fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=8)
     fig.suptitle("E1: feed-forward torque on a test movement\n"
                  + textwrap.fill(TORQUE_CAPTION, 170), fontsize=8)
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path
 
@@ -391,6 +392,5 @@ def write_markdown(path: str, res: Mapping[str, Any], r2: Any) -> str:
               "(`rlwpr.load`, `rlwpr evaluate`, `rlwpr rules`);",
               "* `dataset.npz` — the data set (`rlwpr.datasets.load_dataset`).", "",
               f"![arm]({res['figures']['arm']})", ""]
-    with open(path, "w", encoding="utf-8") as f:
-        f.write("\n".join(lines))
+    write_text(path, "\n".join(lines))
     return path

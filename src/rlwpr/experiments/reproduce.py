@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from .._files import write_text
+
 __all__ = ["CONFIG_VERSION", "ConfigError", "default_config", "load_config", "model_file",
            "reproduce"]
 
@@ -338,8 +340,7 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
                    "measured (e.g. an optional peer that is not installed; see the row's "
                    "note) or undefined; inf: a prediction that diverged.",
             "values": non_finite}
-    with open(os.path.join(out, "results.json"), "w", encoding="utf-8") as f:
-        json.dump(clean, f, indent=1, allow_nan=False)
+    write_text(os.path.join(out, "results.json"), json.dumps(clean, indent=1, allow_nan=False))
     report.write_markdown(os.path.join(out, "report.md"), results, r2)
     say(f"wrote {os.path.join(out, 'report.md')} ({seconds['total']:.0f} s in all)")
     return results
