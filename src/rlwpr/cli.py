@@ -23,6 +23,7 @@ COMMANDS: list[str] = [
     "rules",
     "bench",
     "demo",
+    "sweep",
 ]
 
 

@@ -155,6 +155,11 @@ class Dataset:
         object.__setattr__(self, "data", MappingProxyType(arrays))
         object.__setattr__(self, "generation", MappingProxyType(dict(self.generation)))
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # the read-only mapping views do not pickle; rebuild (and re-validate) from plain
+        # dicts, so a data set can be sent to other processes (multiprocessing, Dask)
+        return (Dataset, (dict(self.data), dict(self.generation)))
+
     def __getattr__(self, name: str) -> NDArray[Any]:
         data = object.__getattribute__(self, "data")
         if name in FIELDS:
