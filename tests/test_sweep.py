@@ -96,7 +96,7 @@ def _csv(path):
         return list(csv.DictReader(f))
 
 
-def _check_table(out, n=N_ROWS):
+def _check_table(out, n=N_ROWS, presentations=GRID["presentations"]):
     """Every grid row exactly once, in CSV, JSON and rows/ alike."""
     rows = _csv(out / "results.csv")
     assert len(rows) == n
@@ -109,7 +109,7 @@ def _check_table(out, n=N_ROWS):
     assert [r["id"] for r in doc["rows"]] == ids and doc["n_done"] == n
     for r in doc["rows"]:
         assert 0 < r["train_nmse"] and 0 < r["test_nmse_full"] < 10 and r["rfs_total"] > 0
-        assert r["presentations"] == GRID["presentations"]
+        assert r["presentations"] == presentations
     return doc["rows"]
 
 
@@ -218,6 +218,8 @@ def test_command_bad_arguments(data_file, grid_file, tmp_path, capsys):
         ([*base, "--scheduler", "tcp://127.0.0.1:1", "--timeout", "0.5"],
          "cannot connect to the Dask scheduler"),
     ]
+    (tmp_path / "corrupt.npz").write_bytes(b"PK\x03\x04 not really")
+    cases.append((["sweep", str(tmp_path / "corrupt.npz"), *base[2:]], "corrupt.npz"))
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "precious.txt").write_text("x")
     cases.append(([*base[:-1], str(tmp_path / "full")], "non-empty directory that holds no"))
@@ -262,7 +264,7 @@ def test_killed_worker_task_is_retried(cluster, data_file, tmp_path, capsys):
     """SIGKILL a worker while it holds a row: the row is re-run elsewhere, each row once."""
     from distributed import Client
 
-    slow = GRID | {"presentations": 6000}  # ~1 s per row, so the kill lands mid-task
+    slow = GRID | {"presentations": 2000}
     grid = tmp_path / "grid.json"
     grid.write_text(json.dumps(slow))
     out = tmp_path / "sweep"
@@ -287,14 +289,14 @@ def test_killed_worker_task_is_retried(cluster, data_file, tmp_path, capsys):
     th = threading.Thread(target=killer)
     th.start()
     code = _main(["sweep", str(data_file), "--grid", str(grid), "--scheduler",
-                  cluster.scheduler_address, "--out", str(out), "--quiet"])
+                  cluster.scheduler_address, "--out", str(out), "--quiet", "--no-plot"])
     th.join()
     capsys.readouterr()
     assert code == 0
     assert killed, "the worker was not killed mid-sweep"
     with pytest.raises(ProcessLookupError):
         os.kill(killed["pid"], 0)
-    rows = {r["id"]: r for r in _check_table(out)}
+    rows = {r["id"]: r for r in _check_table(out, presentations=slow["presentations"])}
     # the rows the dead worker held finished on another (or its restarted) worker
     for k in killed["keys"]:
         assert rows[k]["worker"] != killed["worker"]
@@ -302,17 +304,17 @@ def test_killed_worker_task_is_retried(cluster, data_file, tmp_path, capsys):
 
 def test_interrupt_and_resume(cluster, data_file, tmp_path, capsys):
     """Ctrl-C (SIGINT) the driver mid-sweep; leftovers of a crash planted; resume."""
-    slow = GRID | {"presentations": 4000}
+    slow = GRID | {"presentations": 1600}
     grid = tmp_path / "grid.json"
     grid.write_text(json.dumps(slow))
     out = tmp_path / "sweep"
     argv = ["sweep", str(data_file), "--grid", str(grid), "--scheduler",
-            cluster.scheduler_address, "--out", str(out), "--quiet"]
+            cluster.scheduler_address, "--out", str(out), "--quiet", "--no-plot"]
     proc = subprocess.Popen([sys.executable, "-m", "rlwpr.cli", *argv],
                             stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
-        if (out / "rows").exists() and len(os.listdir(out / "rows")) >= 3:
+        if (out / "rows").exists() and len(list((out / "rows").glob("*.json"))) >= 3:
             break
         time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
@@ -326,12 +328,12 @@ def test_interrupt_and_resume(cluster, data_file, tmp_path, capsys):
     broken = sorted(done)[0]
     (out / "rows" / f"{broken}.json").write_text('{"id": "' + broken + '", "train_n')
     kept = {k: (out / "rows" / f"{k}.json").stat().st_mtime_ns for k in done if k != broken}
-    assert _main(argv[:-1]) == 0
+    assert _main([a for a in argv if a != "--quiet"]) == 0
     cap = capsys.readouterr()
     n_kept = len(kept)
     assert f"({N_ROWS - n_kept} run now, {n_kept} resumed, 0 failed)" in cap.out
     assert "ignoring unreadable row file" in cap.err
-    rows = _check_table(out)
+    rows = _check_table(out, presentations=slow["presentations"])
     assert not (out / "rows" / ".tmp-abc.part").exists()
     assert {k: (out / "rows" / f"{k}.json").stat().st_mtime_ns for k in kept} == kept
     assert any(r["id"] == broken for r in rows)

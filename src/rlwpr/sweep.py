@@ -608,7 +608,10 @@ def run_sweep(
     if _foreign_dir(out):
         raise SweepError(f"--out {out} is a non-empty directory that holds no sweep; "
                          "choose a new or empty directory")
-    os.makedirs(out, exist_ok=True)
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as exc:
+        raise SweepError(f"cannot create --out {out}: {exc.strerror}") from None
     with _DirLock(out):
         _prepare_out(out, data_path, data_sha, grid)
         done = {k: v for k, v in read_rows(out, warn).items()}

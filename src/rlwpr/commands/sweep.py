@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         res = run_sweep(args.data, grid, args.out, connect, save_models=args.save_models,
                         progress=not args.quiet, plot=not args.no_plot)
-    except (GridError, SweepError, OSError) as exc:
+    except (ValueError, OSError) as exc:  # GridError, SweepError, a bad data file, a full disk
         return _fail(str(exc))
     except KeyboardInterrupt:
         print(f"\nrlwpr sweep: interrupted; the finished rows are in {args.out}/rows — run "
