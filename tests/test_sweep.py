@@ -386,3 +386,29 @@ def test_gridsearchcv_on_dask_matches_sequential(cluster):
                                   seq.cv_results_["mean_test_score"])
     assert dist.best_params_ == seq.best_params_
     assert dist.best_score_ > 0.5  # it learned the function (R² on held-out folds)
+
+
+@pytest.mark.parametrize("learner", ["rlwpr", "rfwr"])
+def test_train_row_other_learners(data_file, learner):
+    """RLWPR and RFWR rows run, and test_nmse_full is the nMSE of the returned model,
+    recomputed here (RLWPR free-running on each test movement from a reset state)."""
+    from rlwpr.datasets import load_dataset
+    from rlwpr.recurrent import RLWPR
+
+    ds = load_dataset(data_file)
+    grid = parse_grid({"learner": learner, "params": {"init_D": [2.0]}, "presentations": 600,
+                       "eval_train_samples": 300, "eval_test_samples": 300})
+    [task] = build_tasks(grid, ds)
+    row, model = train_row(ds, task, return_model=True)
+    te = ds.test
+    X, Y = te.inputs(task.inputs), te.targets()
+    if isinstance(model, RLWPR):
+        assert X.shape[1] == 12
+        Y_hat = np.concatenate([model.predict_sequence(X[te.movement == m])
+                                for m in np.unique(te.movement)])
+    else:
+        Y_hat = model.predict(X)
+    want = np.mean(((Y_hat - Y) ** 2).mean(axis=0) / Y.var(axis=0))
+    assert row["test_nmse_full"] == pytest.approx(want, rel=1e-12)
+    assert row["rfs_total"] == sum(model.num_rfs) > 0
+    assert row["worker"].startswith("local:") and row["learner"] == learner
