@@ -412,3 +412,61 @@ def test_train_row_other_learners(data_file, learner):
     assert row["test_nmse_full"] == pytest.approx(want, rel=1e-12)
     assert row["rfs_total"] == sum(model.num_rfs) > 0
     assert row["worker"].startswith("local:") and row["learner"] == learner
+
+
+def test_failed_task_is_reported_and_rerun_on_resume(data_file, warm, tmp_path, monkeypatch):
+    """A row whose task raises goes to failures.json (exit status 1), the others are kept;
+    the next run runs only that row. In-process workers (threads): the patched function
+    is what gets submitted."""
+    distributed = pytest.importorskip("distributed")
+    import rlwpr.sweep as sw
+    from rlwpr.datasets import load_dataset
+
+    grid = parse_grid(GRID)
+    bad = [build_tasks(grid, load_dataset(data_file), sw.file_sha256(data_file))[3].id]
+    real = sw.train_row
+
+    def flaky(ds, task, return_model=False):  # pickled by value: `bad` travels with it
+        if task.id == bad[0]:
+            raise FloatingPointError("diverged")
+        return real(ds, task, return_model)
+
+    out = tmp_path / "sweep"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=":0") as c, distributed.Client(c) as client:
+        monkeypatch.setattr(sw, "train_row", flaky)
+        warnings: list[str] = []
+        res = sw.run_sweep(data_file, grid, out, client, progress=False, plot=False,
+                           warn=warnings.append)
+        assert len(res.rows) == N_ROWS - 1 and res.ran == N_ROWS - 1
+        assert [f["id"] for f in res.failures] == bad and "diverged" in res.failures[0]["error"]
+        assert any("diverged" in w for w in warnings)
+        assert json.loads((out / "failures.json").read_text())[0]["id"] == bad[0]
+        monkeypatch.setattr(sw, "train_row", real)
+        res = sw.run_sweep(data_file, grid, out, client, progress=False, plot=False)
+    assert (res.ran, res.resumed, res.failures) == (1, N_ROWS - 1, [])
+    assert not (out / "failures.json").exists()
+    _check_table(out)
+
+
+def test_workers_with_another_rlwpr_are_refused():
+    from rlwpr.sweep import SweepError, _check_workers
+
+    class FakeClient:
+        def __init__(self, info):
+            self.info = info
+
+        def run(self, fn, on_error="raise"):
+            return self.info
+
+    _check_workers(FakeClient({"tcp://a:1": sw_info()}))
+    with pytest.raises(SweepError, match=r"runs rlwpr 0\.0\.1, this driver"):
+        _check_workers(FakeClient({"tcp://a:1": sw_info(), "tcp://b:1": {"rlwpr": "0.0.1"}}))
+    with pytest.raises(SweepError, match="cannot run rlwpr"):
+        _check_workers(FakeClient({"tcp://b:1": ModuleNotFoundError("No module named 'rlwpr'")}))
+
+
+def sw_info():
+    from rlwpr.sweep import worker_info
+
+    return worker_info()
