@@ -42,8 +42,8 @@ Output directory (``--out DIR``)::
     DIR/sweep.json        what was swept: grid, data set path and SHA-256, rlwpr version
     DIR/rows/ID.json      one finished row per file, written atomically (temp file +
                           rename): a row is either complete or absent, never partial
-    DIR/results.csv       the table (one line per row, in grid order), rewritten after
-    DIR/results.json      every finished row, and at the end; results.json also holds
+    DIR/results.csv       the table (one line per row, in grid order), rewritten as rows
+    DIR/results.json      arrive (at most every 2 s) and at the end; results.json also holds
                           the full parameters and the linear baseline
     DIR/sweep.png         test nMSE against each swept parameter
     DIR/failures.json     tasks that raised (if any); they are re-run by the next resume
@@ -640,6 +640,9 @@ def run_sweep(
             futures = [client.submit(train_row, ds_ref, t, save_models, key=f"rlwpr-sweep-{t.id}",
                                      pure=False) for t in todo]
             by_key = {f.key: t for f, t in zip(futures, todo, strict=True)}
+            # the tables follow the rows, rewritten at most every few seconds (a big grid
+            # would otherwise rewrite them once per row); the rows are never held back
+            last_table, table_every = 0.0, 2.0
             try:
                 with Progress(len(todo), f"sweep ({resumed} resumed)", enabled=progress) as bar:
                     for fut in as_completed(futures):
@@ -660,7 +663,9 @@ def run_sweep(
                             _atomic_write(os.path.join(out, "rows", f"{task.id}.json"),
                                           json.dumps(row, indent=1))
                             done[task.id] = row
-                            write_tables(out, tasks, done, extra)
+                            if time.perf_counter() - last_table >= table_every:
+                                write_tables(out, tasks, done, extra)
+                                last_table = time.perf_counter()
                             if on_row is not None:
                                 on_row(row)
                         fut.release()
