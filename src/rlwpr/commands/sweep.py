@@ -97,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
         else:
             n = args.workers or os.cpu_count() or 1
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=logging.ERROR)
+                                   dashboard_address=":0", silence_logs=logging.ERROR,
+                                   preload=["rlwpr._sweep_worker"])  # Ctrl-C: driver only
             opened.append(cluster)
             client = Client(cluster)
             opened.append(client)
