@@ -727,7 +727,7 @@ def plot_sweep(rows: Sequence[Mapping[str, Any]], path: str,
                   if k in r["grid_params"]] for k in names}
     swept = [k for k in names if len(set(values[k])) > 1] or ["(setting)"]
     learners = list(dict.fromkeys(r["learner"] for r in rows))
-    fig, axes = plt.subplots(1, len(swept), figsize=(4.2 * len(swept) + 0.6, 3.8),
+    fig, axes = plt.subplots(1, len(swept), figsize=(4.2 * len(swept) + 2.2, 3.8),
                              squeeze=False, sharey=True)
     best = min(rows, key=lambda r: r["test_nmse_full"])
     for ax, name in zip(axes[0], swept, strict=True):
@@ -769,7 +769,7 @@ def plot_sweep(rows: Sequence[Mapping[str, Any]], path: str,
         ax.set_xlabel(name)
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].set_ylabel("test nMSE (whole test split)")
-    axes[0][-1].legend(fontsize=7, loc="best")
+    axes[0][-1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     seeds = sorted({r["seed"] for r in rows})
     fig.suptitle(f"rlwpr sweep: {len(rows)} rows, seeds {seeds}, "
                  f"{rows[0]['presentations']} presentations", fontsize=10)
