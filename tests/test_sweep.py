@@ -323,6 +323,7 @@ def test_interrupt_and_resume(cluster, data_file, tmp_path, capsys):
     assert "interrupted" in err and "Traceback" not in err
     done = read_rows(out)
     assert 3 <= len(done) < N_ROWS, "interrupted too late to test resuming"
+    assert sorted(r["id"] for r in _csv(out / "results.csv")) == sorted(done)  # tables follow
     # what a driver killed at the wrong moment could leave: a temp file, a broken row file
     (out / "rows" / ".tmp-abc.part").write_text('{"id": "trunc')
     broken = sorted(done)[0]

@@ -673,6 +673,10 @@ def run_sweep(
             finally:
                 client.cancel([f for f in futures if not f.done()])
                 client.cancel([ds_ref])
+                try:  # interrupted or not, the tables hold every row on disk
+                    write_tables(out, tasks, done, extra)
+                except OSError:  # pragma: no cover - e.g. the disk is full; rows/ is the truth
+                    pass
         fpath = os.path.join(out, "failures.json")
         if failures:
             _atomic_write(fpath, json.dumps(failures, indent=1))
