@@ -77,11 +77,10 @@ def warm(data_file):
 
 @pytest.fixture(scope="module")
 def cluster(warm):
-    distributed = pytest.importorskip("distributed")
-    import logging
+    pytest.importorskip("distributed")
+    from rlwpr.sweep import local_cluster
 
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=":0", silence_logs=logging.ERROR) as c:
+    with local_cluster(2) as c:  # the command's own cluster configuration
         yield c
 
 
@@ -471,3 +470,18 @@ def sw_info():
     from rlwpr.sweep import worker_info
 
     return worker_info()
+
+
+def test_local_workers_leave_ctrl_c_to_the_driver(cluster):
+    """Ctrl-C in a terminal signals the whole process group: the workers must survive it
+    (the driver cancels and closes), instead of each dying with a traceback."""
+    from distributed import Client
+
+    with Client(cluster.scheduler_address) as c:
+        pids = c.run(os.getpid)
+        for pid in pids.values():
+            os.kill(pid, signal.SIGINT)
+        time.sleep(0.5)
+        assert c.run(os.getpid) == pids
+        assert set(c.run(lambda: signal.getsignal(signal.SIGINT) == signal.SIG_IGN).values()
+                   ) == {True}

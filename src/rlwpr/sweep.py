@@ -91,6 +91,7 @@ __all__ = [
     "build_tasks",
     "linear_baseline",
     "load_grid",
+    "local_cluster",
     "parse_grid",
     "plot_sweep",
     "read_rows",
@@ -687,6 +688,19 @@ def run_sweep(
             plot_sweep(rows, os.path.join(out, "sweep.png"), baselines)
     return SweepResult(rows, len(todo) - len(failures), resumed, failures,
                        time.perf_counter() - t_start, out)
+
+
+def local_cluster(n_workers: int) -> Any:
+    """The ``distributed.LocalCluster`` of ``rlwpr sweep``: one single-threaded process per
+    worker (one row = one core), a dashboard on a free port, quiet logs, and workers that
+    ignore SIGINT (Ctrl-C is the driver's; see :mod:`rlwpr._sweep_worker`)."""
+    import logging
+
+    from distributed import LocalCluster
+
+    return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                        dashboard_address=":0", silence_logs=logging.ERROR,
+                        preload=["rlwpr._sweep_worker"])
 
 
 def _check_workers(client: Any) -> None:

@@ -56,7 +56,7 @@ def _fail(msg: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Validate everything, start or join the cluster, run the sweep; returns the exit code."""
-    from ..sweep import GridError, SweepError, load_grid, run_sweep
+    from ..sweep import GridError, SweepError, load_grid, local_cluster, run_sweep
 
     if args.workers is not None and args.workers < 1:
         return _fail(f"--workers must be at least 1, got {args.workers}")
@@ -73,9 +73,7 @@ def run(args: argparse.Namespace) -> int:
     if args.no_plot is False:
         import matplotlib  # noqa: F401 - fail now (missing extra), not after the sweep
 
-    import logging
-
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     opened: list[Any] = []  # what connect() started, closed at the end (client first)
 
@@ -96,9 +94,7 @@ def run(args: argparse.Namespace) -> int:
                                      f"{args.scheduler} within 120 s") from None
         else:
             n = args.workers or os.cpu_count() or 1
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=logging.ERROR,
-                                   preload=["rlwpr._sweep_worker"])  # Ctrl-C: driver only
+            cluster = local_cluster(n)
             opened.append(cluster)
             client = Client(cluster)
             opened.append(client)
