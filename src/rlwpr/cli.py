@@ -28,6 +28,7 @@ COMMANDS: list[str] = [
     "rules",
     "bench",
     "demo",
+    "sweep",
 ]
 
 
