@@ -13,23 +13,29 @@ Structure (one mechanism, several local-model types):
   gradient step and meta-learning (§6);
 * local models: ``_pls_fit``/``_pls_dm_terms``/``_pls_traces`` (LWPR, §4a-4d)
   and ``_rls_fit``/``_rls_dm_terms``/``_rls_traces`` (RFWR, §8);
-* the recurrent extension (RLWPR, ``rlwpr.md`` §1-3) wraps whichever local
-  model: it subtracts the recurrent contribution from the target, then learns
-  the recurrent weights by regularised RLS.
+* the recurrent extension (RLWPR, ``rlwpr.md`` §1-3, ``docs/rlwpr-e1.md``)
+  wraps whichever local model: the local model learns the target itself; the
+  recurrent weights learn, by the paper's regularised RLS, the local model's
+  residual from the part of the history the local input cannot explain, and a
+  gate keeps the recurrent term only where it lowers the RF's error.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from ._layout import (
     F_BETA0,
+    F_GATE,
     F_LAST,
     F_NREG,
     F_NSEEN,
     F_REGI,
+    F_SSE_FF,
+    F_SSE_REC,
     F_SSP,
     F_SUM_E2,
     F_SW,
@@ -44,6 +50,7 @@ from ._layout import (
     L_DD,
     L_G_NNB,
     L_G_VISIT,
+    L_GRHO,
     L_H,
     L_HF,
     L_HM,
@@ -52,6 +59,7 @@ from ._layout import (
     L_M,
     L_MEAN_X,
     L_MM,
+    L_MRHO,
     L_N,
     L_N_DATA,
     L_NB,
@@ -64,6 +72,7 @@ from ._layout import (
     L_R,
     L_RF,
     L_RHO,
+    L_SRHO,
     L_SSS2,
     L_SSX,
     L_SSYRES,
@@ -94,6 +103,7 @@ from ._layout import (
     P_PREC_MAX,
     P_PRUNE_MODE,
     P_REC_GAIN_MAX,
+    P_REC_GATE,
     P_REC_MODE,
     P_REC_NONNEG,
     P_REG_SCHEDULE,
@@ -891,55 +901,160 @@ def _metric_from_m(row, g, lay, n, diag):
 
 
 # ============================================================================ recurrence
+# The recurrent term of RF k (rlwpr.md §1-3 as changed by docs/rlwpr-e1.md):
+#
+#     ŷ_k = f_k(x) + g_k·β_recᵀ ρ̃_k,   ρ̃_k = ρ_k − μ_ρ,k − Γ_k s_k(x),
+#
+# f_k the LWPR local model (learns the target y itself), ρ_k the raw previous
+# outputs, μ_ρ their weighted mean and Γ_k s_k(x) their regression on the RF's
+# own PLS projections s_k (the same projections f_k uses). ρ̃ is the part of the
+# history that the local input cannot explain, so the joint least-squares fit of
+# y on [s, ρ] splits (Frisch-Waugh-Lovell) into f_k (on y) and β_rec (RLS of the
+# residual y − f_k on ρ̃): the recurrent term cannot cancel the local model. The
+# gate g_k is 1 only while the recurrent term lowers the RF's (forgetting-
+# discounted) error below that of f_k alone; otherwise the RF is plain LWPR.
 @njit(**_HOT)
 def _rec_state(row, S, lay, prm, j, m, step, teacher):
-    """Resolve the recurrent input rho of one RF for this step (rlwpr.md §1).
+    """Resolve the recurrent input rho (raw outputs) of one RF for this step (rlwpr.md §1).
 
-    local: the RF's own last m outputs (centred on its beta0); an RF not
-    evaluated at the previous step takes the network's previous outputs
-    instead. global: always the network's outputs. teacher forcing: the
-    previous targets. Entries of the history not yet seen since reset are 0.
+    local: the RF's own last m outputs; an RF not evaluated at the previous
+    step takes the network's previous outputs instead. global: always the
+    network's outputs. teacher forcing: the previous targets. Entries of the
+    history not yet seen since reset are 0.
     """
     orho = lay[L_RHO]
-    beta0 = row[F_BETA0]
     nh = int(S[j, S_N_HIST])
     if teacher or prm[P_REC_MODE] != 0.0 or row[F_LAST] != step - 1.0:
         off = S_HIST + (m if teacher else 0)
         for i in range(m):
-            row[orho + i] = S[j, off + i] - beta0 if i < nh else 0.0
+            row[orho + i] = S[j, off + i] if i < nh else 0.0
 
 
 @njit(**_HOT)
-def _rec_contribution_resolved(row, S, lay, prm, j, m, step):
-    """β_recᵀρ with ρ resolved as _rec_state would (prediction), nothing stored."""
-    ob, orho = lay[L_BREC], lay[L_RHO]
-    acc = 0.0
+def _rec_resolve(row, S, lay, prm, j, m, step, buf, bo):
+    """rho as _rec_state would resolve it (prediction without advancing), into buf[bo:]."""
+    orho = lay[L_RHO]
     if prm[P_REC_MODE] != 0.0 or row[F_LAST] != step - 1.0:
         nh = int(S[j, S_N_HIST])
-        beta0 = row[F_BETA0]
         for i in range(m):
-            if i < nh:
-                acc += row[ob + i] * (S[j, S_HIST + i] - beta0)
-        return acc
-    for i in range(m):
-        acc += row[ob + i] * row[orho + i]
-    return acc
+            buf[bo + i] = S[j, S_HIST + i] if i < nh else 0.0
+    else:
+        for i in range(m):
+            buf[bo + i] = row[orho + i]
 
 
 @njit(**_HOT)
-def _rec_contribution(row, lay, m):
+def _rec_resid(row, lay, m, R, s, rho, ro, out, oo):
+    """ρ̃ = ρ − μ_ρ − Γ s (the history's part not explained by the local input), into out[oo:].
+
+    R: number of projections in s (0 for the RLS local model: centring only).
+    """
+    omr, og = lay[L_MRHO], lay[L_GRHO]
+    for i in range(m):
+        v = rho[ro + i] - row[omr + i]
+        for r in range(R):
+            v -= row[og + r * m + i] * s[r]
+        out[oo + i] = v
+
+
+@njit(**_HOT)
+def _rec_term(row, lay, m, R, s, rho, ro):
+    """g·β_recᵀρ̃ of one RF (0 while the gate is closed)."""
+    if row[F_GATE] == 0.0:
+        return 0.0
+    ob, omr, og = lay[L_BREC], lay[L_MRHO], lay[L_GRHO]
     acc = 0.0
-    ob, orho = lay[L_BREC], lay[L_RHO]
     for i in range(m):
-        acc += row[ob + i] * row[orho + i]
+        v = rho[ro + i] - row[omr + i]
+        for r in range(R):
+            v -= row[og + r * m + i] * s[r]
+        acc += row[ob + i] * v
     return acc
 
 
 @njit(**_HOT)
-def _rec_rls(row, lay, prm, w, e_cv, m, ws):
-    """RLS with forgetting on the recurrent weights, then the regulariser (rlwpr.md §2-3)."""
+def _rec_stats(row, lay, m, R, w, s):
+    """Update μ_ρ and Γ (the regression of ρ on the projections s, PLS-style:
+    one univariate regression per projection on the residual of the previous
+    ones, with the local model's own forgetting, sums and SSs2). Call after
+    _pls_fit (which updated SSs2 with these s) and before the §4h bookkeeping."""
+    olam, osw, omr, og, osr, oss2 = (lay[L_LAMBDA], lay[L_SUM_W], lay[L_MRHO], lay[L_GRHO],
+                                     lay[L_SRHO], lay[L_SSS2])
+    lam0 = row[olam]
+    wl = row[osw] * lam0
+    inv = 1.0 / (wl + w)
+    orho = lay[L_RHO]
+    for i in range(m):
+        mu = (wl * row[omr + i] + w * row[orho + i]) * inv
+        row[omr + i] = mu
+        res = row[orho + i] - mu
+        for r in range(R):
+            v = row[olam + r] * row[osr + r * m + i] + w * s[r] * res
+            row[osr + r * m + i] = v
+            gam = v / row[oss2 + r]
+            row[og + r * m + i] = gam
+            res -= gam * s[r]
+
+
+@njit(**_HOT)
+def _rec_learn(row, lay, prm, w, e_ff, m, R, s, ws):
+    """Recurrent part of one RF update (before the local model learns y).
+
+    e_ff = y − f_old(x): the feed-forward part's error with its old parameters.
+    Residualises ρ with the old μ_ρ, Γ (ρ̃ into the scratch), learns β_rec by
+    the paper's RLS with forgetting and regularisation on (ρ̃, e_ff), and updates
+    the gate's error sums.
+    """
     ot = lay[W_RHO]
-    ob, op, orho = lay[L_BREC], lay[L_PREC], lay[L_RHO]
+    _rec_resid(row, lay, m, R, s, row, lay[L_RHO], ws, ot + m)
+    ob = lay[L_BREC]
+    pred = 0.0
+    for i in range(m):
+        pred += row[ob + i] * ws[ot + m + i]
+    e_rec = e_ff - pred
+    lam = prm[P_LAMBDA_REC]
+    row[F_SSE_FF] = lam * row[F_SSE_FF] + w * e_ff * e_ff
+    row[F_SSE_REC] = lam * row[F_SSE_REC] + w * e_rec * e_rec
+    _rec_rls(row, lay, prm, w, e_rec, m, ws, ws, ot + m)
+    gm = prm[P_REC_GATE]
+    row[F_GATE] = 1.0 if (gm < 0.0 or row[F_SSE_REC] < (1.0 - gm) * row[F_SSE_FF]) else 0.0
+
+
+@njit(**_HOT)
+def _rec_prefit(row, g, lay, prm, x, y, w, n, m, lm, ws):
+    """Before the local model's update: its prediction f_old(x) with the old
+    parameters, then the recurrent part's learning step (_rec_learn). Returns
+    the number of projections the residualisation uses (0 for RLS)."""
+    if lm == LM_PLS:
+        R = int(row[F_NREG])
+        omx = lay[L_MEAN_X]
+        z = ws[lay[W_V4]:lay[W_V4] + n]
+        sp = ws[lay[W_V5]:lay[W_V5] + n]
+        for a in range(n):
+            z[a] = x[a] - row[omx + a]
+        zres = ws[lay[W_ZR]:lay[W_ZR] + (n + 1) * n]
+        _pls_project(row, lay, z, n, R, zres, sp, True)
+        f = row[F_BETA0]
+        ob = lay[L_BETA]
+        for i in range(R):
+            f += row[ob + i] * sp[i]
+    else:
+        R = 0
+        sp = ws[lay[W_V5]:lay[W_V5] + n]
+        obf = lay[L_BF]
+        f = row[obf + n]
+        for a in range(n):
+            f += row[obf + a] * (x[a] - g[a])
+    _rec_learn(row, lay, prm, w, y - f, m, R, sp, ws)
+    return R
+
+
+@njit(**_HOT)
+def _rec_rls(row, lay, prm, w, e_cv, m, ws, phi, po):
+    """RLS with forgetting on the recurrent weights, regressor phi[po:po+m], then
+    the regulariser (rlwpr.md §2-3)."""
+    ot = lay[W_RHO]
+    ob, op = lay[L_BREC], lay[L_PREC]
     lam = prm[P_LAMBDA_REC]
     pr = ws[ot:ot + m]
     rpr = 0.0
@@ -947,10 +1062,10 @@ def _rec_rls(row, lay, prm, w, e_cv, m, ws):
     for a in range(m):
         acc = 0.0
         for b in range(m):
-            acc += row[op + a * m + b] * row[orho + b]
+            acc += row[op + a * m + b] * phi[po + b]
         pr[a] = acc
-        rpr += acc * row[orho + a]
-        rr += row[orho + a] * row[orho + a]
+        rpr += acc * phi[po + a]
+        rr += phi[po + a] * phi[po + a]
     den = lam / w + rpr
     for a in range(m):
         k = pr[a] / den
@@ -1029,7 +1144,7 @@ def _rank_one_virtual(row, op, m, i, c, tmp):
 
 @njit(**_HOT)
 def _rec_advance(row, lay, prm, m, y_local, step, w):
-    """Shift the RF's own (centred) output into its recurrent state.
+    """Shift the RF's own (raw) output into its recurrent state.
 
     An RF whose activation w is below w_own_history keeps the output, but is
     marked as not evaluated, so that next step it takes the network's output
@@ -1038,7 +1153,7 @@ def _rec_advance(row, lay, prm, m, y_local, step, w):
     orho = lay[L_RHO]
     for i in range(m - 1, 0, -1):
         row[orho + i] = row[orho + i - 1]
-    row[orho] = y_local - row[F_BETA0]
+    row[orho] = y_local
     row[F_LAST] = step if w >= prm[P_W_OWN] else -10.0
 
 
@@ -1184,18 +1299,19 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
         row = F[j, k]
         g = G[j, k]
         row[F_W] = w
-        rec = 0.0
+        Rr = 0
         if m > 0:
             _rec_state(row, S, lay, prm, j, m, step, teacher)
-            rec = _rec_contribution(row, lay, m)
-        yt = y - rec
+            Rr = _rec_prefit(row, g, lay, prm, x, y, w, n, m, lm, ws)
         if lm == LM_PLS:
-            yfit, e_cv, e_fit = _pls_fit(row, lay, prm, x, yt, w, n, ws)
+            yfit, e_cv, e_fit = _pls_fit(row, lay, prm, x, y, w, n, ws)
         else:
-            yfit, e_cv, e_fit = _rls_fit(row, g, lay, x, yt, w, n, ws)
+            yfit, e_cv, e_fit = _rls_fit(row, g, lay, x, y, w, n, ws)
         if m > 0:
-            _rec_rls(row, lay, prm, w, e_cv, m, ws)
-            yfit += _rec_contribution(row, lay, m)
+            so = lay[W_SOLD]
+            _rec_stats(row, lay, m, Rr, w, ws[so:so + n])
+            sn = lay[W_SNEW]
+            yfit += _rec_term(row, lay, m, Rr, ws[sn:sn + n], row, lay[L_RHO])
         if upd_d:
             if lm == LM_PLS:
                 ok, h, W, E, dj1, d2j1 = _pls_dm_terms(row, lay, w, e_cv, e_fit, want2, ws)
@@ -1355,12 +1471,15 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
                         acc += row[opf + a * n1 + b] * xt[b]
                     ssum += acc * xt[a]
         if m > 0:
+            Rr = R if lm == LM_PLS else 0
             if advance:
                 _rec_state(row, S, lay, prm, j, m, step, False)
-                yk += _rec_contribution(row, lay, m)
+                yk += _rec_term(row, lay, m, Rr, s, row, lay[L_RHO])
                 _rec_advance(row, lay, prm, m, yk, step, w)
             else:
-                yk += _rec_contribution_resolved(row, S, lay, prm, j, m, step)
+                ob = lay[W_RHO]
+                _rec_resolve(row, S, lay, prm, j, m, step, ws, ob)
+                yk += _rec_term(row, lay, m, Rr, s, ws, ob)
         if not trust:
             continue
         sw += w
@@ -1447,6 +1566,7 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
     dwx = ws[lay[W_V3]:lay[W_V3] + n]
     acc_b = ws[lay[W_V4]:lay[W_V4] + n]
     acc_d = ws[lay[W_V5]:lay[W_V5] + n]
+    acc_r = ws[lay[W_SOLD]:lay[W_SOLD] + n]
     for j in range(nout):
         no = prm[oni + n + j]
         yh, _, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, False, False, False)
@@ -1465,10 +1585,16 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
             row = F[j, k]
             g = G[j, k]
             yk = _slope_intercept(row, g, lay, n, lm, slope)
+            m = lay[L_M]
+            if m > 0:
+                yk += _rec_collapse(row, lay, n, m, lm, slope, acc_r)
+                if row[F_GATE] != 0.0:
+                    orb = lay[W_RHO]
+                    _rec_resolve(row, S, lay, prm, j, m, S[j, S_STEP], ws, orb)
+                    for i in range(m):
+                        yk += row[lay[L_BREC] + i] * ws[orb + i]
             for a in range(n):
                 yk += slope[a] * xn[a]
-            if lay[L_M] > 0:
-                yk += _rec_contribution_resolved(row, S, lay, prm, j, lay[L_M], S[j, S_STEP])
             # ∂w/∂x = dw/dq · 2 D (x − c)
             dwdq = -0.5 * w if kernel == 0 else -0.5 * math.sqrt(w)
             for a in range(n):
@@ -1501,19 +1627,7 @@ def _slope_intercept(row, g, lay, n, lm, slope):
             slope[a] = row[obf + a]
             icpt -= row[obf + a] * g[a]
         return icpt
-    R = int(row[F_NREG])
-    ob, ou, op = lay[L_BETA], lay[L_U], lay[L_P]
-    masked = row[lay[L_N_DATA] + R - 1] <= 2.0 * n
-    for a in range(n):
-        slope[a] = 0.0
-    for i in range(R - 1, -1, -1):  # the adjoint of z_{R+1} is 0
-        bi = 0.0 if (masked and i == R - 1) else row[ob + i]
-        pa = 0.0
-        for a in range(n):
-            pa += row[op + i * n + a] * slope[a]
-        adj_s = bi - pa
-        for a in range(n):
-            slope[a] += row[ou + i * n + a] * adj_s
+    _pls_collapse(row, lay, n, lay[L_BETA], 1, slope)
     icpt = row[F_BETA0]
     omx = lay[L_MEAN_X]
     for a in range(n):
@@ -1522,13 +1636,62 @@ def _slope_intercept(row, g, lay, n, lm, slope):
 
 
 @njit(**_JIT)
+def _pls_collapse(row, lay, n, oc, cs, slope):
+    """Slope in (centred) input space of Σ_i c_i s_i(z), c_i = row[oc + i·cs]:
+    reverse accumulation through the projection recursion s = T z, so the
+    slope is Tᵀc (the newest projection counts once it has enough data, as in
+    prediction)."""
+    R = int(row[F_NREG])
+    ou, op = lay[L_U], lay[L_P]
+    masked = row[lay[L_N_DATA] + R - 1] <= 2.0 * n
+    for a in range(n):
+        slope[a] = 0.0
+    for i in range(R - 1, -1, -1):  # the adjoint of z_{R+1} is 0
+        bi = 0.0 if (masked and i == R - 1) else row[oc + i * cs]
+        pa = 0.0
+        for a in range(n):
+            pa += row[op + i * n + a] * slope[a]
+        adj_s = bi - pa
+        for a in range(n):
+            slope[a] += row[ou + i * n + a] * adj_s
+
+
+@njit(**_JIT)
+def _rec_collapse(row, lay, n, m, lm, slope, tmp):
+    """Fold the recurrent term's input dependence into the local model's
+    collapsed form: with the gate open, ŷ_k = a0 + aᵀx + β_recᵀρ_raw where
+    a −= Σ_i β_i Γ_i-slope and a0 −= Σ_i β_i (μ_ρ,i − Γ_i-slope·mean_x).
+    Subtracts from ``slope`` and returns the change of the intercept."""
+    if row[F_GATE] == 0.0:
+        return 0.0
+    ob, omr, og, omx = lay[L_BREC], lay[L_MRHO], lay[L_GRHO], lay[L_MEAN_X]
+    d0 = 0.0
+    for i in range(m):
+        b = row[ob + i]
+        gi = row[omr + i]
+        if lm == LM_PLS:
+            _pls_collapse(row, lay, n, og + i, m, tmp)
+            for a in range(n):
+                slope[a] -= b * tmp[a]
+                gi -= tmp[a] * row[omx + a]
+        d0 -= b * gi
+    return d0
+
+
+@njit(**_JIT)
 def local_slopes(F, G, lay, j, out_slope, out_icpt):
     """Input-space slope a_k and intercept a_k0 of every local model of output j
-    (normalised units): ŷ_k(x) = a_k0 + a_kᵀ x (tsk.md, lwpr.md §7)."""
+    (normalised units): ŷ_k(x) = a_k0 + a_kᵀ x (tsk.md, lwpr.md §7); for RLWPR
+    the consequent without its recurrent input, ŷ_k = a_k0 + a_kᵀx + β_recᵀρ
+    (raw ρ; β_rec counted only while the RF's recurrence gate is open)."""
     n = lay[L_N]
     lm = lay[L_LM]
+    m = lay[L_M]
+    tmp = np.empty(n)
     for k in range(out_slope.shape[0]):
         out_icpt[k] = _slope_intercept(F[j, k], G[j, k], lay, n, lm, out_slope[k])
+        if m > 0:
+            out_icpt[k] += _rec_collapse(F[j, k], lay, n, m, lm, out_slope[k], tmp)
     return OK
 
 

@@ -40,7 +40,10 @@ F_TR = 7  # regulariser: Σ λ_rec^k w ||rho||²
 F_SW = 8  # regulariser: Σ λ_rec^k w
 F_REGI = 9  # regulariser: next unit vector in the cyclic schedule
 F_NSEEN = 10  # undiscounted number of updates of this RF
-N_SCALARS = 11
+F_SSE_FF = 11  # recurrence gate: Σ λ_rec^k w (y − f(x))², error of the feed-forward part
+F_SSE_REC = 12  # recurrence gate: Σ λ_rec^k w e_rec², error with the recurrent term
+F_GATE = 13  # 1.0 while the recurrent term is used (F_SSE_REC < F_SSE_FF), else 0.0
+N_SCALARS = 14
 
 # ---- indices into the layout array `lay` -------------------------------------------------
 (
@@ -104,8 +107,11 @@ N_SCALARS = 11
     W_XT,  # RLS: [x - c; 1] (n+1)
     W_PX,  # RLS: P x̃ (n+1)
     W_RHO,  # recurrent scratch (2m)
+    L_MRHO,  # recurrence: weighted mean of rho (m)
+    L_GRHO,  # recurrence: regression of rho on the PLS projections, [r, i] at r*m + i (n*m)
+    L_SRHO,  # recurrence: its statistics Σλ w s_r rho_res,r (n*m)
     N_LAYOUT,
-) = range(60)
+) = range(63)
 
 # ---- fields of an S row (per output) -----------------------------------------------------
 S_NUM_RFS = 0
@@ -149,8 +155,9 @@ S_HIST = 7  # network-output history (m), then target history (m)
     P_LOOKUP,  # 0: full scan of every RF, 1: neighbour search (rlwpr.md §4)
     P_NB_MARGIN,  # neighbour search widens from RFs with q < qc + margin·qc (0: active only)
     P_REC_NONNEG,  # 1: recurrent weights are kept >= 0
+    P_REC_GATE,  # recurrence gate: open iff SSE_rec < (1 − this)·SSE_ff; < 0: always open
     N_PARAMS,
-) = range(31)
+) = range(32)
 
 LM_PLS = 0
 LM_RLS = 1
@@ -195,6 +202,9 @@ def make_layout(n: int, n_out: int, m: int, lm: int, nb_max: int = 0) -> np.ndar
     take(L_BREC, m)
     take(L_PREC, m * m)
     take(L_RHO, m)
+    take(L_MRHO, m)
+    take(L_GRHO, n * m)
+    take(L_SRHO, n * m)
     lay[L_STRIDE] = off
     lay[L_S_NS] = S_HIST + 2 * m
     off = 0

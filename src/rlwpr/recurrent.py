@@ -85,6 +85,7 @@ class RLWPR(Network):
         "init_P": 1e4,
         "w_own_history": 0.1,
         "nonneg_recurrence": False,
+        "gate_margin": 0.0,
     }
 
     def __init__(self, n_in: int, n_out: int = 1, **params: Any) -> None:
@@ -132,6 +133,8 @@ class RLWPR(Network):
         if not isinstance(p["nonneg_recurrence"], bool | np.bool_):
             raise TypeError("nonneg_recurrence must be True or False")
         prm[L.P_REC_NONNEG] = 1.0 if p["nonneg_recurrence"] else 0.0
+        gm = p["gate_margin"]
+        prm[L.P_REC_GATE] = -1.0 if gm is None else num("gate_margin", 0.0, 1.0, False, True)
 
     @property
     def order(self) -> int:
@@ -147,50 +150,95 @@ class RLWPR(Network):
         recent first). Default 0: the system was at rest (for inverse dynamics
         from rest the torque of eq. 3 is 0). Every RF takes this history.
         """
-        y0 = np.zeros((self.n_out, self._m))
-        if y_prev is not None:
-            a = np.asarray(y_prev, dtype=float) if not isinstance(y_prev, np.ndarray) \
-                else y_prev.astype(float)
-            if self.n_out == 1 and a.shape == (self._m,):
-                a = a.reshape(self._m, 1)
-            elif a.shape in ((self.n_out,), ()):
-                a = np.broadcast_to(a, (self._m, self.n_out))
-            if a.shape != (self._m, self.n_out):
-                raise _bad(f"y_prev must have shape ({self.n_out},) or ({self._m}, "
-                           f"{self.n_out}), got {a.shape}")
-            if not np.isfinite(a).all():
-                raise _bad("y_prev contains NaN or inf")
-            y0 = (a / self.norm_out).T.copy()
-        K.reset_recurrence(self._S, self._lay, y0)
+        K.reset_recurrence(self._S, self._lay, self._history(y_prev, "y_prev"))
+
+    def _history(self, h: ArrayLike | None, name: str) -> Array:
+        """Validated past outputs (n_out,) or (m, n_out) → normalised (n_out, m)."""
+        if h is None:
+            return np.zeros((self.n_out, self._m))
+        a = np.asarray(h, dtype=float) if not isinstance(h, np.ndarray) else h.astype(float)
+        if self.n_out == 1 and a.shape == (self._m,):
+            a = a.reshape(self._m, 1)
+        elif a.shape in ((self.n_out,), ()):
+            a = np.broadcast_to(a, (self._m, self.n_out))
+        if a.shape != (self._m, self.n_out):
+            raise _bad(f"{name} must have shape ({self.n_out},) or ({self._m}, "
+                       f"{self.n_out}), got {a.shape}")
+        if not np.isfinite(a).all():
+            raise _bad(f"{name} contains NaN or inf")
+        return (a / self.norm_out).T.copy()
 
     def predict_one(self, x: ArrayLike, cutoff: float = 0.001, return_conf: bool = False,
-                    advance: bool = True, out: Array | None = None
-                    ) -> Array | tuple[Array, Array]:
+                    advance: bool = True, out: Array | None = None,
+                    history: ArrayLike | None = None) -> Array | tuple[Array, Array]:
         """Predict at one input (no learning) and, by default, advance time one step.
 
         ``advance=False`` looks at what the next step would give, recurrent
         inputs resolved exactly as a step would, but changes no recurrent state
         (the feedback-error-learning loop predicts, then learns that same step).
         ``out``: a float64 array (n_out,) to write the prediction into.
+
+        ``history``: *series-parallel* prediction. The known true previous
+        outputs, shape (n_out,) or (m, n_out) most recent first (user units):
+        every RF takes them as its recurrent input for this step, instead of the
+        network's own past outputs (free-running, the default, what a controller
+        gets). Use it to evaluate a one-step-ahead predictor when the true past
+        output is measured; it is not a model of the output on its own (see
+        ``docs/rlwpr-e1.md``: in E1 plain persistence of the true past torque
+        beats any model given it).
         """
         if not (type(x) is np.ndarray and x.ndim == 1):
             arr = np.asarray(x) if not isinstance(x, np.ndarray) else x
             if arr.ndim > 1:
                 raise _bad(f"x must be one sample of shape ({self.n_in},), got {arr.shape}")
+        if history is not None:
+            h = self._history(history, "history")
+            self._check_x(x)
+            self._check_cutoff(cutoff)
+            K.reset_recurrence(self._S, self._lay, h)
         return self._predict(x, cutoff, return_conf, advance=bool(advance), out=out)
+
+    def _check_x(self, x: ArrayLike) -> None:
+        a = np.asarray(x, dtype=float)
+        if a.shape != (self.n_in,):
+            raise _bad(f"x must have shape ({self.n_in},), got {a.shape}")
+        if not np.isfinite(a).all():
+            raise _bad("x contains NaN or inf")
 
     def predict_sequence(self, X: ArrayLike, cutoff: float = 0.001,
                          return_conf: bool = False,
-                         y_prev: ArrayLike | None = None) -> Array | tuple[Array, Array]:
+                         y_prev: ArrayLike | None = None,
+                         history: ArrayLike | None = None) -> Array | tuple[Array, Array]:
         """Predict a whole trajectory X (N, n_in), in time order, from a reset state
         (``reset(y_prev)``).
+
+        Free-running by default (the recurrent input is the network's own past
+        output). ``history``: the true outputs Y (N, n_out) of this trajectory
+        for a *series-parallel* prediction: step n takes Y[n−1], …, Y[n−m] as its
+        recurrent input (``y_prev`` before the first step), as
+        ``predict_one(x, history=...)``.
 
         Leaves the network at the end of the trajectory (call :meth:`reset`
         before starting another one with :meth:`predict_one`).
         """
         Xv = self._batch(X, self.n_in, "X")
         self.reset(y_prev)
-        return self._predict(Xv, cutoff, return_conf, advance=True)
+        if history is None:
+            return self._predict(Xv, cutoff, return_conf, advance=True)
+        Yh = self._batch(history, self.n_out, "history")
+        if Yh.shape[0] != Xv.shape[0]:
+            raise _bad(f"X and history lengths differ ({Xv.shape[0]} != {Yh.shape[0]})")
+        m = self._m
+        past = np.zeros((Xv.shape[0] + m, self.n_out))
+        past[:m] = (self._history(y_prev, "y_prev").T * self.norm_out)[::-1]
+        past[m:] = Yh
+        out = np.empty((Xv.shape[0], self.n_out))
+        conf = np.empty_like(out)
+        for i in range(Xv.shape[0]):
+            K.reset_recurrence(self._S, self._lay, (past[i:i + m][::-1] / self.norm_out).T.copy())
+            r = self._predict(Xv[i], cutoff, True, advance=True)
+            out[i], conf[i] = r  # type: ignore[misc]
+        return (out, conf) if return_conf else out
 
     def predict(self, X: ArrayLike, cutoff: float = 0.001, return_conf: bool = False,
                 *, sequence: bool | None = None) -> Array | tuple[Array, Array]:
@@ -256,9 +304,16 @@ class RLWPR(Network):
     def _extra_fields(self, j: int, rfs: dict[str, Array]) -> None:
         super()._extra_fields(j, rfs)
         m, k = self._m, self.num_rfs[j]
+        n = self.n_in
         rfs["beta_rec"] = self._field(j, L.L_BREC, m)
+        rfs["rec_gate"] = self._F[j, :k, L.F_GATE] != 0.0
+        rfs["beta_rec_effective"] = rfs["beta_rec"] * rfs["rec_gate"][:, None]
         rfs["P_rec"] = self._field(j, L.L_PREC, m * m).reshape(k, m, m)
         rfs["rho"] = self._field(j, L.L_RHO, m) * self.norm_out[j]
+        rfs["mean_rho"] = self._field(j, L.L_MRHO, m) * self.norm_out[j]
+        rfs["Gamma"] = self._field(j, L.L_GRHO, n * m).reshape(k, n, m)
+        rfs["sse_ff"] = self._F[j, :k, L.F_SSE_FF].copy()
+        rfs["sse_rec"] = self._F[j, :k, L.F_SSE_REC].copy()
 
 
 def split_sequences(X: ArrayLike, Y: ArrayLike, groups: ArrayLike) -> list[tuple[Array, Array]]:

@@ -9,8 +9,10 @@ Takagi-Sugeno-Kang (TSK) rule (seed paper §III-B, eqs. 8-9)::
 
 with Gaussian memberships ``A_ki(x_i) = exp(−(x_i − c_ki)² / (2σ_ki²))``,
 ``σ_ki = 1/sqrt(d_ki)`` (d_ki the diagonal of the RF's distance metric D in user
-units), the product T-norm as AND (so the firing strength is the RF activation,
-eq. 8) and weighted-average defuzzification over the rules whose firing
+units; d_ki = 0, an RF that ignores input i, is the flat membership
+σ = FLAT_SIGMA·norm_in_i, exactly 1 in float64), the product T-norm as AND
+(so the firing strength is the RF activation, eq. 8) and weighted-average
+defuzzification over the rules whose firing
 strength exceeds the cut-off (the network's output, eq. 6).
 
 Everything is in the user's units (the network's input/output normalisation
@@ -22,12 +24,16 @@ rule k sees, most recent first: its own local outputs y_k(t−1), …, or, where
 the rule did not fire at the previous step (strength ≤ cut-off, or below
 ``w_own_history``) and after a reset, the network's previous outputs
 (``recurrence="local"``); always the network's previous outputs
-(``recurrence="global"``). The network centres ρ on beta0_k; the equivalent
-uncentred consequent is
+(``recurrence="global"``). The network's recurrent term β_recᵀ(ρ − μ_ρ − Γs(x))
+is linear in x and ρ, so the consequent is
 
-    y_k = a0raw_k + a_kᵀ x + β_rec,kᵀ ρ_k,   a0raw_k = a_k0 − beta0_k·Σ_i β_rec,ki
+    y_k = a0raw_k + a_kᵀ x + β_rec,kᵀ ρ_k
 
-(:attr:`RuleBase.intercept_raw`), which is all that predictions depend on.
+with the input dependence of the residualisation folded into a_k and a_k0
+(``Network.receptive_fields``) and β_rec,k = 0 where the RF's recurrence gate
+is closed; extracted RLWPR rules therefore have beta0 = 0 (the general form
+``a0raw = a_k0 − beta0_k·Σβ_rec`` of :attr:`RuleBase.intercept_raw` remains for
+rules from elsewhere).
 
 Only diagonal distance metrics are separable into one membership per input:
 a model trained with ``diag_only=False`` whose metrics have non-zero
@@ -309,6 +315,22 @@ def _names(names: Sequence[str] | None, n: int, prefix: str) -> tuple[str, ...]:
     return out
 
 
+#: Width of the membership of an RF with d_ki = 0 (it does not depend on input i),
+#: in units of the input's normalisation scale: finite, so that every tool that
+#: works with widths (ranges, plots, .fis export) keeps working, and so wide that
+#: exp(−½((x − c)/σ)²) is exactly 1.0 in float64 for any |x − c| < 1e4 scales.
+FLAT_SIGMA = 1e12
+
+
+def _widths(dg: Array, norm_in: Array) -> Array:
+    """Membership widths σ = 1/sqrt(d) of diagonal metrics (user units); d = 0 gives
+    the flat membership FLAT_SIGMA·norm_in (a rule that ignores that input)."""
+    flat = FLAT_SIGMA * np.broadcast_to(np.asarray(norm_in, dtype=np.float64), dg.shape)
+    with np.errstate(divide="ignore"):
+        sig = 1.0 / np.sqrt(np.maximum(dg, 0.0))
+    return np.where(dg > 0.0, np.minimum(sig, flat), flat)
+
+
 def _kind_of(model: Network) -> str:
     from ..lwpr import LWPR, RFWR
     from ..recurrent import RLWPR
@@ -359,11 +381,13 @@ def extract_rules(model: Network, output: int = 0, *,
         w_own = float(model._prm[L.P_W_OWN])
     rb = RuleBase(
         centre=rfs["centre"][trust],
-        sigma=1.0 / np.sqrt(dg),
+        sigma=_widths(dg, model.norm_in),
         slope=rfs["slope"][trust],
         intercept=rfs["intercept"][trust],
-        beta_rec=None if beta_rec is None else beta_rec[trust],
-        beta0=rfs["beta0"][trust],
+        # RLWPR: the consequent of the network is already uncentred (a0 + aᵀx + β_recᵀρ,
+        # β_rec counted only where the RF's recurrence gate is open): centring value 0
+        beta_rec=None if beta_rec is None else rfs["beta_rec_effective"][trust],
+        beta0=rfs["beta0"][trust] if beta_rec is None else np.zeros(int(trust.sum())),
         n_data=rfs["n_data"][trust],
         mse=rfs["mse"][trust],
         index=np.flatnonzero(trust),

@@ -25,10 +25,12 @@ divided by norm_in, outputs by norm_out):
   are (a, a0 + aᵀc), and P the posterior of the ridge prior init_P·I after S
   pseudo-samples with covariance diag(σ², 1): P = diag(1/(1/init_P + S·σ_i²),
   1/(1/init_P + S)); sum_w = n_data = S;
-* recurrence (RLWPR): β_rec as given; beta0 is chosen so that the centred
-  consequent of the network equals the rule's uncentred one (a0raw = a0 −
-  beta0·Σβ_rec), which needs Σβ_rec ≠ 1; P_rec = I/(1/p0 + S) (a recurrent
-  input of the power of the output's normalisation scale); rho = 0;
+* recurrence (RLWPR): β_rec as given with the RF's recurrence gate open, the
+  mean and input regression of the recurrent input μ_ρ = Γ = 0, so that the
+  network's consequent f(x) + β_recᵀ(ρ − μ_ρ − Γs) is the rule's uncentred one
+  (f the static part a0raw + aᵀx); P_rec = I/(1/p0 + S) (a recurrent input of
+  the power of the output's normalisation scale); rho = 0. Learning then
+  re-estimates μ_ρ, Γ and the gate from data;
 * the rule's mse (if known) as S·mse expected-error statistics; trustworthy
   (needs S > 2n: ValueError otherwise).
 
@@ -258,8 +260,6 @@ def _write_rules(model: Network, j: int, rb: RuleBase, strength: float, replace:
         if gmax > 0 and np.any(tot > gmax):
             raise ValueError(f"a rule has Σ|β_rec| = {tot.max():.4g} > gain_max = {gmax}: the "
                              "network would rescale it at its first update")
-        if np.any(np.abs(1.0 - B.sum(axis=1)) < 1e-12):
-            raise ValueError("a rule has Σβ_rec = 1: its intercept cannot be centred")
     cap_rfs = prm[L.P_MAX_RFS]
     start = 0 if replace else model.num_rfs[j]
     total = start + rb.n_rules
@@ -289,9 +289,9 @@ def _write_rules(model: Network, j: int, rb: RuleBase, strength: float, replace:
         a_n = rb.slope[r] * ni / no
         a = rb.slope[r]
         ac = float(a @ rb.centre[r])
-        Bsum = float(B[r].sum()) if m else 0.0
-        a0 = (float(rb.intercept_raw[r]) + Bsum * ac) / (1.0 - Bsum)
-        beta0_n = (a0 + ac) / no
+        # the network's consequent is f(x) + β_recᵀ(ρ − μ_ρ − Γs): with μ_ρ = Γ = 0 and the
+        # gate open, f is the rule's static part a0raw + aᵀx (beta0: its value at c)
+        beta0_n = (float(rb.intercept_raw[r]) + ac) / no
         mse_n = float(rb.mse[r]) / no ** 2
         k = start + r
         row = model._F[j, k]
@@ -356,6 +356,7 @@ def _write_rules(model: Network, j: int, rb: RuleBase, strength: float, replace:
         row[L.F_SUM_E2] = mse_n * S
         if m:
             put(row, L.L_BREC, B[r])
+            row[L.F_GATE] = 1.0
             put(row, L.L_PREC, np.eye(m) / (1.0 / prm[L.P_P0_REC] + S))
     model._S[j, L.S_NUM_RFS] = float(total)
     model._ensure_capacity(total)
