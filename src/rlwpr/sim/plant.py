@@ -51,6 +51,11 @@ class Plant:
         gravity: simulate gravity.
         torque_limit: symmetric actuator saturation [N m], scalar or (n,);
             ``None`` for none. Applied in :meth:`saturate`.
+        actuator_time_constant: first-order actuator dynamics [s], scalar or
+            (n,); ``None`` (default) for ideal actuators. Each joint's delivered
+            torque follows its (saturated) command through the lag
+            ``T·dτ/dt = τ_cmd − τ`` (an electric drive's current loop, or a
+            muscle's activation dynamics); see :meth:`lag_step`.
         external_wrench: optional :data:`WrenchField` hook.
         wrench_frame: frame of the hook's wrench, ``"local"`` (end effector) or ``"world"``.
     """
@@ -65,6 +70,7 @@ class Plant:
         torque_limit: float | ArrayLike | None = None,
         external_wrench: WrenchField | None = None,
         wrench_frame: WrenchFrame = "local",
+        actuator_time_constant: float | ArrayLike | None = None,
     ) -> None:
         self.robot = robot
         self.viscous = bool(viscous)
@@ -80,6 +86,15 @@ class Plant:
             if np.any(~(lim > 0)):
                 raise ValueError(f"torque_limit must be > 0, got {torque_limit}")
             self.torque_limit = lim
+        if actuator_time_constant is None:
+            self.actuator_time_constant: FloatArray | None = None
+        else:
+            tc = np.broadcast_to(np.asarray(actuator_time_constant, dtype=np.float64),
+                                 (robot.n,)).copy()
+            if np.any(~(tc > 0)) or not np.all(np.isfinite(tc)):
+                raise ValueError(f"actuator_time_constant must be finite and > 0 [s], got "
+                                 f"{actuator_time_constant}")
+            self.actuator_time_constant = tc
         if wrench_frame not in ("local", "world"):
             raise ValueError(f"wrench_frame must be 'local' or 'world', got {wrench_frame!r}")
         self.external_wrench = external_wrench
@@ -109,6 +124,20 @@ class Plant:
         if self.torque_limit is None:
             return tau
         return np.clip(tau, -self.torque_limit, self.torque_limit)
+
+    def lag_step(self, tau: FloatArray | None, tau_cmd: FloatArray, dt: float) -> FloatArray:
+        """Delivered torque over the next step of ``dt`` [s] under the actuator lag.
+
+        ``tau``: the delivered torque of the previous step (``None`` at the start
+        of a simulation: the actuators start in steady state, delivering the
+        command). The command held over the step moves the delivered torque
+        exactly as the continuous lag would over dt, ``τ ← τ_cmd + (τ −
+        τ_cmd)·exp(−dt/T)``, and that value is applied over the step. Without a
+        lag (``actuator_time_constant=None``) this is ``tau_cmd`` itself.
+        """
+        if self.actuator_time_constant is None or tau is None:
+            return tau_cmd
+        return tau_cmd + (tau - tau_cmd) * np.exp(-dt / self.actuator_time_constant)
 
     def friction(self, qd: FloatArray) -> FloatArray:
         """Friction torque of the plant at velocity ``qd`` (n,) or (N, n) [N m].

@@ -23,7 +23,7 @@ RECORDED_FIELDS: Mapping[str, str] = MappingProxyType({
     "qd_d": "desired joint velocities at t [rad/s]",
     "qdd_d": "desired joint accelerations at t [rad/s²]",
     "tau_cmd": "torque commanded by the controller, held over [t, t + dt) [N m]",
-    "tau": "torque delivered to the plant (tau_cmd after saturation) [N m]",
+    "tau": "torque delivered to the plant (tau_cmd after saturation and actuator lag) [N m]",
 })
 
 

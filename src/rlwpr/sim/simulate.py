@@ -131,6 +131,8 @@ def simulate(
     rk4 = integrator == "rk4"
     chunk = 5000
     tau_cmd = tau = np.zeros(n)
+    tau_sat = tau
+    lag = plant.actuator_time_constant is not None
     for c0 in range(0, n_steps, chunk):
         c1 = min(c0 + chunk, n_steps)
         times = t0 + np.arange(c0, c1) * dt
@@ -152,7 +154,11 @@ def simulate(
                     raise SimulationError(
                         f"controller returned a non-finite torque at t={t:.3f} s: {tau_cmd}"
                     )
-                tau = plant.saturate(tau_cmd)
+                tau_sat = plant.saturate(tau_cmd)
+                if not lag:
+                    tau = tau_sat
+            if lag:  # first-order actuator dynamics: the delivered torque follows every step
+                tau = plant.lag_step(tau if k > 0 else None, tau_sat, dt)
             a1 = accel(t, q, qd, tau)
             if k % record_every == 0:
                 rec.record(t, q, qd, a1, desired, tau_cmd, tau)
