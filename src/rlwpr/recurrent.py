@@ -222,12 +222,14 @@ class RLWPR(Network):
         before starting another one with :meth:`predict_one`).
         """
         Xv = self._batch(X, self.n_in, "X")
-        self.reset(y_prev)
         if history is None:
+            self.reset(y_prev)
             return self._predict(Xv, cutoff, return_conf, advance=True)
         Yh = self._batch(history, self.n_out, "history")
         if Yh.shape[0] != Xv.shape[0]:
             raise _bad(f"X and history lengths differ ({Xv.shape[0]} != {Yh.shape[0]})")
+        self._check_cutoff(cutoff)
+        self.reset(y_prev)
         m = self._m
         past = np.zeros((Xv.shape[0] + m, self.n_out))
         past[:m] = (self._history(y_prev, "y_prev").T * self.norm_out)[::-1]

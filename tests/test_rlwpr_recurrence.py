@@ -1,0 +1,144 @@
+"""RLWPR's recurrent term (issue 12): no cancellation, series-parallel prediction,
+rules from any network, the actuator lag of the plant."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rlwpr import LWPR, RLWPR
+from rlwpr import _layout as L
+from rlwpr.fuzzy import tsk_predict_sequence
+from rlwpr.problems.dynamic import make_sequences, nmse
+
+
+@pytest.fixture(scope="module")
+def ar():
+    train, test = make_sequences(30, seed=1), make_sequences(8, seed=2)
+    return RLWPR(1, 1, init_D=40.0).fit(train, epochs=3), test
+
+
+def _static_sequences(n_seq, seed):
+    """y = f(x) with no dynamics at all: the past output carries no information
+    beyond x, so the recurrent term must not be used."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(200) * 0.02
+    out = []
+    for _ in range(n_seq):
+        f, ph = rng.uniform(0.2, 1.0, 3), rng.uniform(0, 2 * np.pi, 3)
+        x = np.sin(2 * np.pi * f[:, None] * t + ph[:, None]).sum(0)[:, None] / 2
+        out.append((x, np.sin(2 * x) + 0.05 * rng.standard_normal(x.shape)))
+    return out
+
+
+def test_recurrent_weight_is_the_systems_and_no_slope_cancels(ar):
+    """y(n) = f(x) + 0.8 y(n−1): β_rec ≈ 0.8 and the collapsed slopes stay of the size of
+    f's own (|f'| ≤ 2 + |x| here, ×norm ratio), not hundreds as with the old rule."""
+    model, test = ar
+    rf = model.receptive_fields()
+    on = rf["rec_gate"] & rf["trustworthy"]
+    assert on.mean() > 0.8
+    assert abs(np.median(rf["beta_rec"][on, 0]) - 0.8) < 0.05
+    assert np.abs(rf["slope"][rf["trustworthy"]]).max() < 20.0
+    Yte = np.concatenate([s[1] for s in test])
+    P = np.concatenate([model.predict_sequence(s[0]) for s in test])
+    assert nmse(P, Yte) < 1e-3
+
+
+def test_no_dynamics_means_no_recurrence():
+    """The network is never worse than its own feed-forward part: on a static
+    problem the gate closes (or β_rec ≈ 0) and RLWPR predicts as its LWPR part."""
+    train, test = _static_sequences(30, 3), _static_sequences(8, 4)
+    r = RLWPR(1, 1, init_D=20.0).fit(train, epochs=3)
+    Yte = np.concatenate([s[1] for s in test])
+    e_rec = nmse(np.concatenate([r.predict_sequence(s[0]) for s in test]), Yte)
+    r._F[:, :, L.F_GATE] = 0.0  # the feed-forward part alone
+    e_ff = nmse(np.concatenate([r.predict_sequence(s[0]) for s in test]), Yte)
+    assert e_rec <= 1.05 * e_ff, (e_rec, e_ff)
+    lw = LWPR(1, 1, init_D=20.0).fit(np.concatenate([s[0] for s in train]),
+                                    np.concatenate([s[1] for s in train]), epochs=3)
+    e_lw = nmse(lw.predict(np.concatenate([s[0] for s in test])), Yte)
+    assert e_rec <= 1.5 * e_lw, (e_rec, e_lw)
+
+
+def test_series_parallel_prediction(ar):
+    model, test = ar
+    X, Y = test[0]
+    sp = model.predict_sequence(X, history=Y, y_prev=0.0)
+    model.reset()
+    prev = np.zeros(1)
+    for i in range(len(X)):
+        p = model.predict_one(X[i], history=prev)
+        assert p[0] == pytest.approx(sp[i, 0], abs=1e-12)
+        prev = Y[i]
+    # one-step ahead with the true past is better than free-running on this system
+    fr = model.predict_sequence(X)
+    assert nmse(sp, Y) < nmse(fr, Y)
+    # bad history: refused, state unchanged
+    S0 = model._S.copy()
+    with pytest.raises(ValueError, match="history"):
+        model.predict_one(X[0], history=[np.nan])
+    with pytest.raises(ValueError, match="history"):
+        model.predict_one(X[0], history=np.zeros(3))
+    with pytest.raises(ValueError, match="lengths"):
+        model.predict_sequence(X, history=Y[:-1])
+    with pytest.raises(ValueError):
+        model.predict_one(np.array([np.inf]), history=np.zeros(1))
+    assert np.array_equal(model._S, S0)
+
+
+@pytest.mark.parametrize("recurrence", ["local", "global"])
+def test_rules_from_a_network_with_a_zero_width(recurrence):
+    """An RF whose metric has d = 0 on an input (it ignores that input) gave
+    'sigma contains NaN or inf'; now a flat membership, and the TSK evaluator
+    still equals the network along sequences."""
+    train = make_sequences(20, seed=5)
+    X2 = [(np.hstack([x, np.cos(3 * x)]), y) for x, y in train]
+    r = RLWPR(2, 1, init_D=20.0, recurrence=recurrence).fit(X2, epochs=2)
+    k = int(np.flatnonzero(r.receptive_fields()["trustworthy"])[0])
+    n = r.n_in
+    r._F[0, k, int(r._lay[L.L_DD]) + 1 * n + 1] = 0.0  # d_22 of RF k
+    r._F[0, k, int(r._lay[L.L_MM]) + 1 * n + 1] = 0.0
+    r._G[0, k, n + 1] = 0.0
+    rb = r.rules()
+    assert np.isfinite(rb.sigma).all() and rb.sigma[0, 1] > 1e6
+    assert np.any(rb.beta_rec != 0)
+    for x, _ in X2[:3]:
+        y_net = r.predict_sequence(x)[:, 0]
+        y_tsk = tsk_predict_sequence(rb, x)
+        assert np.max(np.abs(y_tsk - y_net)) <= 1e-12 * max(1.0, np.abs(y_net).max())
+    from rlwpr.fuzzy.linguistic import rule_table, rule_texts
+
+    assert len(rule_texts(rb)) == rb.n_rules and len(rule_table(rb)) == rb.n_rules
+
+
+def test_actuator_lag_of_the_plant():
+    """A constant command step: the delivered torque is 1 − exp(−t/T) of the step."""
+    from rlwpr.robots import puma560
+    from rlwpr.sim import Plant, simulate
+
+    robot = puma560()
+    T = 0.03
+    plant = Plant(robot, gravity=False, viscous=False, actuator_time_constant=T)
+    with pytest.raises(ValueError, match="actuator_time_constant"):
+        Plant(robot, actuator_time_constant=0.0)
+    step = np.array([2.0, 1.0, 0.5, 0.1, 0.1, 0.1])
+
+    def ctrl(t, state, desired):
+        return step if t >= 0.0095 else np.zeros(6)
+
+    def traj(t):
+        t = np.atleast_1d(t)
+        z = np.zeros((len(t), 6))
+        return z, z, z
+
+    rec = simulate(plant, ctrl, traj, duration=0.2, q0=robot.qn, t0=0.0, record_every=1)
+    k0 = int(np.flatnonzero(rec.tau_cmd[:, 0] > 0)[0])
+    k = np.arange(k0, len(rec.t))
+    expect = 1.0 - np.exp(-(k - k0 + 1) * 1e-3 / T)
+    assert np.allclose(rec.tau[k] / step, expect[:, None], atol=1e-12)
+    assert np.allclose(rec.tau[:k0], 0.0)
+    # without a lag the delivered torque is the command
+    rec0 = simulate(Plant(robot, gravity=False, viscous=False), ctrl, traj, duration=0.05,
+                    q0=robot.qn, t0=0.0, record_every=1)
+    assert np.array_equal(rec0.tau, rec0.tau_cmd)
