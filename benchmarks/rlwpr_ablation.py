@@ -2,6 +2,10 @@
 
     python benchmarks/rlwpr_ablation.py
 
+Every RLWPR row is free-running (the model's own past output fed back), and
+also series-parallel (the true past output fed in, ``predict_sequence(X,
+history=Y)``), the one-step-ahead view of the same network.
+
 Part 1, a dynamic system whose output depends on its own past:
 y(n) = f(x(n)) + 0.8·y(n−1) (``rlwpr.problems.dynamic``), 60 training and 20
 test trajectories of 300 steps, 5 epochs, init_D = 40 for every model.
@@ -55,16 +59,38 @@ def part1() -> None:
         ("RLWPR global, teacher forcing", dict(recurrence="global", teacher_forcing=True)),
         ("RLWPR local, lambda_rec=0.99", dict(lambda_rec=0.99)),
     ]
+    variants += [("RLWPR global, init_D=100", dict(recurrence="global", init_D=100.0)),
+                 ("RLWPR local, init_D=100", dict(init_D=100.0))]
+    rows = [(*r[:2], float("nan"), *r[2:]) for r in rows]
+    t = time.perf_counter()
+    m = LWPR(2, 1, init_D=100.0).fit(Xo, Yo, epochs=5)
+    rows.append(("LWPR oracle, init_D=100", nmse(m.predict(Xot), Yot), float("nan"),
+                 m.num_rfs[0], time.perf_counter() - t))
     for name, kw in variants:
         t = time.perf_counter()
-        r = RLWPR(1, 1, init_D=D, **kw).fit(train, epochs=5)
+        r = RLWPR(1, 1, **{"init_D": D, **kw}).fit(train, epochs=5)
+        secs = time.perf_counter() - t
         P = np.concatenate([r.predict_sequence(s[0]) for s in test])
-        rows.append((name, nmse(P, Yte), r.num_rfs[0], time.perf_counter() - t))
-    print("\n### y(n) = f(x(n)) + 0.8 y(n-1): test nMSE (free-running for RLWPR)\n")
-    print("| model | test nMSE | RFs | train s |")
-    print("|---|---|---|---|")
+        S = np.concatenate([series_parallel(r, s[0], s[1]) for s in test])
+        rows.append((name, nmse(P, Yte), nmse(S, Yte), r.num_rfs[0], secs))
+    print("\n### y(n) = f(x(n)) + 0.8 y(n-1): test nMSE\n")
+    print("| model | free-running | series-parallel (true y(n−1) fed in) | RFs | train s |")
+    print("|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r[0]} | {r[1]:.2e} | {r[2]} | {r[3]:.1f} |")
+        print(f"| {r[0]} | {r[1]:.2e} | {r[2]:.2e} | {r[3]} | {r[4]:.1f} |")
+
+
+def series_parallel(r, X, Y):
+    """One-step predictions with the true past output fed in (``history=``; emulated
+    by a reset to the true past for a library version without it)."""
+    try:
+        return r.predict_sequence(X, history=Y)
+    except TypeError:
+        out = []
+        for i in range(len(X)):
+            r.reset(Y[i - 1] if i else np.zeros(Y.shape[1]))
+            out.append(r.predict_one(X[i]).copy())
+        return np.array(out)
 
 
 def arm_torque(q, qd, qdd, m=(1.0, 0.8), l=(0.5, 0.4), b=(0.3, 0.2)):
@@ -115,9 +141,13 @@ def part2() -> None:
             t = time.perf_counter()
             r = RLWPR(4, 2, init_D=D, w_gen=0.2, recurrence=rec, order=2).fit(
                 [(np.hstack(s[:2]), s[3]) for s in train], epochs=5)
+            secs = time.perf_counter() - t
             P = np.concatenate([r.predict_sequence(np.hstack(s[:2])) for s in test])
             rows.append((f"RLWPR {rec} order 2 on (q, qd), init_D={D}", nmse(P, Yte), r.num_rfs,
-                         time.perf_counter() - t))
+                         secs))
+            S = np.concatenate([series_parallel(r, np.hstack(s[:2]), s[3]) for s in test])
+            rows.append(("  same, series-parallel (true torque fed in)", nmse(S, Yte),
+                         r.num_rfs, secs))
         t = time.perf_counter()
         m = LWPR(4, 2, init_D=D, w_gen=0.2).fit(
             np.concatenate([np.hstack(s[:2]) for s in train]), Y, epochs=5)

@@ -59,8 +59,27 @@ def test_quick_report_files(quick_report):
     with open(out / "fig3_e1_learning_curves.png", "rb") as fh:
         assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
     md = (out / "report.md").read_text()
-    for heading in ("## E1", "## E2", "## E3", "0.024", "0.016", "0.0461", "ratio"):
+    for heading in ("## E1", "## E2", "## E3", "0.024", "0.016", "0.0461", "ratio", "## E4",
+                    "series-parallel", "persistence"):
         assert heading in md
+    assert (out / "e4_actuator_lag.png").stat().st_size > 0
+
+
+def test_rules_from_the_reports_rlwpr(quick_report):
+    """Rules from the report's RLWPR work and reproduce it along a test movement."""
+    from rlwpr import load
+    from rlwpr.datasets import load_dataset
+    from rlwpr.fuzzy import tsk_predict_sequence
+
+    m = load(os.path.join(quick_report, "rlwpr.npz"))
+    te = load_dataset(os.path.join(quick_report, "dataset.npz")).test
+    X = te.inputs("q_d,qd_d")[te.movement == te.movement[0]]
+    Y = m.predict_sequence(X)
+    for j in range(m.n_out):
+        rb = m.rules(j)
+        assert np.isfinite(rb.sigma).all()
+        y = tsk_predict_sequence(rb, X)
+        assert np.max(np.abs(y - Y[:, j])) <= 1e-9 * max(1.0, np.abs(Y[:, j]).max())
 
 
 def test_quick_results_json(quick_report):

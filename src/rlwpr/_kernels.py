@@ -997,6 +997,23 @@ def _rec_stats(row, lay, m, R, w, s):
 
 
 @njit(**_HOT)
+def _rec_stats_rls(row, lay, m, n, w, ws):
+    """RLS local model: Γ_i, the regression of ρ_i on x̃ = [x − c; 1], takes the same
+    RLS step as the local model's coefficients (the new P x̃ that _rls_fit left in
+    the workspace), so that ρ̃ is orthogonal to x̃ in the RF's weighted statistics."""
+    og, orho = lay[L_GRHO], lay[L_RHO]
+    n1 = n + 1
+    xt = ws[lay[W_XT]:lay[W_XT] + n1]
+    px = ws[lay[W_PX]:lay[W_PX] + n1]
+    for i in range(m):
+        e = row[orho + i]
+        for a in range(n1):
+            e -= row[og + a * m + i] * xt[a]
+        for a in range(n1):
+            row[og + a * m + i] += w * px[a] * e
+
+
+@njit(**_HOT)
 def _rec_learn(row, lay, prm, w, e_ff, m, R, s, ws):
     """Recurrent part of one RF update (before the local model learns y).
 
@@ -1024,7 +1041,7 @@ def _rec_learn(row, lay, prm, w, e_ff, m, R, s, ws):
 def _rec_prefit(row, g, lay, prm, x, y, w, n, m, lm, ws):
     """Before the local model's update: its prediction f_old(x) with the old
     parameters, then the recurrent part's learning step (_rec_learn). Returns
-    the number of projections the residualisation uses (0 for RLS)."""
+    the number of regressors the residualisation uses (RLS: the n + 1 of x̃)."""
     if lm == LM_PLS:
         R = int(row[F_NREG])
         omx = lay[L_MEAN_X]
@@ -1038,13 +1055,15 @@ def _rec_prefit(row, g, lay, prm, x, y, w, n, m, lm, ws):
         ob = lay[L_BETA]
         for i in range(R):
             f += row[ob + i] * sp[i]
-    else:
-        R = 0
-        sp = ws[lay[W_V5]:lay[W_V5] + n]
+    else:  # RLS: the residualisation regresses rho on x̃ = [x − c; 1] with the same P
+        R = n + 1
+        sp = ws[lay[W_XT]:lay[W_XT] + n + 1]
         obf = lay[L_BF]
         f = row[obf + n]
         for a in range(n):
-            f += row[obf + a] * (x[a] - g[a])
+            sp[a] = x[a] - g[a]
+            f += row[obf + a] * sp[a]
+        sp[n] = 1.0
     _rec_learn(row, lay, prm, w, y - f, m, R, sp, ws)
     return R
 
@@ -1308,10 +1327,15 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
         else:
             yfit, e_cv, e_fit = _rls_fit(row, g, lay, x, y, w, n, ws)
         if m > 0:
-            so = lay[W_SOLD]
-            _rec_stats(row, lay, m, Rr, w, ws[so:so + n])
-            sn = lay[W_SNEW]
-            yfit += _rec_term(row, lay, m, Rr, ws[sn:sn + n], row, lay[L_RHO])
+            if lm == LM_PLS:
+                so = lay[W_SOLD]
+                _rec_stats(row, lay, m, Rr, w, ws[so:so + n])
+                sn = lay[W_SNEW]
+                yfit += _rec_term(row, lay, m, Rr, ws[sn:sn + n], row, lay[L_RHO])
+            else:
+                _rec_stats_rls(row, lay, m, n, w, ws)
+                xo = lay[W_XT]
+                yfit += _rec_term(row, lay, m, Rr, ws[xo:xo + n + 1], row, lay[L_RHO])
         if upd_d:
             if lm == LM_PLS:
                 ok, h, W, E, dj1, d2j1 = _pls_dm_terms(row, lay, w, e_cv, e_fit, want2, ws)
@@ -1471,15 +1495,19 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
                         acc += row[opf + a * n1 + b] * xt[b]
                     ssum += acc * xt[a]
         if m > 0:
-            Rr = R if lm == LM_PLS else 0
+            Rr = R
+            sr = s
+            if lm != LM_PLS:
+                Rr = n + 1
+                sr = ws[lay[W_XT]:lay[W_XT] + n + 1]
             if advance:
                 _rec_state(row, S, lay, prm, j, m, step, False)
-                yk += _rec_term(row, lay, m, Rr, s, row, lay[L_RHO])
+                yk += _rec_term(row, lay, m, Rr, sr, row, lay[L_RHO])
                 _rec_advance(row, lay, prm, m, yk, step, w)
             else:
                 ob = lay[W_RHO]
                 _rec_resolve(row, S, lay, prm, j, m, step, ws, ob)
-                yk += _rec_term(row, lay, m, Rr, s, ws, ob)
+                yk += _rec_term(row, lay, m, Rr, sr, ws, ob)
         if not trust:
             continue
         sw += w
@@ -1587,7 +1615,7 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
             yk = _slope_intercept(row, g, lay, n, lm, slope)
             m = lay[L_M]
             if m > 0:
-                yk += _rec_collapse(row, lay, n, m, lm, slope, acc_r)
+                yk += _rec_collapse(row, g, lay, n, m, lm, slope, acc_r)
                 if row[F_GATE] != 0.0:
                     orb = lay[W_RHO]
                     _rec_resolve(row, S, lay, prm, j, m, S[j, S_STEP], ws, orb)
@@ -1657,7 +1685,7 @@ def _pls_collapse(row, lay, n, oc, cs, slope):
 
 
 @njit(**_JIT)
-def _rec_collapse(row, lay, n, m, lm, slope, tmp):
+def _rec_collapse(row, g, lay, n, m, lm, slope, tmp):
     """Fold the recurrent term's input dependence into the local model's
     collapsed form: with the gate open, ŷ_k = a0 + aᵀx + β_recᵀρ_raw where
     a −= Σ_i β_i Γ_i-slope and a0 −= Σ_i β_i (μ_ρ,i − Γ_i-slope·mean_x).
@@ -1674,6 +1702,12 @@ def _rec_collapse(row, lay, n, m, lm, slope, tmp):
             for a in range(n):
                 slope[a] -= b * tmp[a]
                 gi -= tmp[a] * row[omx + a]
+        else:  # Γ_i on [x − c; 1]
+            gi += row[og + n * m + i]
+            for a in range(n):
+                ga = row[og + a * m + i]
+                slope[a] -= b * ga
+                gi -= ga * g[a]
         d0 -= b * gi
     return d0
 
@@ -1691,7 +1725,7 @@ def local_slopes(F, G, lay, j, out_slope, out_icpt):
     for k in range(out_slope.shape[0]):
         out_icpt[k] = _slope_intercept(F[j, k], G[j, k], lay, n, lm, out_slope[k])
         if m > 0:
-            out_icpt[k] += _rec_collapse(F[j, k], lay, n, m, lm, out_slope[k], tmp)
+            out_icpt[k] += _rec_collapse(F[j, k], G[j, k], lay, n, m, lm, out_slope[k], tmp)
     return OK
 
 

@@ -108,7 +108,8 @@ N_SCALARS = 14
     W_PX,  # RLS: P x̃ (n+1)
     W_RHO,  # recurrent scratch (2m)
     L_MRHO,  # recurrence: weighted mean of rho (m)
-    L_GRHO,  # recurrence: regression of rho on the PLS projections, [r, i] at r*m + i (n*m)
+    L_GRHO,  # recurrence: regression of rho on the PLS projections s (RLS: on [x - c; 1]),
+    # [r, i] at r*m + i ((n+1)*m)
     L_SRHO,  # recurrence: its statistics Σλ w s_r rho_res,r (n*m)
     N_LAYOUT,
 ) = range(63)
@@ -203,7 +204,7 @@ def make_layout(n: int, n_out: int, m: int, lm: int, nb_max: int = 0) -> np.ndar
     take(L_PREC, m * m)
     take(L_RHO, m)
     take(L_MRHO, m)
-    take(L_GRHO, n * m)
+    take(L_GRHO, (n + 1) * m)
     take(L_SRHO, n * m)
     lay[L_STRIDE] = off
     lay[L_S_NS] = S_HIST + 2 * m

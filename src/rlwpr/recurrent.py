@@ -1,23 +1,39 @@
 """RLWPR: LWPR whose local models feed their own output back to themselves.
 
-The seed paper's eq. (10): RF k's output at step n is
+The seed paper's eq. (10) adds a recurrent term to each local model; this
+implementation gives it a form that cannot cancel the local model
+(``docs/rlwpr-e1.md`` argues the design and shows the measurements):
 
-    ŷ_k(n) = beta0_k + beta_kᵀ s_k(n) + β_rec,kᵀ ρ_k(n),
+    ŷ_k(n) = f_k(x(n)) + g_k·β_rec,kᵀ ρ̃_k(n),   ρ̃_k = ρ_k − μ_ρ,k − Γ_k s_k(x(n)),
 
-with ρ_k(n) its own m previous outputs. β_rec is learned by weighted RLS with
-forgetting λ_rec (eqs. 11-12, standard sign), regularised against covariance
-wind-up by virtual data scaled to the recurrent input's own power (eqs. 13-16);
-the PLS part learns the target minus the recurrent contribution. The readings
-of the paper that ``rlwpr.md`` fixes, and this implementation follows:
+* f_k is the LWPR local model (PLS, or full RLS with ``local_model="rls"``) and
+  learns the target y itself, exactly as LWPR would;
+* ρ_k(n) are the m previous outputs (raw), μ_ρ,k their weighted mean and
+  Γ_k s_k their regression on the RF's own PLS projections (RLS: on
+  [x − c; 1]) — so ρ̃ is the part of the history that the local input cannot
+  explain. The joint least-squares fit of y on (local input, ρ) splits exactly
+  into f_k on y and β_rec on (y − f_k, ρ̃) (Frisch-Waugh-Lovell): β_rec is
+  learned jointly with the local model, yet cannot trade off against its
+  slopes (the old rule's failure: slopes up to 953 cancelling β_rec·ρ);
+* β_rec is learned by the paper's weighted RLS with forgetting λ_rec (eqs.
+  11-12, standard sign) on (ρ̃, y − f_k), regularised against covariance
+  wind-up by virtual data scaled to the recurrent input's own power (eqs.
+  13-16);
+* the gate g_k ∈ {0, 1} opens only while the recurrent term's error
+  (forgetting-discounted, free-running, with the parameters *before* each
+  update) is below (1 − ``gate_margin``) times that of f_k alone: where
+  recurrence does not help, the RF is plain LWPR.
 
-* ρ holds outputs centred on beta0_k;
+The readings of the paper that ``rlwpr.md`` fixes, and this implementation follows:
+
 * an RF not evaluated at the previous step (activation below the cut-off)
   takes the network's previous outputs as its missing history; after
   :meth:`RLWPR.reset` unseen history entries are 0 (no recurrent contribution);
 * ``recurrence="global"``: every RF sees the network's previous outputs;
 * ``teacher_forcing=True`` (off-line training only): the history is the
-  previous *targets*; predictions always use the model's own outputs;
-* regularisation: Δ² = Σλ^k w‖ρ‖² / (m Σλ^k w), virtual vectors
+  previous *targets*; predictions use the model's own outputs unless a
+  series-parallel ``history`` is given (:meth:`RLWPR.predict_one`);
+* regularisation: Δ² = Σλ^k w‖ρ̃‖² / (m Σλ^k w), virtual vectors
   γ_i = sqrt(alpha_reg)·Δ·e_i fed through the rank-one update of eq. (15) with
   weight λ_rec·w, either all i every step (``reg_schedule="all"``) or one i per
   step in turn with weight m·λ_rec·w (``"cyclic"``); ``alpha_reg=0`` turns it off.
@@ -66,8 +82,10 @@ class RLWPR(Network):
     regulariser), ``p0`` (P_rec starts at p0·I on normalised data),
     ``reg_schedule`` ("all" | "cyclic"), ``teacher_forcing``, ``p_max``,
     ``gain_max`` (None disables), ``nonneg_recurrence`` (keep β_rec ≥ 0: no
-    sign-alternating local recurrence; off by default), ``local_model`` ("pls" as LWPR, or "rls" as
-    RFWR, with ``init_P``).
+    sign-alternating local recurrence; off by default), ``gate_margin`` (the
+    relative error reduction the recurrent term must achieve for an RF to use
+    it, default 0.2; None: always used), ``local_model`` ("pls" as LWPR, or
+    "rls" as RFWR, with ``init_P``).
     """
 
     _DEFAULTS: ClassVar[dict[str, Any]] = {
@@ -85,7 +103,7 @@ class RLWPR(Network):
         "init_P": 1e4,
         "w_own_history": 0.1,
         "nonneg_recurrence": False,
-        "gate_margin": 0.0,
+        "gate_margin": 0.2,
     }
 
     def __init__(self, n_in: int, n_out: int = 1, **params: Any) -> None:

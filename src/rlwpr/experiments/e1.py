@@ -88,10 +88,12 @@ class E1Result:
     final: dict[str, dict[str, Any]]
     models: dict[str, Network]
     ablation: list[dict[str, Any]] = field(default_factory=list)
+    table: list[dict[str, Any]] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return {"curves": {k: c.to_dict() for k, c in self.curves.items()},
-                "final": self.final, "ablation": self.ablation, "paper": PAPER_TABLE1}
+                "final": self.final, "ablation": self.ablation, "table1": self.table,
+                "paper": PAPER_TABLE1}
 
 
 def select_movements(movement: NDArray[Any], n_samples: int, seed: int) -> NDArray[np.bool_]:
@@ -186,11 +188,39 @@ def train_with_curve(
     return curve, train_s
 
 
+def _prev_rows(A: FloatArray, groups: NDArray[Any], k: int = 1) -> FloatArray:
+    """A(n−k) within each movement (a movement's first row stands for its past)."""
+    out = A.copy()
+    first = np.r_[True, groups[1:] != groups[:-1]]
+    for _ in range(k):
+        sh = np.vstack([out[:1], out[:-1]])
+        sh[first] = out[first]
+        out = sh
+    return out
+
+
+def inputs_of(part: Any, names: str) -> FloatArray:
+    """``part.inputs(names)``, plus the derived input ``dqd_d``: the backward difference
+    (q̇_d(n) − q̇_d(n−1))/Δt within each movement (the acceleration a learner can
+    compute from the velocities it is given, never given q̈ itself)."""
+    cols = []
+    for nm in names.split(","):
+        nm = nm.strip()
+        if nm == "dqd_d":
+            qd = part.inputs("qd_d")
+            dt = float(np.median(np.diff(part.t))) if len(part.t) > 1 else 0.01
+            cols.append((qd - _prev_rows(qd, part.movement)) / dt)
+        else:
+            cols.append(part.inputs(nm))
+    return np.hstack(cols)
+
+
 def _data(ds: Any, inputs: str, cfg: Mapping[str, Any], seed: int) -> dict[str, Any]:
     tr, te = ds.train, ds.test
     mtr = select_movements(tr.movement, int(cfg["eval_train_samples"]), seed)
     mte = select_movements(te.movement, int(cfg["eval_test_samples"]), seed + 1)
-    Xtr, Ytr, Xte, Yte = tr.inputs(inputs), tr.targets(), te.inputs(inputs), te.targets()
+    Xtr, Ytr = inputs_of(tr, inputs), tr.targets()
+    Xte, Yte = inputs_of(te, inputs), te.targets()
     return {"X": Xtr, "Y": Ytr, "groups": tr.movement,
             "evals": {"train": (Xtr[mtr], Ytr[mtr], tr.movement[mtr]),
                       "test": (Xte[mte], Yte[mte], te.movement[mte])},
@@ -225,6 +255,8 @@ def run_e1(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
     todo: list[tuple[str, type[Network], str, dict[str, Any]]] = [
         ("LWPR", LWPR, cfg["lwpr"]["inputs"], dict(cfg["lwpr"].get("params", {}))),
         ("RLWPR", RLWPR, cfg["rlwpr"]["inputs"], dict(cfg["rlwpr"].get("params", {})))]
+    for lname, lin in cfg.get("extra_lwpr", {}).items():  # LWPR on other inputs, same settings
+        todo.append((lname, LWPR, lin, dict(cfg["lwpr"].get("params", {}))))
     for vname, over in cfg.get("rlwpr_variants", {}).items():
         todo.append((vname, RLWPR, cfg["rlwpr"]["inputs"],
                      {**cfg["rlwpr"].get("params", {}), **over}))
@@ -236,7 +268,62 @@ def run_e1(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
                                        d["evals"], seed=seed, progress=cb)
         curves[name], models[name] = curve, model
         final[name] = _final(model, curve, secs, d)
-    return E1Result(curves, final, models)
+        final[name]["inputs"] = inputs
+    res = E1Result(curves, final, models)
+    res.table = table1_rows(res, ds, cfg)
+    return res
+
+
+def _range_check(Y_hat: FloatArray, Y_train: FloatArray) -> dict[str, Any]:
+    """How far predictions leave the training targets' range: the count of values
+    outside twice the range (the range widened by half of it on either side) and
+    the largest |prediction| relative to the largest |training target|, per joint."""
+    lo, hi = Y_train.min(0), Y_train.max(0)
+    half = 0.5 * (hi - lo)
+    out = (Y_hat < lo - half) | (Y_hat > hi + half)
+    return {"outside_twice_range": int(out.sum()),
+            "max_abs_ratio": [float(v) for v in np.abs(Y_hat).max(0) / np.abs(Y_train).max(0)]}
+
+
+def table1_rows(res: E1Result, ds: Any, cfg: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Table I with every predictor labelled as what it is, all on every test movement.
+
+    *free-running*: what a controller gets — a feed-forward network on the
+    desired state, or RLWPR fed its own past output. *series-parallel*: the true
+    past torque τ_ff(n−1) is fed in — RLWPR through ``history``, and the two
+    echoes that need no learning at all: persistence τ̂(n) = τ_ff(n−1) and linear
+    extrapolation 2τ_ff(n−1) − τ_ff(n−2). A series-parallel number is a one-step
+    echo of a measured torque, not a model of the torque.
+    """
+    te, tr = ds.test, ds.train
+    Y, g = te.targets(), te.movement
+    rows: list[dict[str, Any]] = []
+    for name, model in res.models.items():
+        f = res.final[name]
+        inputs = f.get("inputs", "")
+        X = inputs_of(te, inputs)
+        row = {"name": name, "inputs": inputs, "evaluation": "free-running",
+               "train_nmse": f["train_nmse"], "test_nmse": f["test_nmse_full"],
+               "rfs_mean": f["rfs_mean"]}
+        if isinstance(model, RLWPR):
+            seqs = split_sequences(X, Y, g)
+            P = np.concatenate([model.predict_sequence(Xs) for Xs, _ in seqs])
+            row.update(_range_check(P, tr.targets()))
+            rows.append(row)
+            S = np.concatenate([model.predict_sequence(Xs, history=Ys) for Xs, Ys in seqs])
+            model.reset()
+            rows.append({"name": f"{name}, fed the true τ_ff(n−1)", "inputs": inputs,
+                         "evaluation": "series-parallel", "test_nmse": nmse(S, Y)[0],
+                         "rfs_mean": f["rfs_mean"]})
+        else:
+            rows.append(row)
+    rows.append({"name": "persistence τ̂(n) = τ_ff(n−1)", "inputs": "true past torque",
+                 "evaluation": "series-parallel",
+                 "test_nmse": nmse(_prev_rows(Y, g), Y)[0]})
+    rows.append({"name": "linear extrapolation 2τ_ff(n−1) − τ_ff(n−2)",
+                 "inputs": "true past torque", "evaluation": "series-parallel",
+                 "test_nmse": nmse(2 * _prev_rows(Y, g) - _prev_rows(Y, g, 2), Y)[0]})
+    return rows
 
 
 def ablation(ds: Any, cfg: Mapping[str, Any], seed: int = 0,

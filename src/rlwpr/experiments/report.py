@@ -104,13 +104,17 @@ def plot_torques(r1: Any, ds: Any, path: str) -> str:
     mv = te.movement == np.unique(te.movement)[0]
     Y = te.targets()[mv]
     preds = {}
+    from .e1 import inputs_of
+
     for name, model in r1.models.items():
-        X = te.inputs("q_d,qd_d,qdd_d" if model.n_in == 18 else "q_d,qd_d")[mv]
+        inputs = r1.final[name].get("inputs") or (
+            "q_d,qd_d,qdd_d" if model.n_in == 18 else "q_d,qd_d")
+        X = inputs_of(te, inputs)[mv]
         if hasattr(model, "predict_sequence"):
-            preds[f"{name} (q, q̇), free-running"] = model.predict_sequence(X)
+            preds[f"{name}, free-running"] = model.predict_sequence(X)
             model.reset()
         else:
-            preds[f"{name} (q, q̇, q̈)"] = model.predict(X)
+            preds[name if "(" in name else f"{name} (q, q̇, q̈)"] = model.predict(X)
     t = te.t[mv] - te.t[mv][0]
     fig, axes = plt.subplots(2, 3, figsize=(10, 4.6), sharex=True, constrained_layout=True)
     for j, ax in enumerate(axes.ravel()):
@@ -167,8 +171,8 @@ def _e1_section(res: Mapping[str, Any]) -> list[str]:
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name in fin:
         f = fin[name]
-        p = PAPER_TABLE1.get(name, PAPER_TABLE1["RLWPR"] if f["n_in"] == 12 else
-                             PAPER_TABLE1["LWPR"])
+        p = PAPER_TABLE1.get(name, PAPER_TABLE1["LWPR"] if name.startswith("LWPR") else
+                             PAPER_TABLE1["RLWPR"])
         lines.append(
             f"| {name} | {f['n_in']} | {_f(f['train_nmse'])} | {p['train_nmse']} | "
             f"{_ratio(f['train_nmse'], p['train_nmse'])} | {_f(f['test_nmse'])} | "
@@ -189,10 +193,12 @@ def _e1_section(res: Mapping[str, Any]) -> list[str]:
         lines.append(
             f"The paper's central claim of E1 — RLWPR on (q, q̇) beats LWPR on (q, q̇, q̈) — "
             f"is **not** reproduced: our RLWPR's free-running test nMSE ({rl:.4f}) is "
-            f"{rl / lw:.1f}× LWPR's ({lw:.4f}). Our reading: feeding back the network's own "
-            "past torque does not recover q̈ in free-running prediction (the torque increment "
-            "between samples depends on the jerk, which (q, q̇) do not determine); see the "
-            "ablation below and `benchmarks/rlwpr_ablation.py`.")
+            f"{rl / lw:.1f}× LWPR's ({lw:.4f}). The reason is structural: an output "
+            "feedback of the model's own past torque is an all-pole filter of (q, q̇), with "
+            "no zero at DC, so it cannot differentiate q̇ into q̈ (the exact linear "
+            "least-squares fit of that form, `benchmarks/rlwpr_e1_linear_fit.py`, is no better "
+            "than a static fit); the paper's 0.016 fits only a series-parallel evaluation. "
+            "See `docs/rlwpr-e1.md` and the labelled Table I below.")
     else:
         lines.append(f"As in the paper, RLWPR on 12 inputs reaches a lower test nMSE "
                      f"({rl:.4f}) than LWPR on 18 ({lw:.4f}).")
@@ -212,6 +218,7 @@ def _e1_section(res: Mapping[str, Any]) -> list[str]:
                 f"diverge when the fed-back output drifts (worst joint at the end: "
                 f"{worst + 1}, nMSE {fin[n]['test_nmse_per_joint'][worst]:.3g}).")
     lines.append("")
+    lines += _table1_section(res)
     lines.append(f"![Fig. 3]({res['figures']['fig3']})")
     lines.append("")
     lines.append(f"![torques]({res['figures']['torque']})")
@@ -285,6 +292,57 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
     return lines
 
 
+def _table1_section(res: Mapping[str, Any]) -> list[str]:
+    """Table I with every row labelled free-running or series-parallel (issue 12)."""
+    rows = res["e1"].get("table1") or []
+    if not rows:
+        return []
+    lines = ["### Table I, every predictor labelled", "",
+             "All on every test movement. *free-running*: what a controller gets (a network "
+             "on the desired state, RLWPR fed its own past output). *series-parallel*: the "
+             "true past torque τ_ff(n−1) is fed in — an echo of a measured torque, which "
+             "plain persistence does better than any model; not a model of the torque. "
+             "See `docs/rlwpr-e1.md`.", "",
+             "| predictor | inputs | evaluation | test nMSE | RFs per output (mean) | "
+             "beyond 2× training range |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        rf = f"{r['rfs_mean']:.0f}" if r.get("rfs_mean") is not None else "—"
+        out = str(r["outside_twice_range"]) if "outside_twice_range" in r else "—"
+        lines.append(f"| {r['name']} | {r['inputs'] or '—'} | {r['evaluation']} | "
+                     f"{_f(r['test_nmse'], '.4g')} | {rf} | {out} |")
+    lines.append("")
+    return lines
+
+
+def _e4_section(res: Mapping[str, Any]) -> list[str]:
+    """E4: actuator lag, the delivered torque learned free-running."""
+    e4 = res.get("e4")
+    if not e4:
+        return []
+    c, tg = e4["config"], e4["config"]["targets"]
+    lines = ["## E4 — a task where output feedback belongs: actuator lag (not in the paper)", "",
+             f"The PUMA 560 with a first-order lag of T = {1000 * c['time_constant']:.0f} ms "
+             f"on every actuator (a = {c['lag_per_sample']:.3f} per 10 ms sample); the "
+             f"delivered torque learned from (q, q̇, τ_cmd) on {c['n_train_movements']} "
+             f"training movements, scored on {c['n_test_movements']} held-out movements "
+             f"({c['epochs']} epochs). Learner settings: {c['params']} (RFWR, RLWPR with RLS "
+             f"local models), LWPR {e4['config'].get('lwpr_params', '')}.", "",
+             "| model | evaluation | test nMSE | RFs per output | train time [s] |",
+             "|---|---|---|---|---|"]
+    for r in e4["rows"]:
+        lines.append(f"| {r['name']} | {r['evaluation']} | {_f(r['test_nmse'], '.3e')} | "
+                     f"{r['rfs'] if r['rfs'] is not None else '—'} | {r['seconds']:.1f} |")
+    lines.append("")
+    g, q = tg["gain_over_feedforward"], tg["ratio_to_series_parallel"]
+    lines.append(
+        f"Targets: RLWPR free-running ≥ 5× better than the best feed-forward learner on the "
+        f"same inputs — {g:.1f}× ({'met' if tg['met_gain'] else '**missed**'}); within 2× "
+        f"of the best series-parallel learner — {q:.2f}× "
+        f"({'met' if tg['met_ratio'] else '**missed**'}).")
+    lines += ["", f"![E4]({res['figures']['e4']})", ""]
+    return lines
+
+
 def write_markdown(path: str, res: Mapping[str, Any], r2: Any) -> str:
     """Write ``report.md`` from the results dictionary and the E2 result."""
     from .e2 import table2_markdown
@@ -320,6 +378,7 @@ def write_markdown(path: str, res: Mapping[str, Any], r2: Any) -> str:
             "than the 2008 RNE, so the learners do not beat RNE here.")
         lines.append("")
     lines += _e3_section(res)
+    lines += _e4_section(res)
     lines += ["## Files", "",
               "* `results.json` — every number above, the curves and the configuration;",
               "* " + ", ".join(f"`{v}`" for v in res["figures"].values()) + " — figures;",

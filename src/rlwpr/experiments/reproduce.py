@@ -10,6 +10,8 @@ it changes; unknown keys are an error). :func:`reproduce` runs
 3. E2 (:mod:`.e2`): Table II timings on E1's models;
 4. E3 (:mod:`.e3`): adaptation under disturbances, with E1's RLWPR as the
    off-line network (``e3.use_e1_network``) or E3's own trainer;
+5. E4 (:mod:`.e4`, not in the paper): the PUMA 560 with actuator lag, the
+   delivered torque learned free-running — a task where output feedback belongs;
 
 and writes the report folder (:mod:`.report`): ``report.md``,
 ``results.json``, PNG figures and the trained models (``.npz``).
@@ -50,7 +52,8 @@ def default_config() -> dict[str, Any]:
 
 # keys whose values are free-form dicts checked elsewhere (learner params, E3 fields, variants)
 _OPEN = {("e1", "lwpr", "params"), ("e1", "rlwpr", "params"), ("e3", "settings"),
-         ("e1", "ablation", "variants"), ("e1", "rlwpr_variants")}
+         ("e1", "ablation", "variants"), ("e1", "rlwpr_variants"), ("e1", "extra_lwpr"),
+         ("e4", "params"), ("e4", "lwpr_params")}
 
 
 def _merge(base: dict[str, Any], over: Mapping[str, Any], path: tuple[str, ...] = ()
@@ -256,9 +259,14 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
     say("E3 (joint-tracking nMSE, last repetition): " + ", ".join(
         f"{k} {v:.4f}" for k, v in r3.final().items()))
 
+    # 4b. E4: actuator dynamics, where output feedback is the right tool
+    r4 = _run_e4(cfg, s, out, say, results, seconds)
+
     # 5. report
     t = time.perf_counter()
     figs = report.figures(out, r1, r3, ds)
+    if r4 is not None:
+        figs["e4"] = r4
     seconds["report"] = time.perf_counter() - t
     seconds["total"] = time.perf_counter() - t_all
     results["seconds"] = seconds
@@ -269,6 +277,27 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
     report.write_markdown(os.path.join(out, "report.md"), results, r2)
     say(f"wrote {os.path.join(out, 'report.md')} ({seconds['total']:.0f} s in all)")
     return results
+
+
+def _run_e4(cfg: Mapping[str, Any], s: int, out: str, say: Any, results: dict[str, Any],
+            seconds: dict[str, float]) -> str | None:
+    """E4 (:mod:`.e4`) into ``results["e4"]``; returns its figure's file name (None if off)."""
+    from . import e4
+
+    c4 = cfg.get("e4", {})
+    if not c4.get("enabled", False):
+        return None
+    t = time.perf_counter()
+    say("E4: PUMA 560 with actuator lag, learning the delivered torque ...")
+    r4 = e4.run_e4(c4, seed=s)
+    seconds["e4"] = time.perf_counter() - t
+    results["e4"] = r4.to_dict()
+    fig = e4.plot_e4(r4, os.path.join(out, e4.FIGURE))
+    tg = r4.config["targets"]
+    say(f"E4: RLWPR nMSE {tg['rlwpr']:.3e}, {tg['gain_over_feedforward']:.1f}x better than the "
+        f"best feed-forward learner, {tg['ratio_to_series_parallel']:.2f}x the series-parallel "
+        f"one ({seconds['e4']:.0f} s)")
+    return os.path.basename(fig)
 
 
 def model_file(name: str) -> str:
