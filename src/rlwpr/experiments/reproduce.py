@@ -56,11 +56,21 @@ _OPEN = {("e1", "lwpr", "params"), ("e1", "rlwpr", "params"), ("e3", "settings")
          ("e4", "params"), ("e4", "lwpr_params")}
 
 
+# keys whose value replaces the default wholesale (so that {} can switch them off)
+_REPLACE = {("e1", "extra_lwpr")}
+
+
 def _merge(base: dict[str, Any], over: Mapping[str, Any], path: tuple[str, ...] = ()
            ) -> dict[str, Any]:
     out = copy.deepcopy(base)
     for k, v in over.items():
         where = ".".join((*path, k))
+        key = (*path, k)
+        if key in _REPLACE or (key[:1] == ("quick",) and key[1:] in _REPLACE):
+            if not isinstance(v, dict):
+                raise ConfigError(f"configuration key '{where}' must be an object")
+            out[k] = copy.deepcopy(v)
+            continue
         if path in _OPEN or (path[:1] == ("quick",) and path[1:] in _OPEN):
             out[k] = copy.deepcopy(v)
             continue
