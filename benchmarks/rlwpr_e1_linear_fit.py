@@ -13,8 +13,8 @@ the held-out movements (nMSE per joint, then averaged, as E1):
    output is bᵀ applied to the inputs passed through the all-pole filter
    1/Π(1 − p_i z⁻¹) (started at rest in steady state at every movement), so the
    best b is exact least squares on the filtered inputs; the poles are
-   grid-searched per joint (order 1: p ∈ [−0.98, 0.995]; order 2: pairs of real
-   poles on a coarser grid), chosen on the training set;
+   grid-searched per joint (order 1: p ∈ [−0.999, 0.995]; order 2: pairs of real
+   poles on a coarser grid over the same interval), chosen on the training set;
 3. a zero at DC instead: τ ≈ bᵀ[q, q̇, q̇(n−1), 1] (the difference q̇(n) − q̇(n−1)
    is Δt·q̈ to first order);
 4. τ ≈ bᵀ[q, q̇, q̈, 1] (what LWPR gets in E1);
@@ -91,8 +91,10 @@ def main() -> None:
     b = _lsq(X12tr, Ytr)
     rows.append(("linear bᵀ[q, q̇, 1]", "free-running (static)", _nmse(_pred(X12te, b), Yte)))
 
-    for order, grid in ((1, np.r_[np.linspace(-0.98, 0.9, 48), np.linspace(0.91, 0.995, 18)]),
-                        (2, np.r_[np.linspace(-0.9, 0.9, 10), [0.95, 0.98, 0.995]])):
+    for order, grid in ((1, np.r_[[-0.999, -0.995, -0.99], np.linspace(-0.98, 0.9, 48),
+                                  np.linspace(0.91, 0.995, 18)]),
+                        (2, np.r_[[-0.999, -0.99, -0.97], np.linspace(-0.9, 0.9, 7),
+                                  [0.95, 0.98, 0.995]])):
         pole_sets = [(p,) for p in grid] if order == 1 else [
             (p, q) for p, q in itertools.combinations_with_replacement(grid, 2)]
         best_tr = np.full(6, np.inf)
