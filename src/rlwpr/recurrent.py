@@ -310,14 +310,19 @@ class RLWPR(Network):
                 self._learn_batch(*seqs[i])
         return self
 
-    def learn_sequence(self, X: ArrayLike, Y: ArrayLike) -> Array:
-        """Reset, then update with one trajectory in time order; returns the
-        predictions made while learning (N, n_out)."""
+    def learn_sequence(self, X: ArrayLike, Y: ArrayLike, y_prev: ArrayLike | None = None
+                       ) -> Array:
+        """Reset (``reset(y_prev)``), then update with one trajectory in time order;
+        returns the predictions made while learning (N, n_out).
+
+        ``y_prev``: the outputs before the first step, e.g. the true previous
+        targets when the trajectory is a piece cut out of a longer one.
+        """
         Xv = self._batch(X, self.n_in, "X")
         Yv = self._batch(Y, self.n_out, "Y")
         if Xv.shape[0] != Yv.shape[0]:
             raise _bad(f"X and Y lengths differ ({Xv.shape[0]} != {Yv.shape[0]})")
-        self.reset()
+        self.reset(y_prev)
         return self._learn_batch(Xv, Yv)
 
     # ------------------------------------------------------------------ inspection

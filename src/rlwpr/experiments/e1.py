@@ -129,6 +129,7 @@ def train_with_curve(
     evals: Mapping[str, tuple[FloatArray, FloatArray, NDArray[Any]]],
     seed: int = 0,
     progress: Callable[[int], object] | None = None,
+    chunk: int = 0,
 ) -> tuple[Curve, float]:
     """Train ``model`` for ``presentations`` samples, measuring nMSE every ``eval_every``.
 
@@ -137,12 +138,29 @@ def train_with_curve(
     subsets. Norms are set to the training data's standard deviations first
     (as ``fit`` does). Returns the curve and the training time (evaluations
     excluded). ``progress`` is called with the number of new presentations.
+
+    ``chunk`` > 0 (RLWPR only): present pieces of ``chunk`` consecutive samples
+    of the training movements, all pieces in a seeded random order, each from
+    the true previous target (``learn_sequence(..., y_prev=Y[start − 1])``; the
+    movement's first piece from rest), instead of whole movements: the local
+    models then see the workspace about as a shuffled LWPR does, while the
+    recurrent part still learns along (short) free-running stretches.
     """
     model._estimate_norms(X, Y)  # as fit(): norm_in/norm_out from the training data
     rng = np.random.default_rng(seed)
     curve = Curve()
     recurrent = isinstance(model, RLWPR)
     seqs = split_sequences(X, Y, groups) if recurrent else None
+    prevs: list[FloatArray | None] = [None] * (len(seqs) if seqs else 0)
+    if recurrent and chunk > 0:
+        assert seqs is not None
+        pieces: list[tuple[FloatArray, FloatArray]] = []
+        prevs = []
+        for Xs, Ys in seqs:
+            for a in range(0, len(Xs), int(chunk)):
+                pieces.append((Xs[a:a + chunk], Ys[a:a + chunk]))
+                prevs.append(Ys[a - 1] if a > 0 else None)
+        seqs = pieces
     done, next_eval, train_s = 0, eval_every, 0.0
 
     def record() -> None:
@@ -160,7 +178,7 @@ def train_with_curve(
                 if done >= presentations:
                     break
                 t = time.perf_counter()
-                model.learn_sequence(*seqs[i])  # type: ignore[attr-defined]
+                model.learn_sequence(*seqs[i], y_prev=prevs[i])  # type: ignore[attr-defined]
                 train_s += time.perf_counter() - t
                 n = len(seqs[i][0])
                 done += n
@@ -265,7 +283,8 @@ def run_e1(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
         model = cls(d["X"].shape[1], d["Y"].shape[1], **params)
         cb = progress(name, P, 0) if progress is not None else None
         curve, secs = train_with_curve(model, d["X"], d["Y"], d["groups"], P, every,
-                                       d["evals"], seed=seed, progress=cb)
+                                       d["evals"], seed=seed, progress=cb,
+                                       chunk=int(cfg["rlwpr"].get("chunk", 0)))
         curves[name], models[name] = curve, model
         final[name] = _final(model, curve, secs, d)
         final[name]["inputs"] = inputs
@@ -351,7 +370,8 @@ def ablation(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
         model = cls(d["X"].shape[1], d["Y"].shape[1], **params)
         cb = progress(name, P, 0) if progress is not None else None
         curve, secs = train_with_curve(model, d["X"], d["Y"], d["groups"], P, P,
-                                       d["evals"], seed=seed, progress=cb)
+                                       d["evals"], seed=seed, progress=cb,
+                                       chunk=int(cfg["rlwpr"].get("chunk", 0)))
         f = _final(model, curve, secs, d)
         rows.append({"name": name, "params": {k: v for k, v in params.items()
                                               if k not in base or base[k] != v},

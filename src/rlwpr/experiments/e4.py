@@ -233,10 +233,11 @@ def run_e4(cfg: Mapping[str, Any], seed: int = 0,
                "target_gain": 5.0, "target_ratio": 2.0,
                "met_gain": bool(ff_best / rl >= 5.0), "met_ratio": bool(rl / sp_best <= 2.0),
                "beta_rec_example_joint": beta_example}
-    # one held-out movement for the figure: the longest
-    ids, counts = np.unique(gte, return_counts=True)
-    sel = gte == ids[int(np.argmax(counts))]
+    # one held-out movement for the figure: where the lag matters most on that joint
     j = int(cfg.get("example_joint", 1))
+    ids = np.unique(gte)
+    lag_err = [float(np.abs(Yte[gte == i, j] - d.tau_cmd[te][gte == i, j]).mean()) for i in ids]
+    sel = gte == ids[int(np.argmax(lag_err))]
     example = {"joint": j, "t": (np.arange(int(sel.sum())) / _SAMPLE_RATE_HZ).tolist(),
                "tau": Yte[sel, j].tolist(), "tau_cmd": d.tau_cmd[te][sel, j].tolist(),
                **{n: preds[n][sel, j].tolist() for n in (RFWR_FF, RLWPR_LOCAL, RFWR_SP)}}
@@ -262,19 +263,26 @@ def plot_e4(r: E4Result, path: str) -> str:
     import matplotlib.pyplot as plt
 
     ex = r.example
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True,
-                                 gridspec_kw={"width_ratios": [1.25, 1]})
+    fig = plt.figure(figsize=(11.5, 4.8), constrained_layout=True)
+    gs = fig.add_gridspec(2, 2, width_ratios=[1.2, 1], height_ratios=[1.4, 1])
+    a1, a3, a2 = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[:, 1])
     t = np.asarray(ex["t"])
+    tau = np.asarray(ex["tau"])
     a1.plot(t, ex["tau_cmd"], color="0.6", lw=1, ls="--", label="command τ_cmd (input)")
-    a1.plot(t, ex["tau"], "k", lw=1.6, label="delivered τ (target)")
+    a1.plot(t, tau, "k", lw=1.6, label="delivered τ (target)")
+    a3.plot(t, np.asarray(ex["tau_cmd"]) - tau, color="0.6", lw=1, ls="--")
     for name, col in ((RFWR_FF, "tab:blue"), (RLWPR_LOCAL, "tab:red"),
                       (RFWR_SP, "tab:green")):
         a1.plot(t, ex[name], color=col, lw=1, label=name)
-    a1.set(xlabel="t [s]", ylabel=f"τ{ex['joint'] + 1} [N m]",
-           title=f"E4: held-out movement, joint {ex['joint'] + 1} (T = "
-                 f"{1000 * r.config['time_constant']:.0f} ms lag)")
+        a3.plot(t, np.asarray(ex[name]) - tau, color=col, lw=1)
+    a1.set_ylabel(f"τ{ex['joint'] + 1} [N m]")
+    a1.set_title(f"E4: held-out movement, joint {ex['joint'] + 1}, lag T = "
+                 f"{1000 * r.config['time_constant']:.0f} ms", fontsize=9)
+    a3.set(xlabel="t [s]", ylabel="prediction − τ [N m]")
+    a3.axhline(0.0, color="k", lw=0.5)
     a1.legend(fontsize=7)
     a1.grid(alpha=0.3)
+    a3.grid(alpha=0.3)
     names = [row["name"] for row in r.rows]
     vals = [row["test_nmse"] for row in r.rows]
     cols = ["tab:green" if row["evaluation"] == "series-parallel" else
@@ -286,8 +294,10 @@ def plot_e4(r: E4Result, path: str) -> str:
                   fontsize=6)
     a2.invert_yaxis()
     a2.set_xscale("log")
-    a2.set(xlabel="test nMSE (mean over 6 joints, log)", title="free-running vs series-parallel")
-    a2.grid(axis="x", which="both", alpha=0.3)
+    a2.set_xlabel("test nMSE (mean over 6 joints, log)")
+    a2.set_title("all held-out movements (green: true τ(n−1) fed in)", fontsize=9)
+    a2.set_axisbelow(True)
+    a2.grid(axis="x", which="major", alpha=0.3)
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
