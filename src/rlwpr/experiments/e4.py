@@ -243,6 +243,7 @@ def run_e4(cfg: Mapping[str, Any], seed: int = 0,
                **{n: preds[n][sel, j].tolist() for n in (RFWR_FF, RLWPR_LOCAL, RFWR_SP)}}
     conf = {"targets": targets, "n_samples": int(cfg["n_samples"]), "n_test": int(cfg["n_test"]),
             "time_constant": float(cfg["time_constant"]), "epochs": epochs, "params": params,
+            "lwpr_params": lw_params,
             "n_train_movements": len(np.unique(gtr)),
             "n_test_movements": len(ids),
             "lag_per_sample": float(np.exp(-1.0 / (_SAMPLE_RATE_HZ * d.time_constant)))}

@@ -326,7 +326,7 @@ def _e4_section(res: Mapping[str, Any]) -> list[str]:
              f"delivered torque learned from (q, q̇, τ_cmd) on {c['n_train_movements']} "
              f"training movements, scored on {c['n_test_movements']} held-out movements "
              f"({c['epochs']} epochs). Learner settings: {c['params']} (RFWR, RLWPR with RLS "
-             f"local models), LWPR {e4['config'].get('lwpr_params', '')}.", "",
+             f"local models), LWPR {c.get('lwpr_params', '')}.", "",
              "| model | evaluation | test nMSE | RFs per output | train time [s] |",
              "|---|---|---|---|---|"]
     for r in e4["rows"]:
@@ -353,7 +353,8 @@ def write_markdown(path: str, res: Mapping[str, Any], r2: Any) -> str:
              f"rlwpr {res['rlwpr_version']}, seed {res['seed']}, Python {m['python']} on "
              f"{m['platform']} ({m['cpus']} CPUs). Wall time {sec['total']:.0f} s "
              f"(data set {sec['dataset']:.0f} s, E1 {sec['e1']:.0f} s, E2 {sec['e2']:.0f} s, "
-             f"E3 {sec['e3']:.0f} s). Every number is in `results.json`; the configuration "
+             f"E3 {sec['e3']:.0f} s" + (f", E4 {sec['e4']:.0f} s" if "e4" in sec else "")
+             + "). Every number is in `results.json`; the configuration "
              f"(config_version {res['config']['config_version']}) is repeated there.", ""]
     if res["mode"] == "quick":
         lines += ["**Quick mode:** reduced data set, presentations and repetitions — a smoke "
