@@ -110,11 +110,14 @@ def plot_torques(r1: Any, ds: Any, path: str) -> str:
         inputs = r1.final[name].get("inputs") or (
             "q_d,qd_d,qdd_d" if model.n_in == 18 else "q_d,qd_d")
         X = inputs_of(te, inputs)[mv]
+        pretty = ", ".join({"q_d": "q", "qd_d": "q̇", "qdd_d": "q̈", "dqd_d": "Δq̇/Δt"}.get(v, v)
+                           for v in inputs.split(","))
+        label = f"{name} on ({pretty})" if not name.startswith("LWPR (") else name
         if hasattr(model, "predict_sequence"):
-            preds[f"{name}, free-running"] = model.predict_sequence(X)
+            preds[f"{label}, free-running"] = model.predict_sequence(X)
             model.reset()
         else:
-            preds[name if "(" in name else f"{name} (q, q̇, q̈)"] = model.predict(X)
+            preds[label] = model.predict(X)
     t = te.t[mv] - te.t[mv][0]
     fig, axes = plt.subplots(2, 3, figsize=(10, 4.6), sharex=True, constrained_layout=True)
     for j, ax in enumerate(axes.ravel()):
