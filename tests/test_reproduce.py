@@ -12,6 +12,7 @@ import pytest
 pytest.importorskip("pinocchio")
 pytest.importorskip("matplotlib")
 
+from rlwpr.control.controller import TorqueLimitError
 from rlwpr.experiments import e1
 from rlwpr.experiments.reproduce import (
     CONFIG_VERSION,
@@ -127,9 +128,16 @@ def test_e1_and_e3_are_deterministic():
     c = e1.run_e1(ds, cfg, seed=6)
     assert c.curves["LWPR"].test_nmse != a.curves["LWPR"].test_nmse  # the seed matters
     e3cfg = e3.quick_config(repetitions=2, hold=0.1)
-    r1 = e3.run_e3(e3cfg, network=a.models["RLWPR"], runs=("RLWPR_FEL",))
-    r2 = e3.run_e3(e3cfg, network=b.models["RLWPR"], runs=("RLWPR_FEL",))
-    assert np.array_equal(r1.nmse["RLWPR_FEL"], r2.nmse["RLWPR_FEL"])
+
+    def outcome(net):
+        # a network from 3,000 presentations may drive FEL past the torque limit (its
+        # LWPR part extrapolates, with or without the recurrence): then the same failure
+        try:
+            return e3.run_e3(e3cfg, network=net, runs=("RLWPR_FEL",)).nmse["RLWPR_FEL"].tolist()
+        except TorqueLimitError as exc:
+            return str(exc)
+
+    assert outcome(a.models["RLWPR"]) == outcome(b.models["RLWPR"])
 
 
 def test_nmse_and_movement_selection():
