@@ -12,6 +12,7 @@ import pytest
 pytest.importorskip("pinocchio")
 pytest.importorskip("matplotlib")
 
+from rlwpr.control.controller import TorqueLimitError
 from rlwpr.experiments import e1
 from rlwpr.experiments.reproduce import (
     CONFIG_VERSION,
@@ -59,8 +60,27 @@ def test_quick_report_files(quick_report):
     with open(out / "fig3_e1_learning_curves.png", "rb") as fh:
         assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
     md = (out / "report.md").read_text()
-    for heading in ("## E1", "## E2", "## E3", "0.024", "0.016", "0.0461", "ratio"):
+    for heading in ("## E1", "## E2", "## E3", "0.024", "0.016", "0.0461", "ratio", "## E4",
+                    "series-parallel", "persistence"):
         assert heading in md
+    assert (out / "e4_actuator_lag.png").stat().st_size > 0
+
+
+def test_rules_from_the_reports_rlwpr(quick_report):
+    """Rules from the report's RLWPR work and reproduce it along a test movement."""
+    from rlwpr import load
+    from rlwpr.datasets import load_dataset
+    from rlwpr.fuzzy import tsk_predict_sequence
+
+    m = load(os.path.join(quick_report, "rlwpr.npz"))
+    te = load_dataset(os.path.join(quick_report, "dataset.npz")).test
+    X = te.inputs("q_d,qd_d")[te.movement == te.movement[0]]
+    Y = m.predict_sequence(X)
+    for j in range(m.n_out):
+        rb = m.rules(j)
+        assert np.isfinite(rb.sigma).all()
+        y = tsk_predict_sequence(rb, X)
+        assert np.max(np.abs(y - Y[:, j])) <= 1e-9 * max(1.0, np.abs(Y[:, j]).max())
 
 
 def test_quick_results_json(quick_report):
@@ -112,9 +132,16 @@ def test_e1_and_e3_are_deterministic():
     c = e1.run_e1(ds, cfg, seed=6)
     assert c.curves["LWPR"].test_nmse != a.curves["LWPR"].test_nmse  # the seed matters
     e3cfg = e3.quick_config(repetitions=2, hold=0.1)
-    r1 = e3.run_e3(e3cfg, network=a.models["RLWPR"], runs=("RLWPR_FEL",))
-    r2 = e3.run_e3(e3cfg, network=b.models["RLWPR"], runs=("RLWPR_FEL",))
-    assert np.array_equal(r1.nmse["RLWPR_FEL"], r2.nmse["RLWPR_FEL"])
+
+    def outcome(net):
+        # a network from 3,000 presentations may drive FEL past the torque limit (its
+        # LWPR part extrapolates, with or without the recurrence): then the same failure
+        try:
+            return e3.run_e3(e3cfg, network=net, runs=("RLWPR_FEL",)).nmse["RLWPR_FEL"].tolist()
+        except TorqueLimitError as exc:
+            return str(exc)
+
+    assert outcome(a.models["RLWPR"]) == outcome(b.models["RLWPR"])
 
 
 def test_nmse_and_movement_selection():

@@ -1,23 +1,39 @@
 """RLWPR: LWPR whose local models feed their own output back to themselves.
 
-The seed paper's eq. (10): RF k's output at step n is
+The seed paper's eq. (10) adds a recurrent term to each local model; this
+implementation gives it a form that cannot cancel the local model
+(``docs/rlwpr-e1.md`` argues the design and shows the measurements):
 
-    ŷ_k(n) = beta0_k + beta_kᵀ s_k(n) + β_rec,kᵀ ρ_k(n),
+    ŷ_k(n) = f_k(x(n)) + g_k·β_rec,kᵀ ρ̃_k(n),   ρ̃_k = ρ_k − μ_ρ,k − Γ_k s_k(x(n)),
 
-with ρ_k(n) its own m previous outputs. β_rec is learned by weighted RLS with
-forgetting λ_rec (eqs. 11-12, standard sign), regularised against covariance
-wind-up by virtual data scaled to the recurrent input's own power (eqs. 13-16);
-the PLS part learns the target minus the recurrent contribution. The readings
-of the paper that ``rlwpr.md`` fixes, and this implementation follows:
+* f_k is the LWPR local model (PLS, or full RLS with ``local_model="rls"``) and
+  learns the target y itself, exactly as LWPR would;
+* ρ_k(n) are the m previous outputs (raw), μ_ρ,k their weighted mean and
+  Γ_k s_k their regression on the RF's own PLS projections (RLS: on
+  [x − c; 1]) — so ρ̃ is the part of the history that the local input cannot
+  explain. The joint least-squares fit of y on (local input, ρ) splits exactly
+  into f_k on y and β_rec on (y − f_k, ρ̃) (Frisch-Waugh-Lovell): β_rec is
+  learned jointly with the local model, yet cannot trade off against its
+  slopes (the old rule's failure: slopes up to 953 cancelling β_rec·ρ);
+* β_rec is learned by the paper's weighted RLS with forgetting λ_rec (eqs.
+  11-12, standard sign) on (ρ̃, y − f_k), regularised against covariance
+  wind-up by virtual data scaled to the recurrent input's own power (eqs.
+  13-16);
+* the gate g_k ∈ {0, 1} opens only while the recurrent term's error
+  (forgetting-discounted, free-running, with the parameters *before* each
+  update) is below (1 − ``gate_margin``) times that of f_k alone: where
+  recurrence does not help, the RF is plain LWPR.
 
-* ρ holds outputs centred on beta0_k;
+The readings of the paper that ``rlwpr.md`` fixes, and this implementation follows:
+
 * an RF not evaluated at the previous step (activation below the cut-off)
   takes the network's previous outputs as its missing history; after
   :meth:`RLWPR.reset` unseen history entries are 0 (no recurrent contribution);
 * ``recurrence="global"``: every RF sees the network's previous outputs;
 * ``teacher_forcing=True`` (off-line training only): the history is the
-  previous *targets*; predictions always use the model's own outputs;
-* regularisation: Δ² = Σλ^k w‖ρ‖² / (m Σλ^k w), virtual vectors
+  previous *targets*; predictions use the model's own outputs unless a
+  series-parallel ``history`` is given (:meth:`RLWPR.predict_one`);
+* regularisation: Δ² = Σλ^k w‖ρ̃‖² / (m Σλ^k w), virtual vectors
   γ_i = sqrt(alpha_reg)·Δ·e_i fed through the rank-one update of eq. (15) with
   weight λ_rec·w, either all i every step (``reg_schedule="all"``) or one i per
   step in turn with weight m·λ_rec·w (``"cyclic"``); ``alpha_reg=0`` turns it off.
@@ -66,8 +82,10 @@ class RLWPR(Network):
     regulariser), ``p0`` (P_rec starts at p0·I on normalised data),
     ``reg_schedule`` ("all" | "cyclic"), ``teacher_forcing``, ``p_max``,
     ``gain_max`` (None disables), ``nonneg_recurrence`` (keep β_rec ≥ 0: no
-    sign-alternating local recurrence; off by default), ``local_model`` ("pls" as LWPR, or "rls" as
-    RFWR, with ``init_P``).
+    sign-alternating local recurrence; off by default), ``gate_margin`` (the
+    relative error reduction the recurrent term must achieve for an RF to use
+    it, default 0.2; None: always used), ``local_model`` ("pls" as LWPR, or
+    "rls" as RFWR, with ``init_P``).
     """
 
     _DEFAULTS: ClassVar[dict[str, Any]] = {
@@ -85,6 +103,7 @@ class RLWPR(Network):
         "init_P": 1e4,
         "w_own_history": 0.1,
         "nonneg_recurrence": False,
+        "gate_margin": 0.2,
     }
 
     def __init__(self, n_in: int, n_out: int = 1, **params: Any) -> None:
@@ -133,6 +152,8 @@ class RLWPR(Network):
         if not isinstance(p["nonneg_recurrence"], bool | np.bool_):
             raise TypeError("nonneg_recurrence must be True or False")
         prm[L.P_REC_NONNEG] = 1.0 if p["nonneg_recurrence"] else 0.0
+        gm = p["gate_margin"]
+        prm[L.P_REC_GATE] = -1.0 if gm is None else num("gate_margin", 0.0, 1.0, False, True)
 
     @property
     def order(self) -> int:
@@ -148,52 +169,102 @@ class RLWPR(Network):
         recent first). Default 0: the system was at rest (for inverse dynamics
         from rest the torque of eq. 3 is 0). Every RF takes this history.
         """
-        y0 = np.zeros((self.n_out, self._m))
-        if y_prev is not None:
-            a = np.asarray(y_prev, dtype=float) if not isinstance(y_prev, np.ndarray) \
-                else y_prev.astype(float)
-            if self.n_out == 1 and a.shape == (self._m,):
-                a = a.reshape(self._m, 1)
-            elif a.shape in ((self.n_out,), ()):
-                a = np.broadcast_to(a, (self._m, self.n_out))
-            if a.shape != (self._m, self.n_out):
-                raise _bad(f"y_prev must have shape ({self.n_out},) or ({self._m}, "
-                           f"{self.n_out}), got {a.shape}")
-            if not np.isfinite(a).all():
-                raise _bad("y_prev contains NaN or inf")
-            y0 = (a / self.norm_out).T.copy()
+        y0 = self._history(y_prev, "y_prev")
         with self._writer:
             K.reset_recurrence(self._S, self._lay, y0)
 
+    def _history(self, h: ArrayLike | None, name: str) -> Array:
+        """Validated past outputs (n_out,) or (m, n_out) → normalised (n_out, m)."""
+        if h is None:
+            return np.zeros((self.n_out, self._m))
+        a = np.asarray(h, dtype=float) if not isinstance(h, np.ndarray) else h.astype(float)
+        if self.n_out == 1 and a.shape == (self._m,):
+            a = a.reshape(self._m, 1)
+        elif a.shape in ((self.n_out,), ()):
+            a = np.broadcast_to(a, (self._m, self.n_out))
+        if a.shape != (self._m, self.n_out):
+            raise _bad(f"{name} must have shape ({self.n_out},) or ({self._m}, "
+                       f"{self.n_out}), got {a.shape}")
+        if not np.isfinite(a).all():
+            raise _bad(f"{name} contains NaN or inf")
+        return (a / self.norm_out).T.copy()
+
     def predict_one(self, x: ArrayLike, cutoff: float = 0.001, return_conf: bool = False,
-                    advance: bool = True, out: Array | None = None
-                    ) -> Array | tuple[Array, Array]:
+                    advance: bool = True, out: Array | None = None,
+                    history: ArrayLike | None = None) -> Array | tuple[Array, Array]:
         """Predict at one input (no learning) and, by default, advance time one step.
 
         ``advance=False`` looks at what the next step would give, recurrent
         inputs resolved exactly as a step would, but changes no recurrent state
         (the feedback-error-learning loop predicts, then learns that same step).
         ``out``: a float64 array (n_out,) to write the prediction into.
+
+        ``history``: *series-parallel* prediction. The known true previous
+        outputs, shape (n_out,) or (m, n_out) most recent first (user units):
+        every RF takes them as its recurrent input for this step, instead of the
+        network's own past outputs (free-running, the default, what a controller
+        gets). Use it to evaluate a one-step-ahead predictor when the true past
+        output is measured; it is not a model of the output on its own (see
+        ``docs/rlwpr-e1.md``: in E1 plain persistence of the true past torque
+        beats any model given it).
         """
         if not (type(x) is np.ndarray and x.ndim == 1):
             arr = np.asarray(x) if not isinstance(x, np.ndarray) else x
             if arr.ndim > 1:
                 raise _bad(f"x must be one sample of shape ({self.n_in},), got {arr.shape}")
+        if history is not None:
+            h = self._history(history, "history")
+            self._check_x(x)
+            self._check_cutoff(cutoff)
+            K.reset_recurrence(self._S, self._lay, h)
         return self._predict(x, cutoff, return_conf, advance=bool(advance), out=out)
+
+    def _check_x(self, x: ArrayLike) -> None:
+        a = np.asarray(x, dtype=float)
+        if a.shape != (self.n_in,):
+            raise _bad(f"x must have shape ({self.n_in},), got {a.shape}")
+        if not np.isfinite(a).all():
+            raise _bad("x contains NaN or inf")
 
     def predict_sequence(self, X: ArrayLike, cutoff: float = 0.001,
                          return_conf: bool = False,
-                         y_prev: ArrayLike | None = None) -> Array | tuple[Array, Array]:
+                         y_prev: ArrayLike | None = None,
+                         history: ArrayLike | None = None) -> Array | tuple[Array, Array]:
         """Predict a whole trajectory X (N, n_in), in time order, from a reset state
         (``reset(y_prev)``).
+
+        Free-running by default (the recurrent input is the network's own past
+        output). ``history``: the true outputs Y (N, n_out) of this trajectory
+        for a *series-parallel* prediction: step n takes Y[n−1], …, Y[n−m] as its
+        recurrent input (``y_prev`` before the first step), as
+        ``predict_one(x, history=...)``.
 
         Leaves the network at the end of the trajectory (call :meth:`reset`
         before starting another one with :meth:`predict_one`).
         """
         Xv = self._batch(X, self.n_in, "X")
-        with self._writer:  # reset and trajectory as one call: no other update in between
+        if history is None:
+            with self._writer:  # reset and trajectory as one call: no other update in between
+                self.reset(y_prev)
+                return self._predict(Xv, cutoff, return_conf, advance=True)
+        Yh = self._batch(history, self.n_out, "history")
+        if Yh.shape[0] != Xv.shape[0]:
+            raise _bad(f"X and history lengths differ ({Xv.shape[0]} != {Yh.shape[0]})")
+        self._check_cutoff(cutoff)
+        m = self._m
+        past = np.zeros((Xv.shape[0] + m, self.n_out))
+        past[:m] = (self._history(y_prev, "y_prev").T * self.norm_out)[::-1]
+        past[m:] = Yh
+        out = np.empty((Xv.shape[0], self.n_out))
+        conf = np.empty_like(out)
+        with self._writer:
             self.reset(y_prev)
-            return self._predict(Xv, cutoff, return_conf, advance=True)
+            for i in range(Xv.shape[0]):
+                K.reset_recurrence(self._S, self._lay,
+                                   (past[i:i + m][::-1] / self.norm_out).T.copy())
+                r = self._predict(Xv[i], cutoff, True, advance=True)
+                out[i], conf[i] = r  # type: ignore[misc]
+        return (out, conf) if return_conf else out
 
     def predict(self, X: ArrayLike, cutoff: float = 0.001, return_conf: bool = False,
                 *, sequence: bool | None = None) -> Array | tuple[Array, Array]:
@@ -245,25 +316,37 @@ class RLWPR(Network):
                     self._learn_batch(*seqs[i])
         return self
 
-    def learn_sequence(self, X: ArrayLike, Y: ArrayLike) -> Array:
-        """Reset, then update with one trajectory in time order; returns the
-        predictions made while learning (N, n_out)."""
+    def learn_sequence(self, X: ArrayLike, Y: ArrayLike, y_prev: ArrayLike | None = None
+                       ) -> Array:
+        """Reset (``reset(y_prev)``), then update with one trajectory in time order;
+        returns the predictions made while learning (N, n_out).
+
+        ``y_prev``: the outputs before the first step, e.g. the true previous
+        targets when the trajectory is a piece cut out of a longer one.
+        """
         Xv = self._batch(X, self.n_in, "X")
         Yv = self._batch(Y, self.n_out, "Y")
         if Xv.shape[0] != Yv.shape[0]:
             raise _bad(f"X and Y lengths differ ({Xv.shape[0]} != {Yv.shape[0]})")
         with self._writer:
             self._check_range(Xv, Yv, self.norm_in, self.norm_out)
-            self.reset()
+            self.reset(y_prev)
             return self._learn_batch(Xv, Yv)
 
     # ------------------------------------------------------------------ inspection
     def _extra_fields(self, j: int, rfs: dict[str, Array]) -> None:
         super()._extra_fields(j, rfs)
         m, k = self._m, self.num_rfs[j]
+        n = self.n_in
         rfs["beta_rec"] = self._field(j, L.L_BREC, m)
+        rfs["rec_gate"] = self._F[j, :k, L.F_GATE] != 0.0
+        rfs["beta_rec_effective"] = rfs["beta_rec"] * rfs["rec_gate"][:, None]
         rfs["P_rec"] = self._field(j, L.L_PREC, m * m).reshape(k, m, m)
         rfs["rho"] = self._field(j, L.L_RHO, m) * self.norm_out[j]
+        rfs["mean_rho"] = self._field(j, L.L_MRHO, m) * self.norm_out[j]
+        rfs["Gamma"] = self._field(j, L.L_GRHO, n * m).reshape(k, n, m)
+        rfs["sse_ff"] = self._F[j, :k, L.F_SSE_FF].copy()
+        rfs["sse_rec"] = self._F[j, :k, L.F_SSE_REC].copy()
 
 
 def split_sequences(X: ArrayLike, Y: ArrayLike, groups: ArrayLike) -> list[tuple[Array, Array]]:
