@@ -457,9 +457,12 @@ def _pls_fit(row, lay, prm, x, y, w, n, ws):
     """Steps 4a-4d of §4 for one PLS local model. Returns (yfit, e_cv, e_fit).
 
     x, y normalised; y is the target this local model learns (for RLWPR, the
-    target minus the recurrent contribution). Leaves in the workspace: s_new
-    (projections with the new parameters) and the vector of cumulative
-    leave-one-out errors.
+    target minus the recurrent contribution). Also discounts sum_w of the R
+    existing projections (§4h: before §5 and §6 see it). Leaves in the
+    workspace: s_new (projections with the new parameters, all R of them:
+    only the prediction leaves out an immature newest one) and the vector of
+    cumulative leave-one-out errors. The arithmetic follows the reference C
+    library operation by operation, so that both round alike.
     """
     zr, s_old, s_new, ev, tau, v1 = (
         lay[W_ZR], lay[W_SOLD], lay[W_SNEW], lay[W_EV], lay[W_TAU], lay[W_V1])
@@ -487,70 +490,69 @@ def _pls_fit(row, lay, prm, x, y, w, n, ws):
     obeta = lay[L_BETA]
     e = ws[ev:ev + n]
     tv = ws[tau:tau + n]
-    acc = t
+    yres = 0.0
     for i in range(R):
-        tv[i] = acc
-        acc -= row[obeta + i] * s[i]
-        e[i] = acc
+        tv[i] = t if i == 0 else e[i - 1]
+        yres = row[obeta + i] * s[i] + yres
+        e[i] = t - yres
+    # 4h, first part: sum_w of the projections that existed
+    for i in range(R):
+        row[osw + i] = row[osw + i] * row[olam + i] + w
     # 4c. PLS statistics
     osxy, ossx, osss2, ossy = lay[L_SXY], lay[L_SSX], lay[L_SSS2], lay[L_SSYRES]
     ou, op = lay[L_U], lay[L_P]
-    all_ok = True
+    ws2_sss2 = 0.0
     for i in range(R):
-        lam_slow = 0.9 + 0.1 * row[olam + i]
+        lam = row[olam + i]
+        lam_slow = 0.9 + 0.1 * lam
+        wyt = w * tv[i]
         nrm = 0.0
         base = i * n
         for a in range(n):
-            v = lam_slow * row[osxy + base + a] + w * tv[i] * zres[base + a]
+            v = row[osxy + base + a] * lam_slow + wyt * zres[base + a]
             row[osxy + base + a] = v
             nrm += v * v
-        if nrm <= 1e-24:
-            all_ok = False
-    if all_ok:
-        for i in range(R):
-            base = i * n
-            nrm = 0.0
-            for a in range(n):
-                nrm += row[osxy + base + a] ** 2
+        if nrm > 1e-24:  # each direction is renormalised on its own (C library)
             nrm = 1.0 / math.sqrt(nrm)
             for a in range(n):
-                row[ou + base + a] = row[osxy + base + a] * nrm
-    ssp_inc = 0.0
-    for i in range(R):
-        lam = row[olam + i]
-        ss2 = lam * row[osss2 + i] + w * s[i] * s[i]
+                row[ou + base + a] = nrm * row[osxy + base + a]
+        wsi = w * s[i]
+        ss2 = lam * row[osss2 + i] + s[i] * wsi
         row[osss2 + i] = ss2
-        ssy = lam * row[ossy + i] + w * tv[i] * s[i]
+        ssy = lam * row[ossy + i] + tv[i] * wsi
         row[ossy + i] = ssy
-        row[obeta + i] = ssy / ss2
-        base = i * n
+        inv2 = 1.0 / ss2
+        row[obeta + i] = ssy * inv2
         for a in range(n):
-            v = lam * row[ossx + base + a] + w * s[i] * zres[base + a]
+            v = lam * row[ossx + base + a] + wsi * zres[base + a]
             row[ossx + base + a] = v
-            row[op + base + a] = v / ss2
-        ssp_inc += s[i] * s[i] / ss2
-    row[F_SSP] = row[olam + R - 1] * row[F_SSP] + w * w * ssp_inc
-    # 4d. fitted prediction with the new parameters
+            row[op + base + a] = inv2 * v
+        ws2_sss2 += wsi * wsi * inv2
+    row[F_SSP] = row[olam + R - 1] * row[F_SSP] + ws2_sss2
+    # 4d. fitted prediction with the new parameters; an immature newest
+    # projection (n_data[R] <= 2n) takes no part, and e_cv is the error of the
+    # projections that do
     sn = ws[s_new:s_new + n]
-    _pls_project(row, lay, z, n, R, zres, sn, True)
+    _pls_project(row, lay, z, n, R, zres, sn, False)
+    ond, oe2 = lay[L_N_DATA], lay[L_SUM_ECV2]
+    ru = R if row[ond + R - 1] > 2.0 * n else R - 1
     fit = 0.0
-    for i in range(R):
+    for i in range(ru):
         fit += row[obeta + i] * sn[i]
     e_fit = t - fit
-    ond, oe2 = lay[L_N_DATA], lay[L_SUM_ECV2]
     if row[ond] * (1.0 - lam0) > 0.1:
+        row[F_SUM_E2] = row[F_SUM_E2] * row[olam + R - 1] + w * e_fit * e_fit
         for i in range(R):
-            row[oe2 + i] = row[olam + i] * row[oe2 + i] + w * e[i] * e[i]
-        row[F_SUM_E2] = row[olam + R - 1] * row[F_SUM_E2] + w * e_fit * e_fit
+            row[oe2 + i] = row[oe2 + i] * row[olam + i] + w * e[i] * e[i]
     if row[ond] > 2.0 * n:
         row[F_TRUST] = 1.0
-    return beta0 + fit, e[R - 1], e_fit
+    return fit + beta0, e[max(ru, 1) - 1], e_fit
 
 
 @njit(**_HOT)
 def _dj1_dw(E, W, e_cv, e_fit, h, w, sh, sr, acc, want_second):
     """dJ1/dw and d²J1/dw² of §6 from the local model's sums: sh = ΣPse⊙H,
-    sr = ΣPs²⊙r, acc = Σ(−Pse/W − 2Ps(sᵀPse))⊙H (PLS: Ps = s/SSs2; RLS: P x̃)."""
+    sr = ΣPs²⊙r, acc = Σ(−Pse/W − 2Ps(sᵀPse))⊙H (RLS: Ps = P x̃)."""
     dj1 = -E / (W * W) + (e_cv * e_cv - 2.0 * sh - 2.0 * sr) / W
     d2j1 = 0.0
     if want_second:
@@ -560,62 +562,76 @@ def _dj1_dw(E, W, e_cv, e_fit, h, w, sh, sr, acc, want_second):
 
 
 @njit(**_HOT)
+def _enough_data(row, lay, i):
+    """ok_i of §6: n_data[i]·(1 − lambda[0]) > 0.1 (lambda[0] for every i, as in C)."""
+    return row[lay[L_N_DATA] + i] * (1.0 - row[lay[L_LAMBDA]]) > 0.1
+
+
+@njit(**_HOT)
 def _pls_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
     """Quantities of §6 that depend on the local model (PLS form).
 
-    Returns (ok, h, W, E, dJ1/dw, d²J1/dw²). Leaves Ps = ok⊙s/SSs2 in ws[v2].
+    Returns (ok, h, W, E, dJ1/dw, d²J1/dw²), computed in the C library's order
+    of operations. Uses s_new of every projection (none masked).
     """
     s_new, v2 = lay[W_SNEW], lay[W_V2]
     n = lay[L_N]
     R = int(row[F_NREG])
-    olam, ond, osss2, oh, orr = lay[L_LAMBDA], lay[L_N_DATA], lay[L_SSS2], lay[L_H], lay[L_R]
-    lam0 = row[olam]
-    if not row[ond] > 0.1 / (1.0 - lam0):
+    ond, osss2, oh, orr, oe2 = lay[L_N_DATA], lay[L_SSS2], lay[L_H], lay[L_R], lay[L_SUM_ECV2]
+    if not _enough_data(row, lay, 0):
         return False, 0.0, 0.0, 0.0, 0.0, 0.0
     s = ws[s_new:s_new + n]
     ps = ws[v2:v2 + n]
     h = 0.0
-    sh = 0.0
-    sr = 0.0
+    for i in range(R):
+        if _enough_data(row, lay, i):
+            h += s[i] * s[i] / row[osss2 + i]
+    h *= w
+    W = row[lay[L_SUM_W]]  # already discounted in _pls_fit
+    if R == 1 or row[ond + R - 1] > 2.0 * n:
+        E = row[oe2 + R - 1]
+    else:
+        E = row[oe2 + R - 2]
+    e_cv2 = e_cv * e_cv
+    dj1 = -E / W + e_cv2
     spse = 0.0
     for i in range(R):
-        if row[ond + i] > 0.1 / (1.0 - row[olam + i]):
+        if _enough_data(row, lay, i):
             p = s[i] / row[osss2 + i]
+            pse = e_fit * p
+            dj1 -= 2.0 * pse * row[oh + i] + 2.0 * p * p * row[orr + i]
         else:
             p = 0.0
+            pse = 0.0
         ps[i] = p
-        h += p * s[i]
-        pse = p * e_fit
-        sh += pse * row[oh + i]
-        sr += p * p * row[orr + i]
         spse += s[i] * pse
-    h *= w
-    W = row[lay[L_SUM_W]] * lam0 + w
-    E = row[lay[L_SUM_ECV2] + R - 1]
-    acc = 0.0
+    dj1 /= W
+    d2j1 = 0.0
     if want_second:
+        d2j1 = 2.0 * (e_fit * e_fit * h / w - e_cv2 / W) + E / (W * W)
         for i in range(R):
-            acc += (-ps[i] * e_fit / W - 2.0 * ps[i] * spse) * row[oh + i]
-    dj1, d2j1 = _dj1_dw(E, W, e_cv, e_fit, h, w, sh, sr, acc, want_second)
+            d2j1 += 4.0 * (e_fit * ps[i] / W + ps[i] * spse) * row[oh + i]
+        d2j1 /= W
     return True, h, W, E, dj1, d2j1
 
 
 @njit(**_HOT)
 def _pls_traces(row, lay, w, e_cv, h, T, ws):
-    """Memory traces H, r of the leave-one-out gradient (§6, last bullet)."""
+    """Memory traces H, r of the leave-one-out gradient (§6, last bullet).
+
+    No clamp on 1 − h: with forgetting, h can exceed 1, and the C library
+    uses the (then negative) factor as it is.
+    """
     s = ws[lay[W_SNEW]:]
     R = int(row[F_NREG])
-    olam, ond, oh, orr = lay[L_LAMBDA], lay[L_N_DATA], lay[L_H], lay[L_R]
-    omh = 1.0 - h
-    if omh < 1e-10:
-        omh = 1e-10
-    c1 = w / omh * e_cv * T
-    c2 = w * w * e_cv * e_cv / omh * T
+    olam, oh, orr = lay[L_LAMBDA], lay[L_H], lay[L_R]
+    c1 = w / (1.0 - h)
+    c2 = w * w * (e_cv * e_cv) / (1.0 - h)
     for i in range(R):
-        lam = row[olam + i]
-        if row[ond + i] > 0.1 / (1.0 - lam):
-            row[oh + i] = lam * row[oh + i] + c1 * s[i]
-            row[orr + i] = lam * row[orr + i] + c2 * s[i] * s[i]
+        if _enough_data(row, lay, i):
+            lam = row[olam + i]
+            row[oh + i] = lam * row[oh + i] + c1 * s[i] * e_cv * T
+            row[orr + i] = lam * row[orr + i] + c2 * s[i] * s[i] * T
 
 
 @njit(**_HOT)
@@ -627,7 +643,7 @@ def _pls_add_projection(row, lay, prm, n):
     oe2, osw, ond, olam = lay[L_SUM_ECV2], lay[L_SUM_W], lay[L_N_DATA], lay[L_LAMBDA]
     mse_r = row[oe2 + R - 1] / row[osw + R - 1] + 1e-10
     mse_p = row[oe2 + R - 2] / row[osw + R - 2] + 1e-10
-    if (mse_r < prm[P_ADD_THRESHOLD] * mse_p and row[ond + R - 1] / row[ond] > 0.99
+    if (mse_r < prm[P_ADD_THRESHOLD] * mse_p and row[ond + R - 1] > 0.99 * row[ond]
             and row[ond + R - 1] * (1.0 - row[olam + R - 1]) > 0.5):
         i = R
         base = i * n
@@ -656,12 +672,14 @@ def _pls_add_projection(row, lay, prm, n):
 def _rls_fit(row, g, lay, x, y, w, n, ws):
     """RFWR local model (§8): weighted RLS on x̃ = [x - c; 1]. Returns (yfit, e_cv, e_fit).
 
-    Leaves x̃ in ws[xt] and P x̃ (new P) in ws[px].
+    Leaves x̃ in ws[xt] and P x̃ (new P) in ws[px]. Discounts sum_w first
+    (§4h, as the PLS model does, so that §6 sees the updated value).
     """
     oxt, opx = lay[W_XT], lay[W_PX]
     n1 = n + 1
     opf, obf = lay[L_PF], lay[L_BF]
     lam = row[lay[L_LAMBDA]]
+    row[lay[L_SUM_W]] = row[lay[L_SUM_W]] * lam + w
     xt = ws[oxt:oxt + n1]
     px = ws[opx:opx + n1]
     for a in range(n):
@@ -716,8 +734,7 @@ def _rls_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
     oxt, opx = lay[W_XT], lay[W_PX]
     n = lay[L_N]
     n1 = n + 1
-    lam = row[lay[L_LAMBDA]]
-    if not row[lay[L_N_DATA]] > 0.1 / (1.0 - lam):
+    if not _enough_data(row, lay, 0):
         return False, 0.0, 0.0, 0.0, 0.0, 0.0
     xt = ws[oxt:oxt + n1]
     px = ws[opx:opx + n1]
@@ -731,7 +748,7 @@ def _rls_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
         for b in range(n1):
             sr += px[a] * px[b] * row[orf + a * n1 + b]
     h = w * xpx
-    W = row[lay[L_SUM_W]] * lam + w
+    W = row[lay[L_SUM_W]]  # already discounted in _rls_fit
     E = row[lay[L_SUM_ECV2]]
     acc = 0.0
     if want_second:
@@ -744,15 +761,13 @@ def _rls_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
 
 @njit(**_HOT)
 def _rls_traces(row, lay, w, e_cv, h, T, ws):
+    """Memory traces H, r of the RLS local model (§6, §8); no clamp on 1 − h (as PLS)."""
     oxt = lay[W_XT]
     n1 = lay[L_N] + 1
     lam = row[lay[L_LAMBDA]]
     ohf, orf = lay[L_HF], lay[L_RF]
-    omh = 1.0 - h
-    if omh < 1e-10:
-        omh = 1e-10
-    c1 = w / omh * e_cv * T
-    c2 = w * w * e_cv * e_cv / omh * T
+    c1 = w / (1.0 - h) * e_cv * T
+    c2 = w * w * (e_cv * e_cv) / (1.0 - h) * T
     for a in range(n1):
         xa = ws[oxt + a]
         row[ohf + a] = lam * row[ohf + a] + c1 * xa
@@ -802,22 +817,24 @@ def _dm_update(row, g, lay, prm, x, w, h, W, E, dj1, d2j1, ws):
     dwm = ws[odw:odw + n * n]
     d2 = ws[od2:od2 + n * n]
     wW = w / W
+    pen2 = gam + gam  # 2γ; products below are formed in the C library's order
     maxm = 0.0
     for a in range(n):
-        b0 = a
         b1 = a + 1 if diag else n
-        for b in range(b0, b1):
+        for b in range(a, b1):
             idx = a * n + b
-            dq = 2.0 * mdx[a] * dx[b]
-            dw = dwdq * dq
-            # dJ2/dM = 4γ (M D)_{ab}
             if diag:
-                md = row[om + idx] * row[od + idx]
+                aux = 2.0 * row[om + idx]
+                dq = dx[a] * dx[a] * aux
+                j2 = pen2 * row[od + idx] * aux  # dJ2/dM = 4γ (M D)_aa
             else:
-                md = 0.0
+                md = 0.0  # (M D)_ab, the sum over c >= a of M_ac D_cb
                 for c in range(a, n):
-                    md += row[om + a * n + c] * row[od + c * n + b]
-            dj[idx] = dw * dj1 + wW * 4.0 * gam * md
+                    md += row[od + c * n + b] * row[om + a * n + c]
+                dq = mdx[a] * (2.0 * dx[b])
+                j2 = 2.0 * pen2 * md
+            dw = dq * dwdq
+            dj[idx] = wW * j2 + dw * dj1
             dwm[idx] = dw
             am = abs(row[om + idx])
             if am > maxm:
@@ -825,14 +842,14 @@ def _dm_update(row, g, lay, prm, x, w, h, W, E, dj1, d2j1, ws):
             if meta:
                 d2w = d2wdq2 * dq * dq + 2.0 * dwdq * dx[b] * dx[b]
                 if diag:
-                    d2j2 = 2.0 * gam * (2.0 * row[od + idx] + 4.0 * row[om + idx] ** 2)
+                    d2j2 = pen2 * (2.0 * row[od + idx] + aux * aux)
                 else:
                     acc = 0.0
                     for c in range(a, n):
-                        ci = 4.0 if c == b else 2.0
-                        acc += ci * row[om + a * n + c] ** 2
-                    d2j2 = 2.0 * gam * (2.0 * row[od + b * n + b] + acc)
-                d2[idx] = d2w * dj1 + dw * dw * d2j1 + wW * d2j2
+                        mac = row[om + a * n + c]
+                        acc += 2.0 * mac * mac if c == b else mac * mac
+                    d2j2 = 2.0 * pen2 * (row[od + b * n + b] + acc)
+                d2[idx] = wW * d2j2 + d2w * dj1 + dw * dw * d2j1
     if meta:
         rate = prm[P_META_RATE]
         for a in range(n):
@@ -855,17 +872,17 @@ def _dm_update(row, g, lay, prm, x, w, h, W, E, dj1, d2j1, ws):
                 f = 1.0 - al * d2[idx] * T
                 if f < 0.0:
                     f = 0.0
-                row[ohm + idx] = row[ohm + idx] * f - al * dj[idx] * T
+                row[ohm + idx] = row[ohm + idx] * f - al * T * dj[idx]
     lim = 0.1 * maxm
     for a in range(n):
         b1 = a + 1 if diag else n
         for b in range(a, b1):
             idx = a * n + b
-            dm = row[oal + idx] * dj[idx] * T
+            dm = row[oal + idx] * T * dj[idx]
             if dm > lim:
                 row[oal + idx] *= 0.5
-                dm = 0.0
-            row[om + idx] -= dm
+            else:
+                row[om + idx] -= dm
     _metric_from_m(row, g, lay, n, diag)
     return T
 
@@ -1083,13 +1100,14 @@ def _init_rf(F, G, S, lay, prm, j, k, x, y, tmpl):
             row[om + a] = prm[o + n * n + a]
             row[oal + a] = prm[o + 2 * n * n + a]
         row[F_BETA0] = y
-    for a in range(n * n):
-        al = row[oal + a]
-        row[ob + a] = math.log(al) if al > 0.0 else 0.0
+    for a in range(n):  # b = log(alpha + 1e-10) on the upper triangle (C library)
+        for b in range(a, n):
+            row[ob + a * n + b] = math.log(row[oal + a * n + b] + 1e-10)
     for a in range(n):
         g[n + a] = row[od + a * n + a]
     if lay[L_LM] == LM_PLS:
-        R = 2 if n > 1 else 1
+        # the template's number of projections (C library), else 2 (1 if n = 1)
+        R = int(F[j, tmpl, F_NREG]) if tmpl >= 0 else (2 if n > 1 else 1)
         row[F_NREG] = R
         ou, op = lay[L_U], lay[L_P]
         for i in range(R):
@@ -1164,7 +1182,7 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
     isec = -1
     sw = 0.0
     swy = 0.0
-    olam, osw, ond = lay[L_LAMBDA], lay[L_SUM_W], lay[L_N_DATA]
+    olam, ond = lay[L_LAMBDA], lay[L_N_DATA]
     tau = prm[P_TAU_LAMBDA]
     fin = prm[P_FINAL_LAMBDA] * (1.0 - tau)
     nv = prm[P_LOOKUP] != 0.0
@@ -1209,12 +1227,12 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
                     _rls_traces(row, lay, w, e_cv, h, T, ws)
         if lm == LM_PLS:
             _pls_add_projection(row, lay, prm, n)
-        # 4h. forgetting bookkeeping
+        # 4h. forgetting bookkeeping (sum_w was discounted in the fit already),
+        # for every projection, including one just added
         R = int(row[F_NREG])
         for i in range(R):
             lam = row[olam + i]
-            row[osw + i] = lam * row[osw + i] + w
-            row[ond + i] = lam * row[ond + i] + 1.0
+            row[ond + i] = row[ond + i] * lam + 1.0
             row[olam + i] = tau * lam + fin
         row[F_NSEEN] += 1.0
         if m > 0:
@@ -1236,9 +1254,11 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
     elif wsec > prm[P_W_PRUNE]:
         ta = _trace_d(F[j, imax], lay, n)
         tb = _trace_d(F[j, isec], lay, n)
-        narrow = imax if ta > tb else isec
-        wide = isec if ta > tb else imax
-        _delete_rf(F, G, S, lay, prm, j, narrow if prm[P_PRUNE_MODE] == 0.0 else wide)
+        if prm[P_PRUNE_MODE] == 0.0:  # "narrower" (papers): the larger trace(D) goes
+            victim = imax if ta > tb else isec
+        else:  # "wider" (C library): the most active RF only if strictly wider
+            victim = imax if ta < tb else isec
+        _delete_rf(F, G, S, lay, prm, j, victim)
     yhat = swy / sw if sw > 0.0 else 0.0
     S[j, S_N_UPDATES] += 1.0
     if m > 0:
@@ -1366,10 +1386,12 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
         sw += w
         swy += w * yk
         if want_conf:
+            # the statistics of the last projection taking part (C library)
             R1 = R - 1
-            den = row[lay[L_SUM_W] + R1] - row[F_SSP]
-            s2 = row[lay[L_SUM_ECV2] + R1] / den if den > 0.0 else 0.0
-            s2 *= 1.0 + w * ssum
+            if lm == LM_PLS and R1 > 0 and row[lay[L_N_DATA] + R1] <= 2.0 * n:
+                R1 -= 1
+            s2 = row[lay[L_SUM_ECV2] + R1] / (row[lay[L_SUM_W] + R1] - row[F_SSP]) * (
+                1.0 + w * ssum)
             sws2 += w * s2
             swy2 += w * yk * yk
     yhat = swy / sw if sw > 0.0 else 0.0
