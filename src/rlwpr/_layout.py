@@ -133,7 +133,7 @@ S_HIST = 7  # network-output history (m), then target history (m)
     P_TAU_LAMBDA,
     P_INIT_S2,
     P_W_CUTOFF,  # update cut-off on w (0.001)
-    P_PRUNE_MODE,  # 0: delete the narrower RF (larger trace D), 1: the wider one
+    P_PRUNE_MODE,  # 0: delete the narrower RF (larger trace D), 1: the wider one (C library)
     P_MAX_RFS,  # 0: no cap
     P_RLS_P0,  # RFWR: initial P = p0 * I
     P_ADD_PROJ,  # 1: projections may be added (LWPR §5)

@@ -30,8 +30,10 @@ class LWPR(Network):
     (defaults of the reference library): init_D, init_alpha, penalty, w_gen,
     w_prune, add_threshold, diag_only, update_D, meta, meta_rate, init_lambda,
     final_lambda, tau_lambda, init_S2, kernel ("gaussian" | "bisquare"),
-    w_cutoff, prune_rule ("narrower" deletes the RF with the larger trace(D), as
-    in the papers; "wider" the other one, as the C library does), max_rfs,
+    w_cutoff, prune_rule ("wider", the default and the C library's rule: of
+    the two most active RFs, delete the most active one if its trace(D) is
+    strictly smaller, else the second; "narrower", the papers' reading: delete
+    the one with the larger trace(D)), max_rfs,
     add_projections, norm_in, norm_out.
 
     Example::

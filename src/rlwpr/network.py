@@ -41,7 +41,7 @@ BASE_DEFAULTS: dict[str, Any] = {
     "init_S2": 1e-10,
     "kernel": "gaussian",
     "w_cutoff": 0.001,
-    "prune_rule": "narrower",
+    "prune_rule": "wider",
     "max_rfs": None,
     "add_projections": True,
     "norm_in": None,
