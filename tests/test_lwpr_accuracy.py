@@ -143,10 +143,11 @@ def test_pruning_rule_and_cap():
     y = cross(X)[:, None]
     free = LWPR(2, 1, init_D=50.0, w_gen=0.4).fit(X, y)
     pruned = LWPR(2, 1, init_D=50.0, w_gen=0.4, w_prune=0.45).fit(X, y)
-    other = LWPR(2, 1, init_D=50.0, w_gen=0.4, w_prune=0.45, prune_rule="wider").fit(X, y)
+    other = LWPR(2, 1, init_D=50.0, w_gen=0.4, w_prune=0.45, prune_rule="narrower").fit(X, y)
     assert free.n_pruned == [0]  # w_prune = 1 (default) never prunes a Gaussian RF
     assert pruned.n_pruned[0] > 0
     assert pruned.num_rfs[0] < free.num_rfs[0]
+    assert pruned.params["prune_rule"] == "wider"  # the C library's rule is the default
     assert other.num_rfs != pruned.num_rfs  # the two rules are different
     capped = LWPR(2, 1, init_D=50.0, w_gen=0.2, max_rfs=12).fit(X, y)
     assert capped.num_rfs == [12]
