@@ -100,6 +100,7 @@ from ._layout import (
     P_RLS_P0,
     P_TAU_LAMBDA,
     P_TEACHER,
+    P_TMPL_NREG,
     P_UPDATE_D,
     P_W_CUTOFF,
     P_W_GEN,
@@ -454,7 +455,11 @@ def _pls_project(row, lay, z, n, R, zres, s, mask_last):
 
 @njit(**_HOT)
 def _pls_fit(row, lay, prm, x, y, w, n, ws):
-    """Steps 4a-4d of §4 for one PLS local model. Returns (yfit, e_cv, e_fit).
+    """Steps 4a-4d of §4 for one PLS local model. Returns (yfit, e_cv, e_fit, e_all).
+
+    e_cv is the leave-one-out error of the projections that predict (§4d, the
+    metric update's); e_all that of all R projections (rlwpr.md §2: what the
+    recurrent weights learn from).
 
     x, y normalised; y is the target this local model learns (for RLWPR, the
     target minus the recurrent contribution). Also discounts sum_w of the R
@@ -546,7 +551,7 @@ def _pls_fit(row, lay, prm, x, y, w, n, ws):
             row[oe2 + i] = row[oe2 + i] * row[olam + i] + w * e[i] * e[i]
     if row[ond] > 2.0 * n:
         row[F_TRUST] = 1.0
-    return fit + beta0, e[max(ru, 1) - 1], e_fit
+    return fit + beta0, e[max(ru, 1) - 1], e_fit, e[R - 1]
 
 
 @njit(**_HOT)
@@ -670,7 +675,8 @@ def _pls_add_projection(row, lay, prm, n):
 # ============================================================================ RLS local model
 @njit(**_HOT)
 def _rls_fit(row, g, lay, x, y, w, n, ws):
-    """RFWR local model (§8): weighted RLS on x̃ = [x - c; 1]. Returns (yfit, e_cv, e_fit).
+    """RFWR local model (§8): weighted RLS on x̃ = [x - c; 1]. Returns (yfit, e_cv, e_fit,
+    e_cv) (the last as _pls_fit's e_all).
 
     Leaves x̃ in ws[xt] and P x̃ (new P) in ws[px]. Discounts sum_w first
     (§4h, as the PLS model does, so that §6 sees the updated value).
@@ -725,7 +731,7 @@ def _rls_fit(row, g, lay, x, y, w, n, ws):
         row[F_SUM_E2] = lam * row[F_SUM_E2] + w * e_fit * e_fit
     if row[ond] > 2.0 * n:
         row[F_TRUST] = 1.0
-    return fit, e_cv, e_fit
+    return fit, e_cv, e_fit, e_cv
 
 
 @njit(**_HOT)
@@ -1106,8 +1112,12 @@ def _init_rf(F, G, S, lay, prm, j, k, x, y, tmpl):
     for a in range(n):
         g[n + a] = row[od + a * n + a]
     if lay[L_LM] == LM_PLS:
-        # the template's number of projections (C library), else 2 (1 if n = 1)
-        R = int(F[j, tmpl, F_NREG]) if tmpl >= 0 else (2 if n > 1 else 1)
+        # the template's number of projections (C library; template_projections),
+        # else 2 (1 if n = 1)
+        if tmpl >= 0 and prm[P_TMPL_NREG] != 0.0:
+            R = int(F[j, tmpl, F_NREG])
+        else:
+            R = 2 if n > 1 else 1
         row[F_NREG] = R
         ou, op = lay[L_U], lay[L_P]
         for i in range(R):
@@ -1208,11 +1218,11 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
             rec = _rec_contribution(row, lay, m)
         yt = y - rec
         if lm == LM_PLS:
-            yfit, e_cv, e_fit = _pls_fit(row, lay, prm, x, yt, w, n, ws)
+            yfit, e_cv, e_fit, e_all = _pls_fit(row, lay, prm, x, yt, w, n, ws)
         else:
-            yfit, e_cv, e_fit = _rls_fit(row, g, lay, x, yt, w, n, ws)
+            yfit, e_cv, e_fit, e_all = _rls_fit(row, g, lay, x, yt, w, n, ws)
         if m > 0:
-            _rec_rls(row, lay, prm, w, e_cv, m, ws)
+            _rec_rls(row, lay, prm, w, e_all, m, ws)
             yfit += _rec_contribution(row, lay, m)
         if upd_d:
             if lm == LM_PLS:

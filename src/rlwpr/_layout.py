@@ -149,8 +149,9 @@ S_HIST = 7  # network-output history (m), then target history (m)
     P_LOOKUP,  # 0: full scan of every RF, 1: neighbour search (rlwpr.md §4)
     P_NB_MARGIN,  # neighbour search widens from RFs with q < qc + margin·qc (0: active only)
     P_REC_NONNEG,  # 1: recurrent weights are kept >= 0
+    P_TMPL_NREG,  # 1: an RF made from a template takes its number of projections (C library)
     N_PARAMS,
-) = range(31)
+) = range(32)
 
 LM_PLS = 0
 LM_RLS = 1

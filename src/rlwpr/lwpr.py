@@ -34,7 +34,9 @@ class LWPR(Network):
     the two most active RFs, delete the most active one if its trace(D) is
     strictly smaller, else the second; "narrower", the papers' reading: delete
     the one with the larger trace(D)), max_rfs,
-    add_projections, norm_in, norm_out.
+    add_projections, template_projections (True, the C library: an RF created
+    from a template takes the template's number of projections; False: 2),
+    norm_in, norm_out.
 
     Example::
 

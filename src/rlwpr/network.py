@@ -44,6 +44,7 @@ BASE_DEFAULTS: dict[str, Any] = {
     "prune_rule": "wider",
     "max_rfs": None,
     "add_projections": True,
+    "template_projections": True,
     "norm_in": None,
     "norm_out": None,
     "lookup": "full",
@@ -182,6 +183,7 @@ class Network:
         prm[L.P_UPDATE_D] = flag("update_D")
         prm[L.P_META] = flag("meta")
         prm[L.P_ADD_PROJ] = flag("add_projections")
+        prm[L.P_TMPL_NREG] = flag("template_projections")
         prm[L.P_META_RATE] = num("meta_rate", 0.0)
         prm[L.P_PENALTY] = num("penalty", 0.0)
         prm[L.P_W_GEN] = num("w_gen", 0.0, 1.0, lo_open=True)

@@ -67,7 +67,9 @@ class RLWPR(Network):
     ``reg_schedule`` ("all" | "cyclic"), ``teacher_forcing``, ``p_max``,
     ``gain_max`` (None disables), ``nonneg_recurrence`` (keep β_rec ≥ 0: no
     sign-alternating local recurrence; off by default), ``local_model`` ("pls" as LWPR, or "rls" as
-    RFWR, with ``init_P``).
+    RFWR, with ``init_P``). Unlike LWPR, ``template_projections`` defaults to
+    False: an RF created next to a trustworthy one copies its metric but starts
+    with 2 projections.
     """
 
     _DEFAULTS: ClassVar[dict[str, Any]] = {
@@ -85,6 +87,11 @@ class RLWPR(Network):
         "init_P": 1e4,
         "w_own_history": 0.1,
         "nonneg_recurrence": False,
+        # an RF created on-line next to a trained one starts with 2 projections:
+        # with the template's (more) untrained projections on a trajectory's
+        # collinear samples its slopes reached 100s within 25 updates and its
+        # first trustworthy prediction broke the torque limits in E3 (FEL)
+        "template_projections": False,
     }
 
     def __init__(self, n_in: int, n_out: int = 1, **params: Any) -> None:
