@@ -171,3 +171,31 @@ def test_forgetting_tracks_a_changed_function():
     m.fit(X, np.sin(3 * X) + 1.0, shuffle=False)
     Xt = np.linspace(-0.9, 0.9, 50)[:, None]
     assert np.abs(m.predict(Xt) - (np.sin(3 * Xt) + 1.0)).mean() < 0.05
+
+
+def test_template_projections_option():
+    """An RF created from a template takes the template's number of projections (the C
+    library, LWPR's default) or starts with 2 (template_projections=False, RLWPR's default)."""
+    import copy
+
+    from rlwpr import RLWPR
+    from rlwpr import _kernels as K
+    from rlwpr import _layout as L
+
+    assert LWPR(2).params["template_projections"] is True
+    assert RLWPR(2).params["template_projections"] is False
+    rng = np.random.default_rng(6)
+    X = rng.uniform(-1, 1, (8000, 4))
+    y = X @ np.array([1.0, -1.0, 0.5, 2.0]) + np.sin(2 * X[:, 0])
+    m = LWPR(4, 1, init_D=1.0).fit(X, y[:, None], epochs=2)
+    rf = m.receptive_fields(0)
+    k = int(np.flatnonzero(rf["trustworthy"] & (rf["n_reg"] >= 3))[0])
+    for flag, want in ((1.0, int(rf["n_reg"][k])), (0.0, 2)):
+        c = copy.deepcopy(m)
+        c._ensure_capacity(c.num_rfs[0] + 1)
+        c._prm[L.P_TMPL_NREG] = flag
+        new = c.num_rfs[0]
+        K._init_rf(c._F, c._G, c._S, c._lay, c._prm, 0, new, np.zeros(4), 0.0, k)
+        got = c.receptive_fields(0)
+        assert got["n_reg"][new] == want
+        np.testing.assert_array_equal(got["D"][new], rf["D"][k])  # the metric is copied
