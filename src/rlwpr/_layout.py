@@ -140,7 +140,7 @@ S_HIST = 7  # network-output history (m), then target history (m)
     P_TAU_LAMBDA,
     P_INIT_S2,
     P_W_CUTOFF,  # update cut-off on w (0.001)
-    P_PRUNE_MODE,  # 0: delete the narrower RF (larger trace D), 1: the wider one
+    P_PRUNE_MODE,  # 0: delete the narrower RF (larger trace D), 1: the wider one (C library)
     P_MAX_RFS,  # 0: no cap
     P_RLS_P0,  # RFWR: initial P = p0 * I
     P_ADD_PROJ,  # 1: projections may be added (LWPR §5)
@@ -157,8 +157,9 @@ S_HIST = 7  # network-output history (m), then target history (m)
     P_NB_MARGIN,  # neighbour search widens from RFs with q < qc + margin·qc (0: active only)
     P_REC_NONNEG,  # 1: recurrent weights are kept >= 0
     P_REC_GATE,  # recurrence gate: open iff SSE_rec < (1 − this)·SSE_ff; < 0: always open
+    P_TMPL_NREG,  # 1: an RF made from a template takes its number of projections (C library)
     N_PARAMS,
-) = range(32)
+) = range(33)
 
 LM_PLS = 0
 LM_RLS = 1

@@ -85,7 +85,9 @@ class RLWPR(Network):
     sign-alternating local recurrence; off by default), ``gate_margin`` (the
     relative error reduction the recurrent term must achieve for an RF to use
     it, default 0.2; None: always used), ``local_model`` ("pls" as LWPR, or
-    "rls" as RFWR, with ``init_P``).
+    "rls" as RFWR, with ``init_P``). Unlike LWPR, ``template_projections`` defaults to
+    False: an RF created next to a trustworthy one copies its metric but starts
+    with 2 projections.
     """
 
     _DEFAULTS: ClassVar[dict[str, Any]] = {
@@ -104,6 +106,11 @@ class RLWPR(Network):
         "w_own_history": 0.1,
         "nonneg_recurrence": False,
         "gate_margin": 0.2,
+        # an RF created on-line next to a trained one starts with 2 projections:
+        # with the template's (more) untrained projections on a trajectory's
+        # collinear samples its slopes reached 100s within 25 updates and its
+        # first trustworthy prediction broke the torque limits in E3 (FEL)
+        "template_projections": False,
     }
 
     def __init__(self, n_in: int, n_out: int = 1, **params: Any) -> None:
