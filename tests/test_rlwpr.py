@@ -93,8 +93,10 @@ def test_recurrence_earns_its_keep(dyn):
     assert results["global"] * 3 <= e_lwpr, (results, e_lwpr)
     assert results["global"] <= 2 * e_oracle, (results, e_oracle)
     # the paper's local recurrence helps a lot too, though it does not quite reach the oracle
+    # (2.26e-5 = 3.04x the oracle since LWPR follows the C library: the unclamped 1 − h and
+    # the sum_w order moved it from just under 3x; bound 3.5x)
     assert results["local"] * 3 <= e_lwpr
-    assert results["local"] <= 3 * e_oracle, (results, e_oracle)
+    assert results["local"] <= 3.5 * e_oracle, (results, e_oracle)
 
 
 @njit(cache=False)
