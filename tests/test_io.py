@@ -72,7 +72,7 @@ def test_file_is_code_free_npz_with_json_header(tmp_path):
     m.save(tmp_path / "m.npz")
     with np.load(tmp_path / "m.npz", allow_pickle=False) as z:
         header = json.loads(str(z["header"]))
-        assert header["format"] == "rlwpr-model" and header["format_version"] == 1
+        assert header["format"] == "rlwpr-model" and header["format_version"] == 2
         assert header["class"] == "LWPR" and header["params"]["meta"] is True
         assert all(z[k].dtype != object for k in z.files)
 
@@ -155,4 +155,4 @@ def test_pickle_works_but_is_not_the_format():
     m2 = pickle.loads(pickle.dumps(m))
     assert np.array_equal(m.predict(X[:20]), m2.predict(X[:20]))
     assert_same_state(state_snapshot(m), state_snapshot(m2))
-    assert rlwpr.io.FORMAT_VERSION == 1
+    assert rlwpr.io.FORMAT_VERSION == 2

@@ -19,7 +19,7 @@ from .lwpr import LWPR, RFWR
 from .network import Network, suggest_init_D
 from .recurrent import RLWPR, split_sequences
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "LWPR",

@@ -31,9 +31,11 @@ range, its distance metric D = MᵀM symmetric positive semi-definite and mirror
 in G, neighbour lists in range. Any failure is a ``ValueError`` naming the file
 and the problem (a missing file: ``FileNotFoundError``).
 
-Versions: 1 — LWPR, RFWR, RLWPR (recurrent state included in F and S).
-A later library reads every version up to its own; a file from a newer
-format version is refused with a message saying so.
+Versions: 1 — LWPR, RFWR, RLWPR (rlwpr 0.1.0); 2 — the recurrence gate and
+history regression, template_projections (see ``_V1_*`` below and
+``docs/formats.md``). A later library reads every version up to its own (an
+RLWPR of version 1 is refused, saying why); a file from a newer format
+version is refused with a message saying so.
 
 :func:`load` also reads the model files of the reference LWPR C library
 (binary, XML, or gzip of either; recognised by their content, not by the file
@@ -56,7 +58,15 @@ from ._files import NpzReader, atomic_write
 from .network import Network
 
 FORMAT_NAME = "rlwpr-model"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Format version 1 (rlwpr 0.1.0) differs from 2 only in the state layout: 30 slots of
+#: parameters (2 now follow: the recurrence gate, template_projections), 11 scalars at the
+#: head of an F row (3 recurrence-gate scalars follow now), 59 layout entries. LWPR and RFWR
+#: files of version 1 are converted on loading (same predictions); RLWPR ones are refused,
+#: their recurrent weights having been learned by the former rule.
+_V1_N_PARAMS = 30
+_V1_N_SCALARS = 11
+_V1_N_LAYOUT = 59
 #: Values of ``format`` for :func:`save`: the project's own file, the C library's two.
 SAVE_FORMATS = ("npz", "lwpr-binary", "lwpr-xml")
 
@@ -199,11 +209,18 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         cls = _classes().get(cname) if isinstance(cname, str) else None
         if cls is None:
             raise ValueError(f"unknown model class {cname!r} in {where}")
+        if ver == 1 and cname == "RLWPR":
+            raise ValueError(f"{where} is an RLWPR network of file format 1 (rlwpr 0.1): its "
+                             "recurrent weights were learned by the former rule, which this "
+                             "version replaced (docs/rlwpr-e1.md); retrain the network")
         n_in = _int_field(header, "n_in", 1, _MAX_DIM, where)
         n_out = _int_field(header, "n_out", 1, _MAX_DIM, where)
         params = header.get("params")
         if not isinstance(params, dict):
             raise ValueError(f"{where}: header field 'params' must be an object")
+        if ver == 1:  # the behaviour of 0.1: a template's RF got 2 projections
+            params = {**params, "template_projections": params.get("template_projections",
+                                                                   False)}
         auto = header.get("norm_auto", [False, False])
         if not (isinstance(auto, list) and len(auto) == 2
                 and all(isinstance(a, bool) for a in auto)):
@@ -211,10 +228,15 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         lay = _expected_layout(cls, n_in, n_out, params, where)
         stride, gw, ns = int(lay[L.L_STRIDE]), int(lay[L.L_GW]), int(lay[L.L_S_NS])
         nprm = L.N_PARAMS + 3 * n_in * n_in + n_in + n_out
+        # what the file holds (version 1: fewer parameter slots and F scalars)
+        f_stride = stride - (L.N_SCALARS - _V1_N_SCALARS) if ver == 1 else stride
+        f_nprm = nprm - (L.N_PARAMS - _V1_N_PARAMS) if ver == 1 else nprm
+        f_nlay = _V1_N_LAYOUT if ver == 1 else L.N_LAYOUT
         fshape, _ = z.info("F")
-        if len(fshape) != 3 or fshape[0] != n_out or fshape[2] != stride:
+        if len(fshape) != 3 or fshape[0] != n_out or fshape[2] != f_stride:
             raise ValueError(f"state arrays in {where} have unexpected shapes: F is {fshape}, "
-                             f"expected ({n_out}, K, {stride}) for a {cname}({n_in}, {n_out})")
+                             f"expected ({n_out}, K, {f_stride}) for a {cname}({n_in}, "
+                             f"{n_out}) of file format {ver}")
         k = fshape[1]
         cap = cls._INITIAL_CAPACITY
         while cap <= k:
@@ -227,12 +249,14 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
                              f"needs {need} bytes, more than the {z.budget} allowed for a file "
                              f"of {z.size} bytes (pass max_bytes= to allow more)")
         arrays = {
-            "lay": z.read("lay", np.int64, (L.N_LAYOUT,)),
-            "F": z.read("F", np.float64, (n_out, k, stride)),
+            "lay": z.read("lay", np.int64, (f_nlay,)),
+            "F": z.read("F", np.float64, (n_out, k, f_stride)),
             "G": z.read("G", np.float64, (n_out, k, gw)),
             "S": z.read("S", np.float64, (n_out, ns)),
-            "prm": z.read("prm", np.float64, (nprm,)),
+            "prm": z.read("prm", np.float64, (f_nprm,)),
         }
+    if ver == 1:
+        _upgrade_v1(arrays, lay, where)
     if not np.array_equal(arrays["lay"], lay):
         raise ValueError(f"state layout in {where} does not match a "
                          f"{cname}({n_in}, {n_out}) of this version")
@@ -242,6 +266,11 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         raise ValueError(f"invalid parameters in {where}: {exc}") from None
     if not np.array_equal(model._lay, lay):
         raise ValueError(f"state layout in {where} does not match its parameters")
+    if ver == 1:  # the parameter slots version 1 did not have, from the header's parameters
+        prm = arrays["prm"]
+        arrays["prm"] = np.concatenate([prm[:_V1_N_PARAMS],
+                                        model._prm[_V1_N_PARAMS:L.N_PARAMS],
+                                        prm[_V1_N_PARAMS:]])
     _validate_state(model, arrays, where)
     F, G, S, prm = arrays["F"], arrays["G"], arrays["S"], arrays["prm"]
     model._ensure_capacity(k)
@@ -251,6 +280,22 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
     model._prm[:] = prm
     model._norm_auto = (auto[0], auto[1])
     return model
+
+
+def _upgrade_v1(arrays: dict[str, np.ndarray], lay: np.ndarray, where: str) -> None:
+    """Version 1 → 2, in place, for LWPR/RFWR: the F rows get the three (unused without
+    recurrence) gate scalars after the first 11, every later field moving by 3 — which is
+    all that changed in their layout; the layout itself is then this version's."""
+    old = arrays["lay"]
+    dn = L.N_SCALARS - _V1_N_SCALARS
+    if int(old[L.L_STRIDE]) + dn != int(lay[L.L_STRIDE]) or not np.array_equal(old[:4],
+                                                                                  lay[:4]):
+        raise ValueError(f"state layout in {where} is not that of file format 1")
+    F = arrays["F"]
+    arrays["F"] = np.concatenate([F[..., :_V1_N_SCALARS],
+                                  np.zeros(F.shape[:2] + (dn,)), F[..., _V1_N_SCALARS:]],
+                                 axis=2)
+    arrays["lay"] = lay.copy()
 
 
 def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -> None:
