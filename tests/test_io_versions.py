@@ -33,7 +33,7 @@ def test_format_1_lwpr_and_rfwr_load_with_their_predictions(name, tmp_path):
 
 
 def test_format_1_rlwpr_is_refused_with_the_reason():
-    with pytest.raises(ValueError, match="former rule.*retrain"):
+    with pytest.raises(ValueError, match=r"former rule.*retrain"):
         rlwpr.load(V1 / "rlwpr.npz")
 
 

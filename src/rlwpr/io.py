@@ -293,7 +293,7 @@ def _upgrade_v1(arrays: dict[str, np.ndarray], lay: np.ndarray, where: str) -> N
         raise ValueError(f"state layout in {where} is not that of file format 1")
     F = arrays["F"]
     arrays["F"] = np.concatenate([F[..., :_V1_N_SCALARS],
-                                  np.zeros(F.shape[:2] + (dn,)), F[..., _V1_N_SCALARS:]],
+                                  np.zeros((*F.shape[:2], dn)), F[..., _V1_N_SCALARS:]],
                                  axis=2)
     arrays["lay"] = lay.copy()
 
