@@ -2,7 +2,7 @@
 
 The learner needs only numpy and numba::
 
-    from rlwpr import LWPR, RFWR, RLWPR, load
+    from rlwpr import LWPR, RFWR, RLWPR, SSGPR, load
 
 The scikit-learn wrappers (``LWPRRegressor``, ``RFWRRegressor``,
 ``RLWPRRegressor``) need scikit-learn (``pip install 'rlwpr[sklearn]'``) and are
@@ -18,6 +18,7 @@ from .io import load, save
 from .lwpr import LWPR, RFWR
 from .network import Network, suggest_init_D
 from .recurrent import RLWPR, split_sequences
+from .ssgpr import SSGPR
 
 __version__ = "0.1.0"
 
@@ -25,10 +26,12 @@ __all__ = [
     "LWPR",
     "RFWR",
     "RLWPR",
+    "SSGPR",
     "LWPRRegressor",
     "Network",
     "RFWRRegressor",
     "RLWPRRegressor",
+    "SSGPRRegressor",
     "from_rules",
     "load",
     "save",
@@ -36,7 +39,7 @@ __all__ = [
     "suggest_init_D",
 ]
 
-_SKLEARN_NAMES = {"LWPRRegressor", "RFWRRegressor", "RLWPRRegressor"}
+_SKLEARN_NAMES = {"LWPRRegressor", "RFWRRegressor", "RLWPRRegressor", "SSGPRRegressor"}
 
 
 def __getattr__(name: str) -> Any:

@@ -18,7 +18,9 @@ the class, that ``lay`` equals the layout this version computes for the
 saved shapes, and that every number is finite; anything else raises
 ``ValueError`` naming the problem.
 
-Versions: 1 — LWPR, RFWR, RLWPR (recurrent state included in F and S).
+Versions: 1 — LWPR, RFWR, RLWPR (recurrent state included in F and S);
+``class`` "SSGPR" (:class:`rlwpr.SSGPR`) holds ``Om``, ``Rp``, ``W``, ``B``,
+``ratio``, ``st`` instead of the network arrays (see :meth:`rlwpr.SSGPR.save`).
 A later library reads every version up to its own; a file from a newer
 format version is refused with a message saying so.
 """
@@ -59,6 +61,9 @@ def _jsonable(v: Any) -> Any:
 def save(model: Network, path: str | os.PathLike[str]) -> None:
     """Write ``model`` to ``path`` (conventionally ``*.npz``)."""
     name = type(model).__name__
+    if name == "SSGPR":
+        model.save(path)  # type: ignore[attr-defined]
+        return
     if name not in _classes():
         raise TypeError(f"cannot save objects of type {name}")
     from . import __version__
@@ -78,8 +83,24 @@ def save(model: Network, path: str | os.PathLike[str]) -> None:
         np.savez_compressed(fh, header=np.array(json.dumps(header)), lay=model._lay, **st)
 
 
-def load(path: str | os.PathLike[str]) -> Network:
-    """Read a model written by :func:`save`; returns an instance of the saved class."""
+def _peek_class(path: str | os.PathLike[str]) -> str | None:
+    """The ``class`` of a model file's header, or None if it cannot be read (the
+    caller's own checks then report what is wrong)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            header = json.loads(str(z["header"])) if "header" in z.files else None
+    except Exception:
+        return None
+    return header.get("class") if isinstance(header, dict) else None
+
+
+def load(path: str | os.PathLike[str]) -> Any:
+    """Read a model written by :func:`save`; returns an instance of the saved class
+    (a :class:`~rlwpr.network.Network` or an :class:`~rlwpr.SSGPR`)."""
+    if _peek_class(path) == "SSGPR":
+        from .ssgpr import SSGPR
+
+        return SSGPR.load(path)
     try:
         with np.load(path, allow_pickle=False) as z:
             files = set(z.files)

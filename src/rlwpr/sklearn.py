@@ -14,6 +14,9 @@ a reset state. Without ``groups`` the whole X is one trajectory. It does not
 claim scikit-learn's i.i.d. estimator contract (its output depends on row
 order by design), so it is not run through ``check_estimator``.
 
+``SSGPRRegressor`` wraps :class:`rlwpr.SSGPR` (hyper-parameters by marginal
+likelihood in ``fit``, then one pass) and passes ``check_estimator`` too.
+
 The River-style streaming API is here too: ``learn_one(x, y)`` and
 ``predict_one(x)`` take one sample as a dict ({feature: value}) or a sequence.
 """
@@ -222,3 +225,96 @@ class RLWPRRegressor(_RegressorBase):
         parts = [self.model_.predict_sequence(Xs) for Xs, _ in split_sequences(X, X, g)]
         out = np.concatenate(parts)
         return out[:, 0] if self._y_1d else out
+
+
+class SSGPRRegressor(_RegressorBase):
+    """scikit-learn estimator for :class:`rlwpr.SSGPR` (incremental sparse-spectrum GP).
+
+    Parameters: ``n_features``, ``forgetting`` as in :class:`rlwpr.SSGPR`;
+    ``length_scales``, ``signal_var``, ``noise_var`` are the starting values
+    (``length_scales="auto"``: the std of each input); ``optimize`` (default
+    True) fits them first by the marginal likelihood of an exact GP on at
+    most ``n_subsample`` rows of the data given to ``fit`` (or to the first
+    ``partial_fit``); ``per_output`` gives every output its own length-scales
+    and features; ``normalize_y`` centres and scales the targets by the
+    (first) training data; ``random_state`` seeds the frequencies and the
+    subsample. ``fit`` is one pass over the data in the given order.
+    """
+
+    def __init__(self, n_features: int = 100, length_scales: Any = "auto",
+                 signal_var: float = 1.0, noise_var: float = 0.01, forgetting: float = 1.0,
+                 optimize: bool = True, n_subsample: int = 300, per_output: bool = False,
+                 normalize_y: bool = True, random_state: int | None = 0) -> None:
+        _store_params(self, locals())
+
+    def _new_ssgpr(self, X: np.ndarray, Y: np.ndarray) -> Any:
+        from .ssgpr import SSGPR
+
+        n_out = Y.shape[1]
+        if self.normalize_y:
+            self.y_mean_ = Y.mean(axis=0)
+            s = Y.std(axis=0)
+            self.y_scale_ = np.where(s > 1e-12, s, 1.0)
+        else:
+            self.y_mean_, self.y_scale_ = np.zeros(n_out), np.ones(n_out)
+        ell = self.length_scales
+        if isinstance(ell, str):
+            if ell != "auto":
+                raise ValueError(f"length_scales must be a number, an array or 'auto', "
+                                 f"got {ell!r}")
+            s = X.std(axis=0) if X.shape[0] > 1 else np.ones(X.shape[1])
+            ell = np.where(s > 1e-12, s, 1.0)
+        ell = np.broadcast_to(np.asarray(ell, dtype=float), (X.shape[1],)).copy() \
+            if np.ndim(ell) <= 1 else np.asarray(ell, dtype=float)
+        if self.per_output and ell.ndim == 1:
+            ell = np.tile(ell, (n_out, 1))
+        seed = 0 if self.random_state is None else int(self.random_state)
+        model = SSGPR(X.shape[1], n_out, n_features=self.n_features, length_scales=ell,
+                      signal_var=self.signal_var, noise_var=self.noise_var,
+                      forgetting=self.forgetting, seed=seed)
+        if self.optimize and X.shape[0] >= 2:
+            model.fit_hyperparameters(X, self._scale(Y), n_subsample=self.n_subsample,
+                                      seed=seed)
+        return model
+
+    def _scale(self, Y: np.ndarray) -> np.ndarray:
+        return (Y - self.y_mean_) / self.y_scale_
+
+    def fit(self, X: ArrayLike, y: ArrayLike) -> SSGPRRegressor:
+        """Fit the hyper-parameters (if ``optimize``), then learn (X, y) in one pass."""
+        X, y = _validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        Y = self._check_y(y)
+        self._y_1d = np.ndim(y) == 1
+        self.model_ = self._new_ssgpr(X, Y)
+        self.model_.partial_fit(X, self._scale(Y))
+        return self
+
+    def partial_fit(self, X: ArrayLike, y: ArrayLike) -> SSGPRRegressor:
+        """Learn (X, y) in order; the first call also fits the hyper-parameters."""
+        first = not hasattr(self, "model_")
+        X, y = _validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64,
+                              reset=first)
+        Y = self._check_y(y)
+        if first:
+            self._y_1d = np.ndim(y) == 1
+            self.model_ = self._new_ssgpr(X, Y)
+        elif Y.shape[1] != self.model_.n_out:
+            raise ValueError(f"y has {Y.shape[1]} outputs, the model has {self.model_.n_out}")
+        self.model_.partial_fit(X, self._scale(Y))
+        return self
+
+    def predict(self, X: ArrayLike, return_std: bool = False) -> Any:
+        """Posterior mean (N,) or (N, n_out); with ``return_std`` also the predictive std."""
+        check_is_fitted(self, "model_")
+        X = _validate_data(self, X, reset=False, dtype=np.float64)
+        if return_std:
+            mean, var = self.model_.predict(X, return_var=True)
+            std = np.sqrt(var) * self.y_scale_
+        else:
+            mean = self.model_.predict(X)
+        mean = mean * self.y_scale_ + self.y_mean_
+        if self._y_1d:
+            mean = mean[:, 0]
+            if return_std:
+                std = std[:, 0]
+        return (mean, std) if return_std else mean

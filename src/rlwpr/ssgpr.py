@@ -1,0 +1,411 @@
+"""Incremental sparse-spectrum Gaussian-process regression (I-SSGPR).
+
+Gijsberts & Metta, "Real-time model learning using incremental sparse spectrum
+Gaussian process regression", Neural Networks 41 (2013). A GP with the
+Gaussian (ARD) kernel k(x, x') = σ_f² exp(−½ Σ_i (x_i − x'_i)²/ℓ_i²) is
+approximated by ``n_features`` random Fourier frequencies ω ~ N(0, diag(ℓ⁻²)):
+f(x) = zᵀw with z(x) = D^-½ [cos(Ωx); sin(Ωx)] (2D features) and the prior
+w ~ N(0, σ_f² I). Bayesian linear regression on z with noise σ_n² has the
+posterior mean w = A⁻¹Zᵀy, A = (σ_n²/σ_f²)·I + ZᵀZ, and the predictive
+variance σ_n²(1 + zᵀA⁻¹z). On-line, the upper-triangular Cholesky factor R of
+A gets one rank-one update per sample and the weights a recursive-least-squares
+step with the gain A⁻¹z (two triangular solves); see :mod:`rlwpr._ssgpr_kernels`
+for the numerics, the forgetting factor and why it is stable. Cost per
+update O(n²) with n = 2·n_features, independent of the number of samples.
+
+Feature groups. With one vector of length-scales (shared by every output)
+all outputs share one set of frequencies and one factor R: an update costs one
+rank-one update whatever the number of outputs. With a (n_out, n_in) matrix
+of length-scales each output has its own frequencies and factor (the
+per-output ARD of the paper; n_out times the cost). Within a group the ratio
+σ_n²/σ_f² must be the same for all outputs (it is what R factorises).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import numbers
+import os
+import time
+import zipfile
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _ssgpr_kernels as K
+from .network import _as_float_array
+
+Array = NDArray[np.float64]
+
+__all__ = ["SSGPR"]
+
+DEFAULTS: dict[str, Any] = {
+    "n_features": 200,
+    "length_scales": 1.0,
+    "signal_var": 1.0,
+    "noise_var": 0.01,
+    "forgetting": 1.0,
+    "seed": 0,
+}
+
+
+def _bad(msg: str) -> ValueError:
+    return ValueError(msg)
+
+
+class SSGPR:
+    """Incremental sparse-spectrum GP regression, ``n_in`` inputs → ``n_out`` outputs.
+
+    Parameters:
+        n_features: number of random frequencies D (2D features; memory and
+            time per update grow as D²).
+        length_scales: ARD length-scales ℓ in input units: a scalar, (n_in,)
+            (shared by all outputs: one feature group) or (n_out, n_in) (one
+            group per output).
+        signal_var: σ_f², scalar or (n_out,), in output units squared.
+        noise_var: σ_n², scalar or (n_out,).
+        forgetting: λ in (0, 1]: A ← λA + zzᵀ, b ← λb + zy per update (1: no
+            forgetting; 0.9999 ≈ a window of 10⁴ samples). With λ < 1 the prior
+            is refilled one coordinate per update so that A stays ≥ ≈ (σ_n²/σ_f²)·I.
+        seed: seed of the frequencies.
+
+    Example::
+
+        gp = SSGPR(18, 6, n_features=300).fit_hyperparameters(X[:2000], Y[:2000])
+        for x, y in stream:
+            y_before = gp.update(x, y)
+        mean, var = gp.predict(X_test, return_var=True)
+    """
+
+    def __init__(self, n_in: int, n_out: int = 1, **params: Any) -> None:
+        for name, v in (("n_in", n_in), ("n_out", n_out)):
+            if not isinstance(v, numbers.Integral) or isinstance(v, bool) or v < 1:
+                raise _bad(f"{name} must be a positive integer, got {v!r}")
+        unknown = sorted(set(params) - set(DEFAULTS))
+        if unknown:
+            raise TypeError(f"unknown parameter(s) for SSGPR: {', '.join(unknown)}; "
+                            f"known: {', '.join(sorted(DEFAULTS))}")
+        self.n_in, self.n_out = int(n_in), int(n_out)
+        p = {**DEFAULTS, **params}
+        ell, sf2, sn2 = self._check_params(p)
+        self._params = p
+        self._ell, self._sf2, self._sn2 = ell, sf2, sn2
+        self._lam = float(p["forgetting"])
+        self._init_state()
+
+    # ------------------------------------------------------------------ parameters
+    def _check_params(self, p: dict[str, Any]) -> tuple[Array, Array, Array]:
+        nf = p["n_features"]
+        if isinstance(nf, bool) or not isinstance(nf, numbers.Integral) or not 1 <= nf <= 20000:
+            raise _bad(f"n_features must be an integer in [1, 20000], got {nf!r}")
+        lam = p["forgetting"]
+        if isinstance(lam, bool) or not isinstance(lam, numbers.Real) or not 0.0 < lam <= 1.0:
+            raise _bad(f"forgetting must be a number in (0, 1], got {lam!r}")
+        sd = p["seed"]
+        if isinstance(sd, bool) or not isinstance(sd, numbers.Integral) or sd < 0:
+            raise _bad(f"seed must be a non-negative integer, got {sd!r}")
+        ell = _as_float_array(p["length_scales"], "length_scales")
+        if ell.ndim == 0:
+            ell = np.full((1, self.n_in), float(ell))
+        elif ell.shape == (self.n_in,):
+            ell = ell.reshape(1, -1).copy()
+        elif ell.shape != (self.n_out, self.n_in):
+            raise _bad(f"length_scales must be a scalar, ({self.n_in},) or "
+                       f"({self.n_out}, {self.n_in}); got shape {ell.shape}")
+        if not (np.isfinite(ell).all() and (ell > 0).all()):
+            raise _bad("length_scales must be finite and positive")
+        out = []
+        for name in ("signal_var", "noise_var"):
+            a = _as_float_array(p[name], name)
+            if a.ndim == 0:
+                a = np.full(self.n_out, float(a))
+            if a.shape != (self.n_out,):
+                raise _bad(f"{name} must be a scalar or ({self.n_out},); got shape {a.shape}")
+            if not (np.isfinite(a).all() and (a > 0).all()):
+                raise _bad(f"{name} must be finite and positive")
+            out.append(a.astype(np.float64))
+        sf2, sn2 = out
+        G = ell.shape[0]
+        ratio = (sn2 / sf2).reshape(G, -1)
+        if not np.allclose(ratio, ratio[:, :1], rtol=1e-9, atol=0.0):
+            raise _bad("with shared length_scales every output needs the same noise_var/"
+                       "signal_var ratio (it is what the one Cholesky factor holds); give "
+                       "(n_out, n_in) length_scales for independent outputs")
+        return ell.astype(np.float64), sf2, sn2
+
+    @property
+    def params(self) -> dict[str, Any]:
+        """The parameters as given (arrays as lists), a copy."""
+        return {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                for k, v in self._params.items()}
+
+    @property
+    def n_groups(self) -> int:
+        """Feature groups: 1 (shared length-scales) or n_out (per-output ARD)."""
+        return self._ell.shape[0]
+
+    @property
+    def n_basis(self) -> int:
+        """Number of basis functions per group, 2·n_features."""
+        return 2 * int(self._params["n_features"])
+
+    @property
+    def length_scales(self) -> Array:
+        """(n_groups, n_in) length-scales."""
+        return self._ell.copy()
+
+    @property
+    def n_data(self) -> int:
+        """Number of samples learned."""
+        return int(self._st[0])
+
+    def _init_state(self) -> None:
+        G, D, n = self.n_groups, int(self._params["n_features"]), self.n_basis
+        m = self.n_out // G
+        rng = np.random.default_rng(int(self._params["seed"]))
+        self._Om = rng.standard_normal((G, D, self.n_in)) / self._ell[:, None, :]
+        self._ratio = (self._sn2 / self._sf2).reshape(G, m)[:, 0].copy()
+        self._Rp = np.zeros((G, n * (n + 1) // 2))
+        diag = np.array([k * n - (k * (k - 1)) // 2 for k in range(n)])
+        self._Rp[:, diag] = np.sqrt(self._ratio)[:, None]
+        self._W = np.zeros((G, n, m))
+        self._B = np.zeros((G, n, m))
+        self._st = np.zeros(2)
+        self._ws = np.zeros(4 * n + m)
+        self._out = np.zeros(self.n_out)
+        self._var = np.zeros(G)
+
+    def reset(self) -> None:
+        """Forget everything learned (back to the prior; same frequencies)."""
+        self._init_state()
+
+    # ------------------------------------------------------------------ validation
+    def _vec(self, a: ArrayLike, size: int, name: str) -> Array:
+        if not (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,)):
+            arr = _as_float_array(a, name)
+            if arr.ndim == 0 and size == 1:
+                arr = arr.reshape(1)
+            if arr.shape != (size,):
+                raise _bad(f"{name} must have shape ({size},), got {arr.shape}")
+            a = np.ascontiguousarray(arr)
+        if not np.isfinite(a).all():
+            raise _bad(f"{name} contains NaN or inf; the model was not changed")
+        return a
+
+    def _batch(self, a: ArrayLike, size: int, name: str) -> Array:
+        arr = _as_float_array(a, name)
+        if arr.ndim == 1 and size == 1:
+            arr = arr.reshape(-1, 1)
+        if arr.ndim != 2 or arr.shape[1] != size:
+            raise _bad(f"{name} must have shape (N, {size}), got {arr.shape}")
+        if arr.shape[0] == 0:
+            raise _bad(f"{name} is empty (0 samples)")
+        bad = ~np.isfinite(arr).all(axis=1)
+        if bad.any():
+            raise _bad(f"{name} contains NaN or inf (first in row {int(np.argmax(bad))})")
+        return np.ascontiguousarray(arr)
+
+    def _check_out(self, out: Any) -> Array:
+        if type(out) is not np.ndarray or out.dtype != np.float64:
+            raise TypeError(f"out must be a float64 numpy array, got {type(out).__name__}")
+        if out.shape != (self.n_out,) or not out.flags.c_contiguous or not out.flags.writeable:
+            raise _bad(f"out must be a writable contiguous array of shape ({self.n_out},), "
+                       f"got shape {out.shape}")
+        return out
+
+    # ------------------------------------------------------------------ learning
+    def update(self, x: ArrayLike, y: ArrayLike, out: Array | None = None) -> Array:
+        """Learn one sample; returns the prediction at x made *before* learning it.
+
+        x: (n_in,), y: (n_out,) (a scalar when n_out == 1). out: optional float64
+        (n_out,) array to write the prediction into (no allocation). Bad input →
+        ValueError/TypeError, model unchanged.
+        """
+        xv = self._vec(x, self.n_in, "x")
+        yv = self._vec(y, self.n_out, "y")
+        buf = self._out if out is None else self._check_out(out)
+        r = K.update(self._Om, self._Rp, self._W, self._B, self._ratio, self._st, self._lam,
+                     xv, yv, self._ws, buf)
+        if r < 0:  # pragma: no cover - impossible with a positive prior
+            raise FloatingPointError("SSGPR: the Cholesky factor became singular")
+        return buf.copy() if out is None else buf
+
+    def partial_fit(self, X: ArrayLike, Y: ArrayLike) -> Array:
+        """Learn the rows of (X, Y) once each, in order; returns the predictions made
+        before each row was learned (N, n_out)."""
+        Xv = self._batch(X, self.n_in, "X")
+        Yv = self._batch(Y, self.n_out, "Y")
+        if Xv.shape[0] != Yv.shape[0]:
+            raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
+                       f"{Yv.shape[0]})")
+        out = np.empty((Xv.shape[0], self.n_out))
+        r = K.update_batch(self._Om, self._Rp, self._W, self._B, self._ratio, self._st,
+                           self._lam, Xv, Yv, self._ws, out)
+        if r < 0:  # pragma: no cover
+            raise FloatingPointError("SSGPR: the Cholesky factor became singular")
+        return out
+
+    def fit(self, X: ArrayLike, Y: ArrayLike) -> SSGPR:
+        """Learn (X, Y) in the given order (one pass: the posterior does not improve
+        with repeated presentations, it would count the data twice). Returns self."""
+        self.partial_fit(X, Y)
+        return self
+
+    def refresh_weights(self) -> None:
+        """Recompute the weights exactly, W = A⁻¹b, from the factor and b (the batch
+        solution; the recursive update agrees with it to rounding)."""
+        K.exact_weights(self._Rp, self._B, self._W, self._ws)
+
+    # ------------------------------------------------------------------ prediction
+    def predict(self, X: ArrayLike, return_var: bool = False, out: Array | None = None
+                ) -> Array | tuple[Array, Array]:
+        """Posterior mean for one sample ((n_in,) → (n_out,)) or a batch ((N, n_in) →
+        (N, n_out)). return_var: also the predictive variance of y, σ_n²(1 + zᵀA⁻¹z)
+        (same shape; an extra O(n²) triangular solve per sample and group)."""
+        if not (type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (self.n_in,)):
+            arr = _as_float_array(X, "X")
+            if arr.ndim > 1:
+                if out is not None:
+                    raise _bad("out= is for a single sample; a batch returns a new array")
+                Xv = self._batch(arr, self.n_in, "X")
+                mean = np.empty((Xv.shape[0], self.n_out))
+                v = np.empty((Xv.shape[0], self.n_groups))
+                K.predict_batch(self._Om, self._Rp, self._W, Xv, self._ws, mean, v,
+                                bool(return_var))
+                if not return_var:
+                    return mean
+                return mean, self._sn2 * (1.0 + np.repeat(v, self.n_out // self.n_groups, 1))
+            X = self._vec(arr, self.n_in, "x")
+        elif not np.isfinite(X).all():
+            raise _bad("x contains NaN or inf")
+        buf = self._out if out is None else self._check_out(out)
+        if return_var:
+            K.predict_var_one(self._Om, self._Rp, self._W, X, self._ws, buf, self._var)
+            var = self._sn2 * (1.0 + np.repeat(self._var, self.n_out // self.n_groups))
+            return (buf.copy() if out is None else buf), var
+        K.predict_one(self._Om, self._W, X, self._ws, buf)
+        return buf.copy() if out is None else buf
+
+    # ------------------------------------------------------------------ hyper-parameters
+    def fit_hyperparameters(self, X: ArrayLike, Y: ArrayLike, n_subsample: int = 1000,
+                            seed: int = 0, max_iter: int = 200) -> SSGPR:
+        """Length-scales, σ_f², σ_n² by maximising an exact GP's marginal likelihood
+        on a seeded subsample of (X, Y) (at most ``n_subsample`` rows); see
+        :func:`rlwpr.gp_hyper.fit_gp_hyperparameters`.
+
+        Shared length-scales (one group): one ARD kernel for all outputs, each
+        output scaled by its RMS (so the noise/signal ratio is common); per-output
+        length-scales: one fit per output. Then the frequencies are redrawn
+        (same seed) and the learned state is reset to the new prior. Needs scipy.
+        Returns self; ``hyperparameter_fit`` holds the fit's details (time, NLL).
+        """
+        from .gp_hyper import fit_gp_hyperparameters
+
+        Xv = self._batch(X, self.n_in, "X")
+        Yv = self._batch(Y, self.n_out, "Y")
+        if Xv.shape[0] != Yv.shape[0]:
+            raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
+                       f"{Yv.shape[0]})")
+        t0 = time.perf_counter()
+        rng = np.random.default_rng(seed)
+        idx = rng.permutation(Xv.shape[0])[:max(2, int(n_subsample))]
+        Xs, Ys = Xv[idx], Yv[idx]
+        G = self.n_groups
+        ell = np.empty((G, self.n_in))
+        sf2, sn2 = np.empty(self.n_out), np.empty(self.n_out)
+        info: dict[str, Any] = {"n_subsample": len(idx), "groups": []}
+        for g in range(G):
+            cols = list(range(self.n_out)) if G == 1 else [g]
+            rms = np.sqrt((Ys[:, cols] ** 2).mean(axis=0))
+            rms = np.where(rms > 1e-12, rms, 1.0)
+            res = fit_gp_hyperparameters(Xs, Ys[:, cols] / rms, max_iter=max_iter)
+            ell[g] = res["length_scales"]
+            sf2[cols] = res["signal_var"] * rms ** 2
+            sn2[cols] = res["noise_var"] * rms ** 2
+            info["groups"].append({k: res[k] for k in ("nll", "n_iter", "success")})
+        new = {**self._params, "length_scales": ell if G > 1 else ell[0],
+               "signal_var": sf2, "noise_var": sn2}
+        self._ell, self._sf2, self._sn2 = self._check_params(new)
+        self._params = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                        for k, v in new.items()}
+        self._init_state()
+        info["seconds"] = time.perf_counter() - t0
+        self.hyperparameter_fit = info
+        return self
+
+    # ------------------------------------------------------------------ persistence
+    def _arrays(self) -> dict[str, Array]:
+        return {"Om": self._Om, "Rp": self._Rp, "W": self._W, "B": self._B,
+                "ratio": self._ratio, "st": self._st}
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Save to a versioned, code-free ``.npz`` (the format of :mod:`rlwpr.io`,
+        class "SSGPR"; entries Om, Rp, W, B, ratio, st)."""
+        from . import __version__
+        from .io import FORMAT_NAME, FORMAT_VERSION
+
+        header = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "class": "SSGPR",
+                  "n_in": self.n_in, "n_out": self.n_out, "params": self.params,
+                  "library_version": __version__}
+        with open(path, "wb") as fh:
+            np.savez_compressed(fh, header=np.array(json.dumps(header)), **self._arrays())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> SSGPR:
+        """Read a file written by :meth:`save` (also reached through :func:`rlwpr.load`)."""
+        where = repr(os.fspath(path))
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                need = {"header", "Om", "Rp", "W", "B", "ratio", "st"}
+                if not need <= set(z.files):
+                    raise ValueError(f"missing entries {sorted(need - set(z.files))}")
+                arrays = {k: z[k] for k in need}
+            header = json.loads(str(arrays.pop("header")))
+        except FileNotFoundError:
+            raise
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError, TypeError) as exc:
+            raise ValueError(f"{where} is not a readable SSGPR model file: {exc}") from None
+        from .io import FORMAT_NAME, FORMAT_VERSION
+
+        if not isinstance(header, dict) or header.get("format") != FORMAT_NAME \
+                or header.get("class") != "SSGPR":
+            raise ValueError(f"{where} is not an rlwpr SSGPR model file")
+        ver = header.get("format_version")
+        if not isinstance(ver, int) or not 1 <= ver <= FORMAT_VERSION:
+            raise ValueError(f"{where} has format version {ver!r}; this library reads "
+                             f"1..{FORMAT_VERSION}")
+        try:
+            model = cls(header["n_in"], header["n_out"], **header["params"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"invalid parameters in {where}: {exc}") from None
+        for k, a in arrays.items():
+            ref = getattr(model, f"_{k}")
+            if a.dtype != np.float64 or a.shape != ref.shape:
+                raise ValueError(f"entry {k} in {where} has shape {a.shape} / {a.dtype}, "
+                                 f"expected {ref.shape} float64")
+            if not np.isfinite(a).all():
+                raise ValueError(f"entry {k} in {where} has NaN or inf")
+        n = model.n_basis
+        diag = np.array([k * n - (k * (k - 1)) // 2 for k in range(n)])
+        if not (arrays["Rp"][:, diag] > 0).all() or not (arrays["ratio"] > 0).all():
+            raise ValueError(f"the Cholesky factor in {where} is not positive definite")
+        st = arrays["st"]
+        if st[0] < 0 or st[0] != math.floor(st[0]) or not 0 <= st[1] < n:
+            raise ValueError(f"inconsistent counters in {where}")
+        for k, a in arrays.items():
+            setattr(model, f"_{k}", np.ascontiguousarray(a))
+        return model
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # pickling works (joblib, multiprocessing) but is not the file format (save/load);
+        # unpickled arrays may be read-only, which the compiled kernels cannot write
+        for k, v in state.items():
+            if isinstance(v, np.ndarray) and not v.flags.writeable:
+                state[k] = v.copy()
+        self.__dict__.update(state)
+
+    def __repr__(self) -> str:
+        return (f"SSGPR(n_in={self.n_in}, n_out={self.n_out}, n_features="
+                f"{self._params['n_features']}, groups={self.n_groups}, n_data={self.n_data})")

@@ -1,0 +1,311 @@
+"""SSGPR: the rank-one Cholesky update against batch solves, the GP it approximates,
+forgetting, hyper-parameters, persistence, bad input, the scikit-learn wrapper."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rlwpr
+from conftest import assert_same_state, state_snapshot
+from rlwpr import SSGPR
+from rlwpr import _ssgpr_kernels as K
+
+
+def _Z(m: SSGPR, X: np.ndarray, g: int = 0) -> np.ndarray:
+    z = np.zeros(m.n_basis)
+    out = np.empty((len(X), m.n_basis))
+    for i, x in enumerate(X):
+        K.features(m._Om[g], x, z)
+        out[i] = z
+    return out
+
+
+def _data(n: int, seed: int = 0, d: int = 3):
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(n, d))
+    Y = np.column_stack([np.sin(X[:, 0]) + 0.1 * rng.normal(size=n), X[:, 1] * X[:, 2]])
+    return X, Y
+
+
+def _dense_reference(m: SSGPR, X, Y, lam: float, ratio: float):
+    """The recursion of the docstring in dense matrices: A ← λA + zzᵀ (+ prior refill)."""
+    Z = _Z(m, X)
+    n = m.n_basis
+    A, b, kp = ratio * np.eye(n), np.zeros((n, Y.shape[1])), 0
+    for t in range(len(X)):
+        A = lam * A + np.outer(Z[t], Z[t])
+        b = lam * b + np.outer(Z[t], Y[t])
+        if lam < 1:
+            A[kp, kp] += (1 - lam) * ratio * n
+            kp = (kp + 1) % n
+    return A, b
+
+
+@pytest.mark.parametrize("lam", [1.0, 0.995])
+def test_update_equals_dense_recursion(lam):
+    X, Y = _data(400)
+    m = SSGPR(3, 2, n_features=15, length_scales=[1.0, 2.0, 0.5], noise_var=0.1,
+              forgetting=lam, seed=3)
+    P = m.partial_fit(X, Y)
+    A, b = _dense_reference(m, X, Y, lam, 0.1)
+    W = np.linalg.solve(A, b)
+    R = K.dense_from_packed(m._Rp[0], m.n_basis)
+    assert np.abs(R.T @ R - A).max() < 1e-12 * np.abs(A).max()
+    assert np.abs(m._W[0] - W).max() < 1e-10 * np.abs(W).max()
+    # the returned predictions are those *before* each sample was learned
+    assert np.array_equal(P[0], np.zeros(2))
+    m2 = SSGPR(3, 2, n_features=15, length_scales=[1.0, 2.0, 0.5], noise_var=0.1,
+               forgetting=lam, seed=3)
+    m2.partial_fit(X[:-1], Y[:-1])
+    assert np.allclose(P[-1], m2.predict(X[-1]), rtol=0, atol=1e-12)
+
+
+def test_predictive_mean_and_variance_closed_form():
+    X, Y = _data(300, seed=1)
+    m = SSGPR(3, 2, n_features=10, length_scales=1.5, signal_var=2.0, noise_var=0.2)
+    m.partial_fit(X, Y)
+    Xt = np.random.default_rng(2).normal(size=(7, 3))
+    mean, var = m.predict(Xt, return_var=True)
+    A, b = _dense_reference(m, X, Y, 1.0, 0.1)
+    Zt = _Z(m, Xt)
+    assert np.allclose(mean, Zt @ np.linalg.solve(A, b), atol=1e-11)
+    v = 0.2 * (1 + np.einsum("ij,ji->i", Zt, np.linalg.solve(A, Zt.T)))
+    assert np.allclose(var, np.column_stack([v, v]), rtol=1e-10)
+    # one sample, with and without out=
+    out = np.zeros(2)
+    r = m.predict(Xt[0], out=out)
+    assert r is out and np.allclose(out, mean[0], atol=1e-14)
+    _mu1, v1 = m.predict(Xt[0], return_var=True)
+    assert np.allclose(v1, var[0])
+
+
+def test_approximates_the_exact_gp():
+    """Many features: the posterior mean of an exact GP with the same kernel
+    (scikit-learn's GaussianProcessRegressor, fixed hyper-parameters)."""
+    gp_mod = pytest.importorskip("sklearn.gaussian_process")
+    kern = pytest.importorskip("sklearn.gaussian_process.kernels")
+    rng = np.random.default_rng(4)
+    X = rng.uniform(-2, 2, (200, 2))
+    y = np.sin(2 * X[:, 0]) * np.cos(X[:, 1])
+    ell, sf2, sn2 = np.array([0.7, 1.1]), 1.3, 0.01
+    gp = gp_mod.GaussianProcessRegressor(
+        kern.ConstantKernel(sf2, "fixed") * kern.RBF(ell, "fixed"), alpha=sn2,
+        optimizer=None).fit(X, y)
+    Xt = rng.uniform(-2, 2, (100, 2))
+    mu_gp, sd_gp = gp.predict(Xt, return_std=True)
+    rms = {}
+    for D in (50, 800):
+        m = SSGPR(2, 1, n_features=D, length_scales=ell, signal_var=sf2, noise_var=sn2, seed=0)
+        m.partial_fit(X, y)
+        mu, var = m.predict(Xt, return_var=True)
+        rms[D] = np.sqrt(np.mean((mu[:, 0] - mu_gp) ** 2)) / np.std(mu_gp)
+    # the kernel's Monte-Carlo error falls as D^-1/2 (×4 from 50 to 800 features)
+    assert rms[800] < 0.05 and rms[800] < rms[50] / 2
+    # predictive std of y (sklearn: of f; add the noise)
+    assert np.allclose(np.sqrt(var[:, 0]), np.sqrt(sd_gp ** 2 + sn2), rtol=0.25)
+
+
+def _long_run(n_updates: int, lam: float = 1.0):
+    rng = np.random.default_rng(7)
+    m = SSGPR(4, 2, n_features=16, length_scales=[0.8, 1.0, 1.5, 3.0], noise_var=1e-3,
+              forgetting=lam, seed=1)
+    n = m.n_basis
+    A, b = 1e-3 * np.eye(n), np.zeros((n, 2))
+    chunk = 50_000
+    for _ in range(max(1, n_updates // chunk)):
+        c = min(chunk, n_updates)
+        X = rng.uniform(-2, 2, (c, 4))
+        Y = np.column_stack([np.sin(X[:, 0] * X[:, 1]), X[:, 2] - X[:, 3] ** 2])
+        Y += 0.05 * rng.normal(size=Y.shape)
+        m.partial_fit(X, Y)
+        Z = _Z(m, X)
+        A += Z.T @ Z
+        b += Z.T @ Y
+    return m, A, b
+
+
+def _assert_matches_batch(m, A, b):
+    assert np.isfinite(m._Rp).all() and np.isfinite(m._W).all()
+    W = np.linalg.solve(A, b)
+    kappa = np.linalg.cond(A)
+    n = m.n_basis
+    # tolerance: Givens rotations are backward stable, so R^T R equals A up to a relative
+    # error of order n·eps (it does not grow with the number of updates: both the error
+    # and A grow linearly); the RLS weights then agree with the batch solve up to
+    # κ(A)·n·eps, the conditioning bound of the solve itself. 10× margin.
+    tol = 10 * kappa * n * np.finfo(float).eps
+    R = K.dense_from_packed(m._Rp[0], n)
+    assert np.abs(R.T @ R - A).max() <= 10 * n * np.finfo(float).eps * np.abs(A).max()
+    assert np.abs(m._W[0] - W).max() <= tol * np.abs(W).max()
+    m.refresh_weights()
+    assert np.abs(m._W[0] - W).max() <= tol * np.abs(W).max()
+
+
+def test_long_run_matches_batch_solve_short():
+    m, A, b = _long_run(100_000)
+    assert m.n_data == 100_000
+    _assert_matches_batch(m, A, b)
+
+
+@pytest.mark.slow
+def test_long_run_matches_batch_solve_1e6():
+    m, A, b = _long_run(1_000_000)
+    assert m.n_data == 1_000_000
+    _assert_matches_batch(m, A, b)
+
+
+def test_forgetting_tracks_a_change_and_keeps_the_prior():
+    rng = np.random.default_rng(5)
+    X = rng.uniform(-2, 2, (20_000, 1))
+    f1, f2 = np.sin(2 * X[:, 0]), np.cos(2 * X[:, 0]) + 1.0
+    Xt = np.linspace(-2, 2, 200)[:, None]
+    errs = {}
+    for lam in (1.0, 0.999):
+        m = SSGPR(1, 1, n_features=30, length_scales=0.5, noise_var=0.01, forgetting=lam)
+        m.partial_fit(X[:10_000], f1[:10_000])
+        m.partial_fit(X[10_000:], f2[10_000:])
+        errs[lam] = np.sqrt(np.mean((m.predict(Xt)[:, 0] - (np.cos(2 * Xt[:, 0]) + 1)) ** 2))
+        # the factor's diagonal (√ of A's pivots) never falls below the prior's order
+        n = m.n_basis
+        diag = m._Rp[0][[k * n - k * (k - 1) // 2 for k in range(n)]]
+        assert diag.min() > 0.1 * np.sqrt(0.01)
+    assert errs[0.999] < 0.05 < errs[1.0]
+
+
+def test_seeded_features():
+    a = SSGPR(3, 2, n_features=8, seed=5)
+    b = SSGPR(3, 2, n_features=8, seed=5)
+    c = SSGPR(3, 2, n_features=8, seed=6)
+    assert np.array_equal(a._Om, b._Om) and not np.array_equal(a._Om, c._Om)
+    per = SSGPR(3, 2, n_features=8, length_scales=np.ones((2, 3)))
+    assert per.n_groups == 2 and per._W.shape == (2, 16, 1)
+
+
+def test_per_output_groups_equal_separate_models():
+    X, Y = _data(300, seed=9)
+    ell = np.array([[1.0, 2.0, 0.5], [0.3, 1.0, 1.0]])
+    m = SSGPR(3, 2, n_features=12, length_scales=ell, noise_var=[0.1, 0.2],
+              signal_var=[1.0, 3.0])
+    m.partial_fit(X, Y)
+    Xt = X[:20] + 0.1
+    mean, var = m.predict(Xt, return_var=True)
+    for j in range(2):
+        s = SSGPR(3, 1, n_features=12, length_scales=ell[j], noise_var=[0.1, 0.2][j],
+                  signal_var=[1.0, 3.0][j])
+        s._Om[0] = m._Om[j]
+        s.partial_fit(X, Y[:, j])
+        mj, vj = s.predict(Xt, return_var=True)
+        assert np.allclose(mean[:, j], mj[:, 0], atol=1e-12)
+        assert np.allclose(var[:, j], vj[:, 0], rtol=1e-12)
+
+
+def test_bad_input_leaves_model_unchanged():
+    m = SSGPR(3, 2, n_features=8)
+    m.partial_fit(*_data(20))
+    before = state_snapshot(m)
+    for x, y in [([np.nan, 0, 0], [0, 0]), ([0, 0, 0], [np.inf, 0]), ([0, 0], [0, 0]),
+                 ([0, 0, 0], [0, 0, 0])]:
+        with pytest.raises(ValueError):
+            m.update(x, y)
+    with pytest.raises(TypeError):
+        m.update(["a", "b", "c"], [0, 0])
+    with pytest.raises(ValueError, match="row 1"):
+        m.partial_fit([[0, 0, 0], [0, np.nan, 0]], [[0, 0], [0, 0]])
+    with pytest.raises(ValueError, match="empty"):
+        m.partial_fit(np.zeros((0, 3)), np.zeros((0, 2)))
+    with pytest.raises(ValueError, match="different numbers"):
+        m.partial_fit(np.zeros((3, 3)), np.zeros((2, 2)))
+    with pytest.raises(ValueError):
+        m.predict([np.nan, 0, 0])
+    with pytest.raises(ValueError):
+        m.predict(np.zeros((2, 4)))
+    with pytest.raises(TypeError):
+        m.update([0, 0, 0], [0, 0], out=np.zeros(2, dtype=np.float32))
+    assert_same_state(before, state_snapshot(m))
+    for kw, match in [({"n_features": 0}, "n_features"), ({"forgetting": 0.0}, "forgetting"),
+                      ({"forgetting": 1.5}, "forgetting"), ({"length_scales": -1.0}, "positive"),
+                      ({"length_scales": np.ones(4)}, "length_scales"),
+                      ({"noise_var": [0.1, 0.2]}, "ratio"), ({"seed": -1}, "seed"),
+                      ({"signal_var": np.nan}, "finite")]:
+        with pytest.raises(ValueError, match=match):
+            SSGPR(3, 2, **kw)
+    with pytest.raises(TypeError, match="unknown"):
+        SSGPR(3, 2, n_feature=3)
+
+
+def test_save_load_roundtrip_and_corrupt_files(tmp_path):
+    X, Y = _data(200)
+    m = SSGPR(3, 2, n_features=10, length_scales=[1, 2, 3], noise_var=0.05, forgetting=0.999)
+    m.partial_fit(X, Y)
+    p = tmp_path / "gp.npz"
+    rlwpr.save(m, p)
+    r = rlwpr.load(p)
+    assert isinstance(r, SSGPR) and r.n_data == 200 and r.params == m.params
+    Xt = X[:10] + 0.3
+    assert np.array_equal(r.predict(Xt), m.predict(Xt))
+    # both continue identically
+    assert np.array_equal(r.partial_fit(Xt, Y[:10]), m.partial_fit(Xt, Y[:10]))
+    assert_same_state(state_snapshot(r), state_snapshot(m))
+    # corrupt: a NaN in the factor, a non-positive diagonal, wrong shapes, junk
+    with np.load(p) as z:
+        arrays = {k: z[k] for k in z.files}
+    for key, bad in [("Rp", lambda a: np.where(np.arange(a.size).reshape(a.shape) == 0,
+                                               np.nan, a)),
+                     ("Rp", lambda a: -a), ("W", lambda a: a[:, :-1]),
+                     ("st", lambda a: a + 0.5)]:
+        q = tmp_path / f"bad_{key}.npz"
+        np.savez(q, **{**arrays, key: bad(arrays[key])})
+        with pytest.raises(ValueError):
+            rlwpr.load(q)
+    q = tmp_path / "junk.npz"
+    q.write_bytes(b"not a zip")
+    with pytest.raises(ValueError):
+        rlwpr.load(q)
+
+
+def test_fit_hyperparameters_finds_the_relevant_inputs():
+    pytest.importorskip("scipy")
+    rng = np.random.default_rng(11)
+    X = rng.uniform(-2, 2, (400, 3))
+    Y = np.column_stack([np.sin(1.5 * X[:, 0]), np.cos(X[:, 0]) * 0.5]) \
+        + 0.05 * rng.normal(size=(400, 2))
+    m = SSGPR(3, 2, n_features=50).fit_hyperparameters(X, Y, n_subsample=300)
+    ell = m.length_scales[0]
+    assert ell[0] < 2.0 and ell[1] > 5 * ell[0] and ell[2] > 5 * ell[0]  # x1, x2 irrelevant
+    nv = np.asarray(m.params["noise_var"])
+    assert np.all((nv > 0.05 ** 2 / 4) & (nv < 0.05 ** 2 * 4))  # the true noise, ±4×
+    assert m.hyperparameter_fit["seconds"] > 0 and m.n_data == 0
+    # gradient of the marginal likelihood against finite differences
+    from scipy.optimize import approx_fprime
+
+    from rlwpr.gp_hyper import gp_nll
+
+    th = np.array([0.1, 0.5, -0.3, 0.2, -3.0])
+    g = gp_nll(th, X[:80], Y[:80])[1]
+    fd = approx_fprime(th, lambda t: gp_nll(t, X[:80], Y[:80])[0], 1e-6)
+    assert np.allclose(g, fd, rtol=1e-4, atol=1e-3)
+
+
+def test_sklearn_wrapper_check_estimator_and_river_api():
+    pytest.importorskip("sklearn")
+    from sklearn.utils.estimator_checks import check_estimator
+
+    from rlwpr import SSGPRRegressor
+
+    results = check_estimator(SSGPRRegressor(n_features=30, n_subsample=100), on_fail=None)
+    failed = [(r["check_name"], str(r["exception"])[:200]) for r in results
+              if r["status"] == "failed"]
+    assert len(results) > 40
+    assert failed == []
+    rng = np.random.default_rng(1)
+    est = SSGPRRegressor(n_features=50)
+    assert est.predict_one({"a": 0.0}) == 0.0
+    X = rng.uniform(-1, 1, (400, 1))
+    est.partial_fit(X[:100], np.sin(3 * X[:100, 0]))  # the first batch fits the kernel
+    for x in X[100:]:
+        est.learn_one({"a": x[0]}, float(np.sin(3 * x[0])))
+    p = est.predict_one({"a": 0.5})
+    assert isinstance(p, float) and abs(p - np.sin(1.5)) < 0.05
+    _mean, std = est.predict([[0.5]], return_std=True)
+    assert std.shape == (1,) and 0 < std[0] < 0.2
