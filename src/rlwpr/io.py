@@ -108,6 +108,7 @@ def load(path: str | os.PathLike[str]) -> Any:
             if not need <= files:
                 raise ValueError(f"missing entries {sorted(need - files)}")
             arrays = {k: z[k] for k in need}
+            extra = {k: z[k] for k in ("LW", "LP") if k in files}  # LWPR(linear=True)
     except FileNotFoundError:
         raise
     except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as exc:
@@ -162,4 +163,9 @@ def load(path: str | os.PathLike[str]) -> Any:
     auto = header.get("norm_auto", [False, False])
     model._norm_auto = (bool(auto[0]), bool(auto[1]))
     model._ensure_capacity(int(counts.max()) if counts.size else 0)
+    if hasattr(model, "_set_extra_state"):
+        model._set_extra_state(extra, repr(os.fspath(path)))
+    elif extra:
+        raise ValueError(f"{os.fspath(path)!r} has entries {sorted(extra)} a "
+                         f"{cls.__name__} does not have")
     return model

@@ -20,10 +20,11 @@ from collections.abc import Mapping
 from typing import Any, ClassVar
 
 from . import _layout as L
+from .linear_part import LINEAR_DEFAULTS, LinearPart
 from .network import BASE_DEFAULTS, Array, Network
 
 
-class LWPR(Network):
+class LWPR(LinearPart, Network):
     """Locally Weighted Projection Regression.
 
     ``LWPR(n_in, n_out=1, **params)`` with the parameters of ``lwpr.md`` §3
@@ -32,7 +33,11 @@ class LWPR(Network):
     final_lambda, tau_lambda, init_S2, kernel ("gaussian" | "bisquare"),
     w_cutoff, prune_rule ("narrower" deletes the RF with the larger trace(D), as
     in the papers; "wider" the other one, as the C library does), max_rfs,
-    add_projections, norm_in, norm_out.
+    add_projections, norm_in, norm_out; and ``linear`` (default False): a global
+    linear part learned on-line by recursive least squares, the RFs learning the
+    residual, so the network is never worse than a linear model where it has no
+    RFs (``linear_lambda`` its forgetting factor, ``linear_P0`` its initial
+    inverse covariance; see :mod:`rlwpr.linear_part`).
 
     Example::
 
@@ -43,9 +48,10 @@ class LWPR(Network):
     """
 
     _LM: ClassVar[int] = L.LM_PLS
+    _DEFAULTS: ClassVar[dict[str, Any]] = {**BASE_DEFAULTS, **LINEAR_DEFAULTS}
 
 
-class RFWR(Network):
+class RFWR(LinearPart, Network):
     """Receptive Field Weighted Regression: LWPR's RFs with full local regression.
 
     Same parameters as :class:`LWPR` (add_threshold and add_projections have no
@@ -55,7 +61,7 @@ class RFWR(Network):
     """
 
     _LM: ClassVar[int] = L.LM_RLS
-    _DEFAULTS: ClassVar[dict[str, Any]] = {**BASE_DEFAULTS, "init_P": 1e4}
+    _DEFAULTS: ClassVar[dict[str, Any]] = {**BASE_DEFAULTS, "init_P": 1e4, **LINEAR_DEFAULTS}
 
     def _extra_prm(self, prm: Array, p: Mapping[str, Any]) -> None:
         v = p["init_P"]

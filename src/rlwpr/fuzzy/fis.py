@@ -88,6 +88,11 @@ def _export_plan(rb: RuleBase, recurrent: str | None) -> tuple[list[str], Array,
             raise ValueError(f"variable name {s!r} is not a valid identifier for .fis/.fll "
                              "(letters, digits, '_' and '.', not starting with a digit)")
     if not rb.is_recurrent:
+        if rb.background_slope is not None:
+            # the background rule folded into every consequent: Σw(y_k + b)/Σw = ŷ_RF + b,
+            # exact wherever a rule fires (a .fis has no additive term for "no rule fires")
+            return (names, rb.slope + rb.background_slope,
+                    rb.intercept + rb.background_intercept, 0)
         return names, rb.slope, rb.intercept, 0
     if recurrent is None:
         if rb.recurrence != "global":

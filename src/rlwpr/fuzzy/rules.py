@@ -94,6 +94,13 @@ class RuleBase:
     ``index`` (K,)
         The RF index in the network (-1 for rules not taken from a network).
 
+    ``background_slope`` (n,) or None, ``background_intercept``
+        The *background rule* of a network with a global linear part
+        (``LWPR(linear=True)``, :mod:`rlwpr.linear_part`): "whatever x, add
+        b(x) = background_intercept + background_slopeᵀ x" to the rules'
+        weighted average, so ŷ = b(x) + Σ w_k y_k / Σ w_k (and ŷ = b(x) where
+        no rule fires). None / 0 for networks without one.
+
     Metadata: ``kind`` (LWPR | RFWR | RLWPR), ``kernel`` (gaussian: separable,
     the TSK system above; bisquare: the network's non-separable kernel
     ``(1 − q/4)²`` on q = Σ((x_i − c_i)/σ_i)², evaluated by
@@ -122,6 +129,8 @@ class RuleBase:
     input_units: tuple[str, ...] | None = None
     output_unit: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
+    background_slope: Array | None = None
+    background_intercept: float = 0.0
 
     def __post_init__(self) -> None:
         c = _float_array(self.centre, "centre")
@@ -176,6 +185,18 @@ class RuleBase:
                                  f"{len(self.input_units)}")
         if not isinstance(self.output_name, str) or not self.output_name:
             raise TypeError("output_name must be a non-empty string")
+        if self.background_slope is not None:
+            self.background_slope = _float_array(self.background_slope, "background_slope",
+                                                 (n,))
+        b0 = self.background_intercept
+        if isinstance(b0, bool) or not isinstance(b0, numbers.Real) or not np.isfinite(b0):
+            raise ValueError(f"background_intercept must be a finite number, got {b0!r}")
+        self.background_intercept = float(b0)
+
+    @property
+    def has_background(self) -> bool:
+        """Whether the rule base has a background (global linear) rule."""
+        return self.background_slope is not None
 
     # ------------------------------------------------------------------ shape
     @property
@@ -380,6 +401,8 @@ def extract_rules(model: Network, output: int = 0, *,
         extra={"output": j, "norm_in": model.norm_in.tolist(),
                "norm_out": float(model.norm_out[j])},
     )
+    if getattr(model, "_LW", None) is not None:  # LWPR(linear=True): the background rule
+        rb.background_slope, rb.background_intercept = model.linear_part(j)
     from .linguistic import default_ranges
 
     rb.extra["input_range"] = default_ranges(rb)

@@ -87,8 +87,8 @@ def tsk_predict(rb: RuleBase, X: ArrayLike, cutoff: float | None = None) -> Arra
 
     ŷ(x) = Σ_k w_k(x) y_k(x) / Σ_k w_k(x) over the rules with w_k > cutoff
     (default: the rule base's own cutoff), y_k = a_k0 + a_kᵀx; 0 where no rule
-    fires. Recurrent rule bases need a trajectory: use
-    :func:`tsk_predict_sequence`.
+    fires; plus the background rule b(x) if there is one (``background_slope``).
+    Recurrent rule bases need a trajectory: use :func:`tsk_predict_sequence`.
     """
     if rb.is_recurrent:
         raise ValueError("recurrent rules depend on the past: use tsk_predict_sequence(X) "
@@ -100,7 +100,10 @@ def tsk_predict(rb: RuleBase, X: ArrayLike, cutoff: float | None = None) -> Arra
     yk = rb.intercept[None, :] + Xa @ rb.slope.T
     sw = w.sum(axis=1)
     num = (w * yk).sum(axis=1)
-    return np.where(sw > 0.0, num / np.where(sw > 0.0, sw, 1.0), 0.0)
+    out = np.where(sw > 0.0, num / np.where(sw > 0.0, sw, 1.0), 0.0)
+    if rb.background_slope is not None:  # the background rule: b(x) added everywhere
+        out = out + rb.background_intercept + Xa @ rb.background_slope
+    return out
 
 
 def tsk_predict_sequence(rb: RuleBase, X: ArrayLike, y_prev: ArrayLike | None = None,
