@@ -59,7 +59,7 @@ def test_quick_report_files(quick_report):
     with open(out / "fig3_e1_learning_curves.png", "rb") as fh:
         assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
     md = (out / "report.md").read_text()
-    for heading in ("## E1", "## E2", "## E3", "0.024", "0.016", "0.0461", "ratio"):
+    for heading in ("## E1", "## E2", "## E3", "0.024", "0.016", "0.0461", "ratio", "## Peers"):
         assert heading in md
 
 
@@ -84,6 +84,12 @@ def test_quick_results_json(quick_report):
     for run in ("RNE", "RLWPR_OFF", "RLWPR_FEL"):
         v = res["e3"]["nmse"][run]
         assert len(v) == res["e3"]["config"]["repetitions"] and all(math.isfinite(x) for x in v)
+    rows = {r["key"]: r for r in res["peers"]["rows"]}
+    assert set(res["config"]["peers"]["rows"]) <= set(rows)
+    assert rows["lwpr"]["us_predict_ratio"] == 1.0
+    for r in rows.values():
+        if "skipped" not in r:
+            assert 0 < r["test_nmse"] < 10 and r["us_predict"] > 0
     nums = [x for x in _numbers({k: res[k] for k in ("e1", "e3", "dataset")})]
     assert nums and all(math.isfinite(x) for x in nums)
     from rlwpr import load

@@ -100,6 +100,42 @@ def chol_update(Rp, n, v, scale, k0):
 
 
 @numba.njit(**_JIT)
+def chol_update_solve(Rp, n, v, scale, u):
+    """chol_update(Rp, n, v, scale, 0) fused with u ← R'⁻ᵀu (the forward solve with
+    the *updated* factor): row k of R' is final once rotated, so it is used for the
+    forward substitution in the same pass (one sweep through R instead of two)."""
+    for k in range(n):
+        o = _row(k, n)
+        if scale != 1.0:
+            for j in range(n - k):
+                Rp[o + j] *= scale
+        vk = v[k]
+        rkk = Rp[o]
+        if vk == 0.0:
+            uk = u[k] / rkk
+            u[k] = uk
+            for j in range(k + 1, n):
+                u[j] -= Rp[o + j - k] * uk
+            continue
+        r = math.hypot(rkk, vk)
+        if r == 0.0:
+            return False
+        c = rkk / r
+        s = vk / r
+        Rp[o] = r
+        uk = u[k] / r
+        u[k] = uk
+        for j in range(k + 1, n):
+            a = Rp[o + j - k]
+            b = v[j]
+            rn = c * a + s * b
+            Rp[o + j - k] = rn
+            v[j] = c * b - s * a
+            u[j] -= rn * uk
+    return True
+
+
+@numba.njit(**_JIT)
 def solve_rt(Rp, n, b, u, k0):
     """u ← R⁻ᵀ b (forward substitution, row-oriented axpy); b[:k0] must be 0."""
     for i in range(n):
@@ -115,7 +151,7 @@ def solve_rt(Rp, n, b, u, k0):
                 u[j] -= Rp[o + j - k] * uk
 
 
-@numba.njit(**_JIT)
+@numba.njit(cache=True, nogil=True, boundscheck=False, fastmath={"reassoc", "contract"})
 def solve_r(Rp, n, u, g):
     """g ← R⁻¹ u (back substitution, row dot products)."""
     for k in range(n - 1, -1, -1):
@@ -202,9 +238,9 @@ def update(Om, Rp, W, B, ratio, st, lam, x, y, ws, out):
             err[i] = y[g * m + i] - out[g * m + i]
         for k in range(n):
             h[k] = z[k]
-        if not chol_update(Rg, n, h, sl, 0):
+            u[k] = z[k]
+        if not chol_update_solve(Rg, n, h, sl, u):
             status = -1
-        solve_rt(Rg, n, z, u, 0)
         solve_r(Rg, n, u, gv)
         for k in range(n):
             gk = gv[k]

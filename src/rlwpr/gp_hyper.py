@@ -63,11 +63,13 @@ def gp_nll(theta: Array, X: Array, Y: Array) -> tuple[float, Array]:
 
 
 def fit_gp_hyperparameters(X: Array, Y: Array, max_iter: int = 200,
-                           init: dict[str, Any] | None = None) -> dict[str, Any]:
+                           init: dict[str, Any] | None = None,
+                           isotropic: bool = False) -> dict[str, Any]:
     """Maximise the marginal likelihood of an exact ARD-GP on (X (m, d), Y (m, p)).
 
     Start: ℓ_i = the std of input i (1 if constant), σ_f² = mean of Y², σ_n² =
-    1 % of it (or ``init``). Bounds keep ℓ in [1e-3, 1e3]·std and the noise
+    1 % of it (or ``init``). ``isotropic``: one length-scale for every input
+    (the gradient is the sum of the per-input ones). Bounds keep ℓ in [1e-3, 1e3]·std and the noise
     above 1e-6·σ_f². Returns length_scales (d,), signal_var, noise_var, nll,
     n_iter, success.
     """
@@ -88,9 +90,21 @@ def fit_gp_hyperparameters(X: Array, Y: Array, max_iter: int = 200,
     bounds = ([(float(np.log(1e-3 * s)), float(np.log(1e3 * s))) for s in std]
               + [(np.log(1e-4 * v), np.log(1e4 * v)), (np.log(1e-8 * v), np.log(10 * v))])
     theta0 = np.clip(theta0, [b[0] for b in bounds], [b[1] for b in bounds])
-    res = minimize(gp_nll, theta0, args=(X, Y), jac=True, method="L-BFGS-B", bounds=bounds,
-                   options={"maxiter": int(max_iter)})
-    th = res.x
+    if isotropic:
+        def f(t: Array) -> tuple[float, Array]:
+            v_, g_ = gp_nll(np.concatenate([np.full(d, t[0]), t[1:]]), X, Y)
+            return v_, np.concatenate([[g_[:d].sum()], g_[d:]])
+
+        lo = float(np.log(1e-3 * std.min()))
+        hi = float(np.log(1e3 * std.max()))
+        res = minimize(f, np.concatenate([[np.log(np.sqrt(d) * std.mean())], theta0[d:]]),
+                       jac=True, method="L-BFGS-B", bounds=[(lo, hi), *bounds[d:]],
+                       options={"maxiter": int(max_iter)})
+        th = np.concatenate([np.full(d, res.x[0]), res.x[1:]])
+    else:
+        res = minimize(gp_nll, theta0, args=(X, Y), jac=True, method="L-BFGS-B",
+                       bounds=bounds, options={"maxiter": int(max_iter)})
+        th = res.x
     return {"length_scales": np.exp(th[:d]), "signal_var": float(np.exp(th[d])),
             "noise_var": float(np.exp(th[d + 1])), "nll": float(res.fun),
             "n_iter": int(res.nit), "success": bool(res.success)}

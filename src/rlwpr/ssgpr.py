@@ -290,14 +290,16 @@ class SSGPR:
 
     # ------------------------------------------------------------------ hyper-parameters
     def fit_hyperparameters(self, X: ArrayLike, Y: ArrayLike, n_subsample: int = 1000,
-                            seed: int = 0, max_iter: int = 200) -> SSGPR:
+                            seed: int = 0, max_iter: int = 200,
+                            isotropic: bool = False) -> SSGPR:
         """Length-scales, σ_f², σ_n² by maximising an exact GP's marginal likelihood
         on a seeded subsample of (X, Y) (at most ``n_subsample`` rows); see
         :func:`rlwpr.gp_hyper.fit_gp_hyperparameters`.
 
         Shared length-scales (one group): one ARD kernel for all outputs, each
         output scaled by its RMS (so the noise/signal ratio is common); per-output
-        length-scales: one fit per output. Then the frequencies are redrawn
+        length-scales: one fit per output. ``isotropic``: one length-scale for
+        all inputs. Then the frequencies are redrawn
         (same seed) and the learned state is reset to the new prior. Needs scipy.
         Returns self; ``hyperparameter_fit`` holds the fit's details (time, NLL).
         """
@@ -320,7 +322,8 @@ class SSGPR:
             cols = list(range(self.n_out)) if G == 1 else [g]
             rms = np.sqrt((Ys[:, cols] ** 2).mean(axis=0))
             rms = np.where(rms > 1e-12, rms, 1.0)
-            res = fit_gp_hyperparameters(Xs, Ys[:, cols] / rms, max_iter=max_iter)
+            res = fit_gp_hyperparameters(Xs, Ys[:, cols] / rms, max_iter=max_iter,
+                                         isotropic=isotropic)
             ell[g] = res["length_scales"]
             sf2[cols] = res["signal_var"] * rms ** 2
             sn2[cols] = res["noise_var"] * rms ** 2

@@ -320,6 +320,9 @@ def write_markdown(path: str, res: Mapping[str, Any], r2: Any) -> str:
             "than the 2008 RNE, so the learners do not beat RNE here.")
         lines.append("")
     lines += _e3_section(res)
+    from .peers import markdown as _peers_markdown
+
+    lines += _peers_markdown(res)
     lines += ["## Files", "",
               "* `results.json` — every number above, the curves and the configuration;",
               "* " + ", ".join(f"`{v}`" for v in res["figures"].values()) + " — figures;",

@@ -10,6 +10,8 @@ it changes; unknown keys are an error). :func:`reproduce` runs
 3. E2 (:mod:`.e2`): Table II timings on E1's models;
 4. E3 (:mod:`.e3`): adaptation under disturbances, with E1's RLWPR as the
    off-line network (``e3.use_e1_network``) or E3's own trainer;
+5. the peers (:mod:`.peers`, if ``peers.enabled``): the learners a user would
+   pick instead of LWPR on E1's task, beside E1's LWPR;
 
 and writes the report folder (:mod:`.report`): ``report.md``,
 ``results.json``, PNG figures and the trained models (``.npz``).
@@ -255,6 +257,19 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
         "seconds": r3.seconds, "info": r3.info, "paper": dict(e3.PAPER_NMSE)}
     say("E3 (joint-tracking nMSE, last repetition): " + ", ".join(
         f"{k} {v:.4f}" for k, v in r3.final().items()))
+
+    # 4b. peers: the learners a user would pick instead, on E1's task (issue 13)
+    pc = cfg.get("peers", {})
+    if pc.get("enabled"):
+        from . import peers
+
+        t = time.perf_counter()
+        pcfg = {**pc, "lwpr_params": cfg["e1"]["lwpr"].get("params", {}),
+                "lwpr_presentations": cfg["e1"]["presentations"]}
+        results["peers"] = peers.run_peers(ds, pcfg, lwpr=r1.models["LWPR"],
+                                           lwpr_seconds=r1.final["LWPR"]["seconds"], seed=s,
+                                           progress=say)
+        seconds["peers"] = time.perf_counter() - t
 
     # 5. report
     t = time.perf_counter()
