@@ -309,3 +309,23 @@ def test_sklearn_wrapper_check_estimator_and_river_api():
     assert isinstance(p, float) and abs(p - np.sin(1.5)) < 0.05
     _mean, std = est.predict([[0.5]], return_std=True)
     assert std.shape == (1,) and 0 < std[0] < 0.2
+
+
+def test_usable_as_the_fel_feedforward():
+    """The FEL module drives SSGPR through predict(x, cutoff) and update(x, target)."""
+    pytest.importorskip("pinocchio")
+    from rlwpr.control.fel import FELFeedForward
+
+    gp = SSGPR(18, 6, n_features=20, noise_var=0.1)
+    ff = FELFeedForward(gp, "q_d,qd_d,qdd_d", period=0.01, gain=0.5)
+    ff.reset()
+    q = np.full(6, 0.1)
+    desired = (q, 2 * q, 3 * q)
+    assert np.array_equal(ff(0.0, desired), np.zeros(6))
+    pd = np.arange(6.0)
+    for k in range(1, 200):
+        ff.learn(0.01 * k, pd)
+        y = ff(0.01 * k, desired)
+    # the pseudo-target ŷ + 0.5·τ_PD integrates a constant τ_PD: the output grows toward it
+    assert ff.n_updates == 199 and gp.n_data == 199
+    assert np.all(np.diff(y) > 0) and y[-1] > 10

@@ -64,14 +64,18 @@ def gp_nll(theta: Array, X: Array, Y: Array) -> tuple[float, Array]:
 
 def fit_gp_hyperparameters(X: Array, Y: Array, max_iter: int = 200,
                            init: dict[str, Any] | None = None,
-                           isotropic: bool = False) -> dict[str, Any]:
+                           isotropic: bool = False, min_noise: float = 1e-4) -> dict[str, Any]:
     """Maximise the marginal likelihood of an exact ARD-GP on (X (m, d), Y (m, p)).
 
     Start: ℓ_i = the std of input i (1 if constant), σ_f² = mean of Y², σ_n² =
     1 % of it (or ``init``). ``isotropic``: one length-scale for every input
-    (the gradient is the sum of the per-input ones). Bounds keep ℓ in [1e-3, 1e3]·std and the noise
-    above 1e-6·σ_f². Returns length_scales (d,), signal_var, noise_var, nll,
-    n_iter, success.
+    (the gradient is the sum of the per-input ones). Bounds keep ℓ in [1e-3, 1e3]·std,
+    σ_f² in [1e-4, 1e4]·mean(Y²) and σ_n² ≥ ``min_noise``·mean(Y²). The floor matters
+    for noise-free (simulated) data: there the evidence drives σ_n² → 0, which is
+    right for the exact GP but turns a random-feature model, whose kernel is only
+    approximated, into an unregularised interpolator that extrapolates wildly (seen
+    on E3's movement: errors of 10³ N m). 1e-4 is a 1 % RMS noise. Returns
+    length_scales (d,), signal_var, noise_var, nll, n_iter, success.
     """
     from scipy.optimize import minimize
 
@@ -88,7 +92,7 @@ def fit_gp_hyperparameters(X: Array, Y: Array, max_iter: int = 200,
                               np.log(init.get("noise_var", 0.01 * v))]])
     d = X.shape[1]
     bounds = ([(float(np.log(1e-3 * s)), float(np.log(1e3 * s))) for s in std]
-              + [(np.log(1e-4 * v), np.log(1e4 * v)), (np.log(1e-8 * v), np.log(10 * v))])
+              + [(np.log(1e-4 * v), np.log(1e4 * v)), (np.log(min_noise * v), np.log(10 * v))])
     theta0 = np.clip(theta0, [b[0] for b in bounds], [b[1] for b in bounds])
     if isotropic:
         def f(t: Array) -> tuple[float, Array]:

@@ -259,11 +259,13 @@ class SSGPR:
         K.exact_weights(self._Rp, self._B, self._W, self._ws)
 
     # ------------------------------------------------------------------ prediction
-    def predict(self, X: ArrayLike, return_var: bool = False, out: Array | None = None
-                ) -> Array | tuple[Array, Array]:
+    def predict(self, X: ArrayLike, cutoff: float | None = None, return_var: bool = False,
+                out: Array | None = None) -> Array | tuple[Array, Array]:
         """Posterior mean for one sample ((n_in,) → (n_out,)) or a batch ((N, n_in) →
         (N, n_out)). return_var: also the predictive variance of y, σ_n²(1 + zᵀA⁻¹z)
-        (same shape; an extra O(n²) triangular solve per sample and group)."""
+        (same shape; an extra O(n²) triangular solve per sample and group).
+        ``cutoff`` is accepted for the networks' call signature ``predict(x, cutoff)``
+        (the feed-forward modules use it) and ignored: there are no activations here."""
         if not (type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (self.n_in,)):
             arr = _as_float_array(X, "X")
             if arr.ndim > 1:
@@ -291,7 +293,7 @@ class SSGPR:
     # ------------------------------------------------------------------ hyper-parameters
     def fit_hyperparameters(self, X: ArrayLike, Y: ArrayLike, n_subsample: int = 1000,
                             seed: int = 0, max_iter: int = 200,
-                            isotropic: bool = False) -> SSGPR:
+                            isotropic: bool = False, min_noise: float = 1e-4) -> SSGPR:
         """Length-scales, σ_f², σ_n² by maximising an exact GP's marginal likelihood
         on a seeded subsample of (X, Y) (at most ``n_subsample`` rows); see
         :func:`rlwpr.gp_hyper.fit_gp_hyperparameters`.
@@ -299,8 +301,10 @@ class SSGPR:
         Shared length-scales (one group): one ARD kernel for all outputs, each
         output scaled by its RMS (so the noise/signal ratio is common); per-output
         length-scales: one fit per output. ``isotropic``: one length-scale for
-        all inputs. Then the frequencies are redrawn
-        (same seed) and the learned state is reset to the new prior. Needs scipy.
+        all inputs. ``min_noise``: floor of σ_n² relative to the (scaled) outputs'
+        mean square (see :func:`rlwpr.gp_hyper.fit_gp_hyperparameters`). Then the
+        frequencies are redrawn (same seed) and the learned state is reset to the new
+        prior. Needs scipy.
         Returns self; ``hyperparameter_fit`` holds the fit's details (time, NLL).
         """
         from .gp_hyper import fit_gp_hyperparameters
@@ -323,7 +327,7 @@ class SSGPR:
             rms = np.sqrt((Ys[:, cols] ** 2).mean(axis=0))
             rms = np.where(rms > 1e-12, rms, 1.0)
             res = fit_gp_hyperparameters(Xs, Ys[:, cols] / rms, max_iter=max_iter,
-                                         isotropic=isotropic)
+                                         isotropic=isotropic, min_noise=min_noise)
             ell[g] = res["length_scales"]
             sf2[cols] = res["signal_var"] * rms ** 2
             sn2[cols] = res["noise_var"] * rms ** 2

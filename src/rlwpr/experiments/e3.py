@@ -89,6 +89,7 @@ from ..robots import puma560
 from ..sim import MinimumJerk, Plant, Trajectory, simulate
 
 __all__ = [
+    "EXTRA_RUNS",
     "PAPER_NMSE",
     "RUNS",
     "E3Config",
@@ -103,12 +104,16 @@ __all__ = [
     "quick_config",
     "run_e3",
     "train_offline_network",
+    "train_offline_ssgpr",
 ]
 
 FloatArray = NDArray[np.float64]
 
 #: The three runs, in the paper's order of discussion.
 RUNS: tuple[str, ...] = ("RNE", "RLWPR_OFF", "RLWPR_FEL")
+#: Optional further runs: SSGPR_FEL, an :class:`rlwpr.SSGPR` feed-forward learning by FEL
+#: (see :func:`train_offline_ssgpr`).
+EXTRA_RUNS: tuple[str, ...] = ("SSGPR_FEL",)
 #: The paper's joint-tracking nMSE after 50 repetitions.
 PAPER_NMSE: dict[str, float] = {"RLWPR_FEL": 0.0461, "RLWPR_OFF": 0.1596, "RNE": 0.1667}
 
@@ -142,6 +147,10 @@ class E3Config:
     rf_width: float = 1.0
     w_gen: float = 0.2
     w_own_history: float = 0.1
+    # the optional SSGPR_FEL row (issue 13): an rlwpr.SSGPR on (q_d, q̇_d, q̈_d)
+    ssgpr_features: int = 200
+    ssgpr_forgetting: float = 0.999
+    ssgpr_subsample: int = 600
 
     def replace(self, **changes: Any) -> E3Config:
         """A copy with some fields changed."""
@@ -290,7 +299,32 @@ def train_offline_network(
     return net
 
 
-def _feedforward(run: str, nominal: Any, network: Any, config: E3Config) -> Any:
+def train_offline_ssgpr(config: E3Config | None = None, dataset: Any | None = None) -> Any:
+    """The off-line SSGPR of the SSGPR_FEL row: the same data as
+    :func:`train_offline_network` (``config.train_samples`` samples on the nominal
+    robot, seed ``config.train_seed``, or ``dataset``), inputs (q_d, q̇_d, q̈_d) →
+    tau_ff; ``config.ssgpr_features`` shared ARD features whose hyper-parameters are
+    fitted on ``config.ssgpr_subsample`` rows, forgetting ``config.ssgpr_forgetting``
+    (the disturbance changes every repetition), one pass over the data."""
+    from ..datasets import make_dataset
+    from ..ssgpr import SSGPR
+
+    cfg = config or E3Config()
+    ds = dataset if dataset is not None else make_dataset(
+        n_samples=cfg.train_samples, seed=cfg.train_seed, n_test=0)
+    X, Y = ds.inputs("q_d,qd_d,qdd_d"), ds.targets()
+    gp = SSGPR(18, 6, n_features=cfg.ssgpr_features, forgetting=cfg.ssgpr_forgetting,
+               seed=cfg.train_seed)
+    gp.fit_hyperparameters(X, Y, n_subsample=cfg.ssgpr_subsample, seed=cfg.train_seed)
+    gp.partial_fit(X[np.random.default_rng(cfg.train_seed).permutation(len(X))], Y)
+    return gp
+
+
+def _feedforward(run: str, nominal: Any, network: Any, config: E3Config,
+                 ssgpr: Any = None) -> Any:
+    if run == "SSGPR_FEL":
+        return FELFeedForward(copy.deepcopy(ssgpr), "q_d,qd_d,qdd_d",
+                              period=config.network_period, gain=config.fel_gain)
     if run == "RNE":
         return RNEFeedForward(nominal, viscous=True, coulomb=False)
     if run == "RLWPR_OFF":
@@ -307,6 +341,7 @@ def run_e3(
     network: Any | None = None,
     runs: Sequence[str] = RUNS,
     progress: Callable[[str], object] | None = None,
+    ssgpr: Any | None = None,
 ) -> E3Result:
     """Run E3 (see the module docstring) and return the per-repetition results.
 
@@ -314,7 +349,9 @@ def run_e3(
         config: the settings (default :func:`full_config`).
         network: a trained off-line RLWPR (12 → 6); default trained by
             :func:`train_offline_network`. It is not modified (each run uses a copy).
-        runs: which of :data:`RUNS` to run.
+        runs: which of :data:`RUNS` (and :data:`EXTRA_RUNS`) to run.
+        ssgpr: the off-line SSGPR of the SSGPR_FEL run (default
+            :func:`train_offline_ssgpr`); not modified.
         progress: called with a line of text after each repetition.
 
     Raises:
@@ -324,7 +361,11 @@ def run_e3(
     cfg = config or full_config()
     seconds: dict[str, float] = {}
     info: dict[str, Any] = {}
-    need_net = any(r != "RNE" for r in runs)
+    need_net = any(r not in ("RNE", *EXTRA_RUNS) for r in runs)
+    if "SSGPR_FEL" in runs and ssgpr is None:
+        t0 = time.perf_counter()
+        ssgpr = train_offline_ssgpr(cfg)
+        seconds["train_ssgpr"] = time.perf_counter() - t0
     if need_net:
         t0 = time.perf_counter()
         network = train_offline_network(network, cfg, progress=progress)
@@ -340,7 +381,7 @@ def run_e3(
                                       ("nmse", "nmse_joint", "effort", "ff_share", "max_error")}
     for run in runs:
         t0 = time.perf_counter()
-        ff = _feedforward(run, nominal, network, cfg)
+        ff = _feedforward(run, nominal, network, cfg, ssgpr)
         ctrl = CoactivationController(nominal, gains, ff, coactivation=cfg.coactivation,
                                       torque_limit=cfg.torque_limit, record=True)
         e, ej, eff, share, mx = (np.zeros(R), np.zeros((R, nominal.n)), np.zeros(R),
@@ -366,6 +407,8 @@ def run_e3(
         if run == "RLWPR_FEL":
             info["fel_updates"] = int(ff.n_updates)
             info["fel_network_rfs"] = list(ff.model.num_rfs)
+        if run == "SSGPR_FEL":
+            info["ssgpr_fel_updates"] = int(ff.n_updates)
         for k, v in zip(("nmse", "nmse_joint", "effort", "ff_share", "max_error"),
                         (e, ej, eff, share, mx), strict=True):
             out[k][run] = v

@@ -204,7 +204,8 @@ def _exact_gp(d: Mapping[str, Any], cfg: Mapping[str, Any], seed: int) -> _Row:
     gps = []
     for j in range(6):
         s = float(np.sqrt((Yr[:n_fit, j] ** 2).mean())) or 1.0
-        h = fit_gp_hyperparameters(Xr[:n_fit], Yr[:n_fit, j:j + 1] / s)
+        # no noise floor: the exact GP is the ceiling, not a random-feature model
+        h = fit_gp_hyperparameters(Xr[:n_fit], Yr[:n_fit, j:j + 1] / s, min_noise=1e-8)
         k = ConstantKernel(h["signal_var"] * s * s, "fixed") * RBF(h["length_scales"], "fixed")
         gps.append(GaussianProcessRegressor(k, alpha=h["noise_var"] * s * s,
                                             optimizer=None).fit(Xr, Yr[:, j]))
