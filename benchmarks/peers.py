@@ -29,11 +29,16 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--rows", default=None, help="comma-separated rows (default: the config's)")
     ap.add_argument("--out", default="peers.json")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=JSON",
+                    help="override a peers setting, e.g. exact_gp='{\"fit_rows\": 500}'")
     a = ap.parse_args()
     cfg = load_config(quick=a.quick)
     pc = dict(cfg["peers"])
     if a.rows:
         pc["rows"] = a.rows.split(",")
+    for kv in a.set:
+        k, v = kv.split("=", 1)
+        pc[k] = json.loads(v)
     pc["lwpr_params"] = cfg["e1"]["lwpr"].get("params", {})
     pc["lwpr_presentations"] = cfg["e1"]["presentations"]
     from rlwpr.datasets import load_dataset, make_dataset

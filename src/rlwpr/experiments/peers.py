@@ -145,11 +145,11 @@ def _lwpr(d: Mapping[str, Any], cfg: Mapping[str, Any], model: Any, seconds: flo
                                       ev, seed=int(cfg.get("seed", 0)))
     out = np.zeros(6)
     us = _median_us(lambda x: model.predict(x, out=out), d["Xte"])
-    y0 = d["Ytr"][0].copy()
     import copy
 
-    m2 = copy.deepcopy(model)
-    upd = _median_us(lambda x: m2.update(x, y0, out=out), d["Xtr"][:300], n=200)
+    m2 = copy.deepcopy(model)  # time updates with true (x, y) pairs on a copy
+    upd = _median_us(lambda i: m2.update(d["Xtr"][int(i[0])], d["Ytr"][int(i[0])], out=out),
+                     np.arange(300.0)[:, None], n=200)
     return _Row(lambda X: model.predict(X), float(seconds or 0.0), us, us_update=upd,
                 note=f"{sum(model.num_rfs)} RFs")
 
@@ -182,9 +182,9 @@ def _ssgpr(d: Mapping[str, Any], kind: str, cfg: Mapping[str, Any], seed: int) -
     us = _median_us(lambda x: m.predict(x, out=out), d["Xtes"])
     import copy
 
-    m2 = copy.deepcopy(m)
-    y0 = Ytr[0].copy()
-    upd = _median_us(lambda x: m2.update(x, y0, out=out), Xs[:300], n=200)
+    m2 = copy.deepcopy(m)  # time updates with true (x, y) pairs on a copy
+    upd = _median_us(lambda i: m2.update(Xs[int(i[0])], Ytr[int(i[0])], out=out),
+                     np.arange(300.0)[:, None], n=200)
     return _Row(lambda X: m.predict(X / d["std"]), train_s, us, us_update=upd,
                 note=note)
 
@@ -229,7 +229,7 @@ def _sklearn_batch(d: Mapping[str, Any], kind: str, seed: int) -> _Row:
     if kind == "ridge":
         est = Ridge(alpha=1.0)
     elif kind == "mlp":
-        est = MLPRegressor((128, 128), max_iter=200, random_state=seed)
+        est = MLPRegressor(hidden_layer_sizes=(128, 128), max_iter=200, random_state=seed)
     elif kind == "hgb":
         est = MultiOutputRegressor(HistGradientBoostingRegressor(random_state=seed))
     else:
@@ -285,7 +285,9 @@ def run_peers(ds: Any, cfg: Mapping[str, Any], lwpr: Any = None,
 
     ``lwpr`` / ``lwpr_seconds``: E1's trained LWPR and its training time (else
     LWPR is trained here with ``cfg["lwpr_params"]`` for
-    ``cfg["lwpr_presentations"]``). Returns ``{"rows": [...], "other_toolbox": {...},
+    ``cfg["lwpr_presentations"]``; ``cfg["reference"] = False`` and no "lwpr" row:
+    no LWPR, no ratios — for splitting a long run over processes). Returns
+    ``{"rows": [...], "other_toolbox": {...},
     "reference": "lwpr"}``; each row has name, online, test_nmse, other_nmse,
     per-joint values, train_s, us_predict, us_update, their ratios to LWPR's, note.
     """
@@ -304,7 +306,7 @@ def run_peers(ds: Any, cfg: Mapping[str, Any], lwpr: Any = None,
          "Xtes": Xte / std}
     rows: list[dict[str, Any]] = []
     rows_cfg = list(cfg.get("rows", ROWS))
-    if "lwpr" not in rows_cfg:
+    if "lwpr" not in rows_cfg and cfg.get("reference", True):
         rows_cfg.insert(0, "lwpr")
     for kind in rows_cfg:
         if kind not in ROWS:
@@ -340,7 +342,7 @@ def run_peers(ds: Any, cfg: Mapping[str, Any], lwpr: Any = None,
         if progress is not None:
             progress(f"peers: {ROWS[kind]}: test nMSE {test:.4f}, train {r.train_s:.1f} s, "
                      f"{r.us_predict:.1f} µs/predict")
-    ref = next(r for r in rows if r["key"] == "lwpr")
+    ref = next((r for r in rows if r["key"] == "lwpr"), {})
     for r in rows:
         if "skipped" in r:
             continue
