@@ -21,7 +21,8 @@ Rows (``cfg["rows"]``, see ``configs/paper.json``):
 ``lwpr_linear``        the same with the on-line global linear part (``linear=True``)
 ``ridge``              ordinary least squares, Ridge α = 1 (scikit-learn)
 ``ssgpr_iso``          rlwpr SSGPR, 200 features, one length-scale (fitted)
-``ssgpr_ard``          rlwpr SSGPR, ARD fitted on ``ssgpr.n_subsample`` rows, shared
+``ssgpr_ard``          rlwpr SSGPR, ARD fitted on ``ssgpr.n_subsample`` rows (noise
+                       floor ``ssgpr.min_noise``), shared
                        features (one Cholesky factor for all joints)
 ``ssgpr_ard_out``      the same with per-joint length-scales and features
 ``exact_gp``           exact GP per joint, ARD RBF + noise, on ``exact_gp.rows`` rows
@@ -164,7 +165,7 @@ def _ssgpr(d: Mapping[str, Any], kind: str, cfg: Mapping[str, Any], seed: int) -
     if kind == "ssgpr_iso":
         m = SSGPR(18, 6, n_features=200, seed=seed)
         m.fit_hyperparameters(Xs, Ytr, n_subsample=int(c.get("n_subsample", 1000)), seed=seed,
-                              isotropic=True)
+                              isotropic=True, min_noise=float(c.get("min_noise", 1e-4)))
         note = (f"200 features, ℓ = {m.length_scales[0, 0]:.3g} fit "
                 f"{m.hyperparameter_fit['seconds']:.1f} s")
     else:
@@ -172,7 +173,8 @@ def _ssgpr(d: Mapping[str, Any], kind: str, cfg: Mapping[str, Any], seed: int) -
                        300))
         ell = np.ones((6, 18)) if kind == "ssgpr_ard_out" else 1.0
         m = SSGPR(18, 6, n_features=nf, length_scales=ell, seed=seed)
-        m.fit_hyperparameters(Xs, Ytr, n_subsample=int(c.get("n_subsample", 1000)), seed=seed)
+        m.fit_hyperparameters(Xs, Ytr, n_subsample=int(c.get("n_subsample", 1000)), seed=seed,
+                              min_noise=float(c.get("min_noise", 1e-4)))
         note = f"{nf} features, ℓ fit {m.hyperparameter_fit['seconds']:.1f} s"
     rng = np.random.default_rng(seed)
     idx = rng.permutation(len(Xs))
