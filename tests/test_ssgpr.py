@@ -129,17 +129,20 @@ def _assert_matches_batch(m, A, b):
     assert np.isfinite(m._Rp).all() and np.isfinite(m._W).all()
     W = np.linalg.solve(A, b)
     kappa = np.linalg.cond(A)
-    n = m.n_basis
-    # tolerance: Givens rotations are backward stable, so R^T R equals A up to a relative
-    # error of order n·eps (it does not grow with the number of updates: both the error
-    # and A grow linearly); the RLS weights then agree with the batch solve up to
-    # κ(A)·n·eps, the conditioning bound of the solve itself. 10× margin.
-    tol = 10 * kappa * n * np.finfo(float).eps
+    n, N = m.n_basis, m.n_data
+    eps = np.finfo(float).eps
+    # tolerance: every Givens sweep is backward stable (error ~eps·‖A_t‖ at step t, with
+    # ‖A_t‖ ∝ t); these independent rounding errors add up like a random walk,
+    # sqrt(Σ t²) ∝ N^1.5, against ‖A_N‖ ∝ N: a relative error of order sqrt(N)·eps (the
+    # chunked reference sum has the same order). Measured: ~350 eps at N = 1e6, bound
+    # 4·sqrt(N)·eps = 4000 eps. The weights then agree with the batch solve up to
+    # κ(A) times that relative perturbation of A (the conditioning bound of the solve).
+    rel = 4 * np.sqrt(N) * eps
     R = K.dense_from_packed(m._Rp[0], n)
-    assert np.abs(R.T @ R - A).max() <= 10 * n * np.finfo(float).eps * np.abs(A).max()
-    assert np.abs(m._W[0] - W).max() <= tol * np.abs(W).max()
+    assert np.abs(R.T @ R - A).max() <= rel * np.abs(A).max()
+    assert np.abs(m._W[0] - W).max() <= kappa * rel * np.abs(W).max()
     m.refresh_weights()
-    assert np.abs(m._W[0] - W).max() <= tol * np.abs(W).max()
+    assert np.abs(m._W[0] - W).max() <= kappa * rel * np.abs(W).max()
 
 
 def test_long_run_matches_batch_solve_short():
