@@ -35,7 +35,11 @@ Versions: 1 — LWPR, RFWR, RLWPR (rlwpr 0.1.0); 2 — the recurrence gate and
 history regression, template_projections (see ``_V1_*`` below and
 ``docs/formats.md``). A later library reads every version up to its own (an
 RLWPR of version 1 is refused, saying why); a file from a newer format
-version is refused with a message saying so.
+version is refused with a message saying so. ``class`` "SSGPR"
+(:class:`rlwpr.SSGPR`) holds ``Om``, ``Rp``, ``W``, ``B``, ``ratio``, ``st``
+instead of the network arrays (read by :meth:`rlwpr.SSGPR.load`, through the
+same bounded reader); an LWPR/RFWR with ``linear=True`` adds ``LW``, ``LP``
+(its global linear part, :mod:`rlwpr.linear_part`).
 
 :func:`load` also reads the model files of the reference LWPR C library
 (binary, XML, or gzip of either; recognised by their content, not by the file
@@ -99,6 +103,9 @@ def save(model: Network, path: str | os.PathLike[str], format: str = "npz") -> N
     if format not in SAVE_FORMATS:
         raise ValueError(f"format must be one of {', '.join(SAVE_FORMATS)}; got {format!r}")
     name = type(model).__name__
+    if name == "SSGPR":
+        model.save(path)  # type: ignore[attr-defined]
+        return
     if name not in _classes():
         raise TypeError(f"cannot save objects of type {name}")
     if format != "npz":
@@ -201,6 +208,11 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         if ver > FORMAT_VERSION:
             raise ValueError(f"{where} has format version {ver}, newer than this "
                              f"library reads ({FORMAT_VERSION}); upgrade rlwpr")
+        if header.get("class") == "SSGPR":  # another learner's arrays: its own reader
+            z.close()
+            from .ssgpr import SSGPR
+
+            return SSGPR.load(path)
         missing = sorted(set(_NEED) - z.names)
         if missing:
             raise ValueError(f"{where} is not a complete rlwpr model file: missing entries "
@@ -255,6 +267,8 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
             "S": z.read("S", np.float64, (n_out, ns)),
             "prm": z.read("prm", np.float64, (f_nprm,)),
         }
+        # LWPR(linear=True): the global linear part (shapes checked by the model)
+        extra = {k: z.read(k, np.float64, (None, None)) for k in ("LW", "LP") if k in z.names}
     if ver == 1:
         _upgrade_v1(arrays, lay, where)
     if not np.array_equal(arrays["lay"], lay):
@@ -279,6 +293,10 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
     model._S[:] = S
     model._prm[:] = prm
     model._norm_auto = (auto[0], auto[1])
+    if hasattr(model, "_set_extra_state"):
+        model._set_extra_state(extra, where)
+    elif extra:
+        raise ValueError(f"{where} has entries {sorted(extra)} a {cname} does not have")
     return model
 
 

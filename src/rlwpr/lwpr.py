@@ -20,10 +20,11 @@ from collections.abc import Mapping
 from typing import Any, ClassVar
 
 from . import _layout as L
+from .linear_part import LINEAR_DEFAULTS, LinearPart
 from .network import BASE_DEFAULTS, Array, Network
 
 
-class LWPR(Network):
+class LWPR(LinearPart, Network):
     """Locally Weighted Projection Regression.
 
     ``LWPR(n_in, n_out=1, **params)`` with the parameters of ``lwpr.md`` §3
@@ -36,9 +37,13 @@ class LWPR(Network):
     the one with the larger trace(D)), max_rfs,
     add_projections, template_projections (True, the C library: an RF created
     from a template takes the template's number of projections; False: 2),
-    norm_in, norm_out, and ``robust`` (None, or c > 0: each
+    norm_in, norm_out, ``robust`` (None, or c > 0: each
     target is limited to ŷ ± c·confidence before it is learned, bounding an
-    outlier's influence; docs/robustness.md).
+    outlier's influence; docs/robustness.md); and ``linear`` (default False): a global
+    linear part learned on-line by recursive least squares, the RFs learning the
+    residual, so the network is never worse than a linear model where it has no
+    RFs (``linear_lambda`` its forgetting factor, ``linear_P0`` its initial
+    inverse covariance; see :mod:`rlwpr.linear_part`).
 
     Example::
 
@@ -49,9 +54,10 @@ class LWPR(Network):
     """
 
     _LM: ClassVar[int] = L.LM_PLS
+    _DEFAULTS: ClassVar[dict[str, Any]] = {**BASE_DEFAULTS, **LINEAR_DEFAULTS}
 
 
-class RFWR(Network):
+class RFWR(LinearPart, Network):
     """Receptive Field Weighted Regression: LWPR's RFs with full local regression.
 
     Same parameters as :class:`LWPR` (add_threshold and add_projections have no
@@ -61,7 +67,7 @@ class RFWR(Network):
     """
 
     _LM: ClassVar[int] = L.LM_RLS
-    _DEFAULTS: ClassVar[dict[str, Any]] = {**BASE_DEFAULTS, "init_P": 1e4}
+    _DEFAULTS: ClassVar[dict[str, Any]] = {**BASE_DEFAULTS, "init_P": 1e4, **LINEAR_DEFAULTS}
 
     def _extra_prm(self, prm: Array, p: Mapping[str, Any]) -> None:
         v = p["init_P"]

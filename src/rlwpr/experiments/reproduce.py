@@ -12,6 +12,8 @@ it changes; unknown keys are an error). :func:`reproduce` runs
    off-line network (``e3.use_e1_network``) or E3's own trainer;
 5. E4 (:mod:`.e4`, not in the paper): the PUMA 560 with actuator lag, the
    delivered torque learned free-running — a task where output feedback belongs;
+6. the peers (:mod:`.peers`, if ``peers.enabled``): the learners a user would
+   pick instead of LWPR on E1's task, beside E1's LWPR;
 
 and writes the report folder (:mod:`.report`): ``report.md``,
 ``results.json``, PNG figures and the trained models (``.npz``).
@@ -339,6 +341,18 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
 
     # 4b. E4: actuator dynamics, where output feedback is the right tool
     r4 = _run_e4(cfg, s, out, say, results, seconds)
+    # 4c. peers: the learners a user would pick instead, on E1's task
+    pc = cfg.get("peers", {})
+    if pc.get("enabled"):
+        from . import peers
+
+        t = time.perf_counter()
+        pcfg = {**pc, "lwpr_params": cfg["e1"]["lwpr"].get("params", {}),
+                "lwpr_presentations": cfg["e1"]["presentations"]}
+        results["peers"] = peers.run_peers(ds, pcfg, lwpr=r1.models["LWPR"],
+                                           lwpr_seconds=r1.final["LWPR"]["seconds"], seed=s,
+                                           progress=say)
+        seconds["peers"] = time.perf_counter() - t
 
     # 5. report
     t = time.perf_counter()
