@@ -779,19 +779,24 @@ def _rls_fit(row, g, lay, x, y, w, n, ws):
 
 
 @njit(**_HOT)
-def _rls_bound(row, lay, n):
-    """Overflow guard on P (see RLS_P_MAX)."""
-    opf = lay[L_PF]
-    n1 = n + 1
+def _bound_diagonal(row, off, k, bound):
+    """Scale the k×k matrix row[off:off + k²] so that its largest diagonal element
+    is at most ``bound`` (a numerical guard on an RLS inverse covariance)."""
     big = 0.0
-    for a in range(n1):
-        v = row[opf + a * n1 + a]
+    for a in range(k):
+        v = row[off + a * k + a]
         if v > big:
             big = v
-    if big > RLS_P_MAX:
-        f = RLS_P_MAX / big
-        for a in range(n1 * n1):
-            row[opf + a] *= f
+    if big > bound:
+        f = bound / big
+        for a in range(k * k):
+            row[off + a] *= f
+
+
+@njit(**_HOT)
+def _rls_bound(row, lay, n):
+    """Overflow guard on P (see RLS_P_MAX)."""
+    _bound_diagonal(row, lay[L_PF], n + 1, RLS_P_MAX)
 
 
 @njit(**_HOT)
@@ -1190,16 +1195,7 @@ def _rec_rls(row, lay, prm, w, e_cv, m, ws, phi, po):
             row[F_REGI] = (i + 1) % m
     _symmetrise(row, op, m)
     # numerical guard (not the regulariser): keep the largest diagonal element bounded
-    pmax = prm[P_PREC_MAX]
-    big = 0.0
-    for a in range(m):
-        v = row[op + a * m + a]
-        if v > big:
-            big = v
-    if big > pmax:
-        f = pmax / big
-        for a in range(m * m):
-            row[op + a] *= f
+    _bound_diagonal(row, op, m, prm[P_PREC_MAX])
     if prm[P_REC_NONNEG] != 0.0:  # optional: no sign-alternating (oscillating) recurrence
         for a in range(m):
             if row[ob + a] < 0.0:

@@ -105,6 +105,23 @@ class _Writer:
         net._lock.release()
 
 
+def _as_batch(a: ArrayLike, size: int, name: str) -> np.ndarray:
+    """A batch of samples (N, size) as a C-contiguous float64 array: (N,) is taken as
+    (N, 1) when size is 1; empty, wrong-shaped or non-finite input → ValueError
+    naming ``name`` (and the first bad row)."""
+    arr = _as_float_array(a, name)
+    if arr.ndim == 1 and size == 1:
+        arr = arr.reshape(-1, 1)
+    if arr.ndim != 2 or arr.shape[1] != size:
+        raise _bad(f"{name} must have shape (N, {size}), got {arr.shape}")
+    if arr.shape[0] == 0:
+        raise _bad(f"{name} is empty (0 samples)")
+    bad = ~np.isfinite(arr).all(axis=1)
+    if bad.any():
+        raise _bad(f"{name} contains NaN or inf (first in row {int(np.argmax(bad))})")
+    return np.ascontiguousarray(arr)
+
+
 def _as_float_array(a: ArrayLike, name: str) -> np.ndarray:
     """Convert to a float64 array, raising TypeError on non-numeric data."""
     if isinstance(a, np.ndarray):
@@ -367,17 +384,7 @@ class Network:
         return np.ascontiguousarray(arr)
 
     def _batch(self, a: ArrayLike, size: int, name: str) -> Array:
-        arr = _as_float_array(a, name)
-        if arr.ndim == 1 and size == 1:
-            arr = arr.reshape(-1, 1)
-        if arr.ndim != 2 or arr.shape[1] != size:
-            raise _bad(f"{name} must have shape (N, {size}), got {arr.shape}")
-        if arr.shape[0] == 0:
-            raise _bad(f"{name} is empty (0 samples)")
-        bad = ~np.isfinite(arr).all(axis=1)
-        if bad.any():
-            raise _bad(f"{name} contains NaN or inf (first in row {int(np.argmax(bad))})")
-        return np.ascontiguousarray(arr)
+        return _as_batch(a, size, name)
 
     def _raise_status(self, status: int) -> None:
         if status == K.BAD_X:

@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _ssgpr_kernels as K
 from ._files import NpzReader, atomic_write
-from .network import _as_float_array
+from .network import _as_batch, _as_float_array
 
 Array = NDArray[np.float64]
 
@@ -195,17 +195,7 @@ class SSGPR:
         return a
 
     def _batch(self, a: ArrayLike, size: int, name: str) -> Array:
-        arr = _as_float_array(a, name)
-        if arr.ndim == 1 and size == 1:
-            arr = arr.reshape(-1, 1)
-        if arr.ndim != 2 or arr.shape[1] != size:
-            raise _bad(f"{name} must have shape (N, {size}), got {arr.shape}")
-        if arr.shape[0] == 0:
-            raise _bad(f"{name} is empty (0 samples)")
-        bad = ~np.isfinite(arr).all(axis=1)
-        if bad.any():
-            raise _bad(f"{name} contains NaN or inf (first in row {int(np.argmax(bad))})")
-        return np.ascontiguousarray(arr)
+        return _as_batch(a, size, name)
 
     def _check_out(self, out: Any) -> Array:
         if type(out) is not np.ndarray or out.dtype != np.float64:
