@@ -196,3 +196,33 @@ def test_config_variant_and_errors(tmp_path):
                                  "--out", str(tmp_path / "never")])
     assert args.func(args) == 2
     assert not (tmp_path / "never").exists()
+
+
+def test_e3_failure_is_reported_not_a_crash(tmp_path, monkeypatch):
+    """When FEL breaks the torque limits with E1's network and with E3's own, the run
+    goes on: only the nominal RNE row is reported, and the report says why."""
+    from rlwpr.experiments import e3
+
+    real = e3.run_e3
+
+    def failing(cfg, network=None, runs=e3.RUNS, **kw):
+        if tuple(runs) != ("RNE",):
+            raise TorqueLimitError("torque limit exceeded at t=0.010 s on joint 1 (test)")
+        return real(cfg, network=network, runs=runs, **kw)
+
+    monkeypatch.setattr(e3, "run_e3", failing)
+    small = tmp_path / "small.json"
+    small.write_text(json.dumps({"quick": {
+        "e1": {"presentations": 3000, "eval_every": 3000},
+        "e3": {"settings": {"repetitions": 2}},
+        "peers": {"rows": ["ridge"]}}}))
+    out = tmp_path / "rep"
+    args = _parser().parse_args(["reproduce", "--quick", "--out", str(out), "--quiet",
+                                 "--config", str(small)])
+    assert args.func(args) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert res["e3"]["network"] == "none"
+    assert "torque limit" in res["e3_failed"] and "torque limit" in res["e3_fallback"]
+    assert set(res["e3"]["nmse"]) == {"RNE"}
+    md = (out / "report.md").read_text()
+    assert "No network run could be completed" in md and "miss of this version" in md

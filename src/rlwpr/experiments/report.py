@@ -301,9 +301,14 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
              f"One reaching movement repeated {R} times (paper: 50); at every repetition a new "
              f"payload U{tuple(e3['config']['payload_mass_range'])} kg and friction scale "
              f"U{tuple(e3['config']['friction_scale_range'])}, unknown to the nominal model. "
-             f"Off-line network: {'E1' if e3['network'] == 'E1' else 'E3'}'s RLWPR"
+             + (f"Off-line network: {'E1' if e3['network'] == 'E1' else 'E3'}'s RLWPR"
+                if e3["network"] != "none" else "**No network run could be completed**")
              + (f" (E1's network failed: {res['e3_fallback']})" if res.get("e3_fallback")
-                else "") + ". nMSE of joint tracking (q against q_d).", "",
+                else "")
+             + (f"; E3's own network failed too: {res['e3_failed']} — so only the nominal "
+                "RNE run is reported below, and the RLWPR rows are a miss of this version"
+                if res.get("e3_failed") else "") + ". nMSE of joint tracking (q against q_d).",
+             "",
              f"| run | nMSE rep {R} | paper rep 50 | ratio at rep 50 | nMSE mean last {k} | "
              "nMSE rep 1 | "
              f"effort [N m] | FF share |", "|---|---|---|---|---|---|---|---|"]

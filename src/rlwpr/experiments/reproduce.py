@@ -322,8 +322,16 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
             results["e3_fallback"] = f"{type(exc).__name__}: {exc}"
             say(f"E3 with E1's network failed ({exc}); using E3's own off-line trainer")
             bar.count = 0
-            r3 = e3.run_e3(e3cfg, network=None, progress=rep_done)
-            e3_network = "E3 trainer"
+            try:
+                r3 = e3.run_e3(e3cfg, network=None, progress=rep_done)
+                e3_network = "E3 trainer"
+            except Exception as exc2:  # a miss to report, not a crash of the whole run
+                results["e3_failed"] = f"{type(exc2).__name__}: {exc2}"
+                say(f"E3 with E3's own network failed too ({exc2}); only the nominal RNE "
+                    "run is reported")
+                bar.count = 0
+                r3 = e3.run_e3(e3cfg, network=None, runs=("RNE",), progress=rep_done)
+                e3_network = "none"
     seconds["e3"] = time.perf_counter() - t
     results["e3"] = {
         "network": e3_network,
