@@ -37,7 +37,7 @@ import stat
 import tempfile
 import threading
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import IO, Any
 
 import numpy as np
@@ -271,11 +271,12 @@ class NpzReader:
             raise
         return fp, tuple(int(d) for d in shape), np.dtype(dtype), bool(fortran), hlen
 
-    def info(self, name: str) -> tuple[tuple[int, ...], np.dtype]:
-        """Shape and dtype of array ``name``, from its header only."""
+    @contextlib.contextmanager
+    def _entry_errors(self, name: str) -> Iterator[None]:
+        """Every failure while reading entry ``name`` as one ValueError naming the file
+        and the entry (a message that already names the file passes unchanged)."""
         try:
-            fp, shape, dtype, _, _ = self._open_member(name)
-            fp.close()
+            yield
         except ValueError as exc:
             if str(exc).startswith(repr(self.path)):
                 raise
@@ -283,13 +284,19 @@ class NpzReader:
         except _READ_ERRORS as exc:
             raise self.error(f"entry {name!r} is corrupt: {type(exc).__name__}: {exc}") \
                 from None
+
+    def info(self, name: str) -> tuple[tuple[int, ...], np.dtype]:
+        """Shape and dtype of array ``name``, from its header only."""
+        with self._entry_errors(name):
+            fp, shape, dtype, _, _ = self._open_member(name)
+            fp.close()
         return shape, dtype
 
     def read(self, name: str, dtype: Any = None, shape: tuple[int | None, ...] | None = None
              ) -> np.ndarray:
         """Array ``name``, checked against ``dtype`` and ``shape`` (None: any size
         along that axis) before its data are decompressed."""
-        try:
+        with self._entry_errors(name):
             fp, shp, dt, fortran, hlen = self._open_member(name)
             try:
                 if dt.hasobject or dt.kind not in "biufU":
@@ -323,13 +330,6 @@ class NpzReader:
                     raise self.error(f"entry {name!r} is longer than its header says")
             finally:
                 fp.close()
-        except ValueError as exc:
-            if str(exc).startswith(repr(self.path)):
-                raise
-            raise self.error(f"entry {name!r}: {exc}") from None
-        except _READ_ERRORS as exc:
-            raise self.error(f"entry {name!r} is corrupt: {type(exc).__name__}: {exc}") \
-                from None
         arr = np.frombuffer(buf, dtype=dt)
         return arr.reshape(shp, order="F" if fortran else "C").copy()
 
