@@ -380,8 +380,9 @@ def test_gridsearchcv_on_dask_matches_sequential(cluster):
     with Client(cluster.scheduler_address), get_task_stream() as ts, \
             joblib.parallel_backend("dask"):
         dist = search()
-    # the fits ran as Dask tasks, on both workers
-    assert len(ts.data) >= 18 and len({t["worker"] for t in ts.data}) == 2
+    # the fits ran as Dask tasks, on both workers (joblib batches fits into tasks, so the
+    # number of tasks varies from run to run: 16 and 18 were seen for the 18 fits)
+    assert len(ts.data) >= 2 and len({t["worker"] for t in ts.data}) == 2
     np.testing.assert_array_equal(dist.cv_results_["mean_test_score"],
                                   seq.cv_results_["mean_test_score"])
     assert dist.best_params_ == seq.best_params_
