@@ -332,3 +332,23 @@ def test_usable_as_the_fel_feedforward():
     # the pseudo-target ŷ + 0.5·τ_PD integrates a constant τ_PD: the output grows toward it
     assert ff.n_updates == 199 and gp.n_data == 199
     assert np.all(np.diff(y) > 0) and y[-1] > 10
+
+
+def test_regressor_failing_fit_leaves_the_estimator_as_it_was():
+    """A fit that fails (here: a y with NaN) keeps the previous model
+    and its target scaling."""
+    pytest.importorskip("sklearn")
+    from rlwpr import SSGPRRegressor
+
+    rng = np.random.default_rng(0)
+    X = rng.uniform(-1, 1, (60, 2))
+    y = np.sin(2 * X[:, 0])
+    est = SSGPRRegressor(n_features=20, optimize=False).fit(X, y)
+    before = (est.model_, est.y_mean_.copy(), est.y_scale_.copy(), est.predict(X[:5]))
+    bad = y.copy()
+    bad[10] = np.nan
+    with pytest.raises(ValueError):
+        est.fit(X, bad)
+    assert est.model_ is before[0]
+    assert np.array_equal(est.y_mean_, before[1]) and np.array_equal(est.y_scale_, before[2])
+    assert np.array_equal(est.predict(X[:5]), before[3])

@@ -314,16 +314,18 @@ class SSGPRRegressor(_RegressorBase):
                  normalize_y: bool = True, random_state: int | None = 0) -> None:
         _store_params(self, locals())
 
-    def _new_ssgpr(self, X: np.ndarray, Y: np.ndarray) -> Any:
+    def _new_ssgpr(self, X: np.ndarray, Y: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray]:
+        """A new SSGPR that has learned (X, Y) (hyper-parameters fitted first if
+        ``optimize``), with the target mean and scale it learned them with; nothing is
+        stored on the estimator, so a failure leaves it as it was."""
         from .ssgpr import SSGPR
 
         n_out = Y.shape[1]
         if self.normalize_y:
-            self.y_mean_ = Y.mean(axis=0)
-            s = Y.std(axis=0)
-            self.y_scale_ = np.where(s > 1e-12, s, 1.0)
+            mean, s = Y.mean(axis=0), Y.std(axis=0)
+            scale = np.where(s > 1e-12, s, 1.0)
         else:
-            self.y_mean_, self.y_scale_ = np.zeros(n_out), np.ones(n_out)
+            mean, scale = np.zeros(n_out), np.ones(n_out)
         ell = self.length_scales
         if isinstance(ell, str):
             if ell != "auto":
@@ -340,9 +342,10 @@ class SSGPRRegressor(_RegressorBase):
                       signal_var=self.signal_var, noise_var=self.noise_var,
                       forgetting=self.forgetting, seed=seed)
         if self.optimize and X.shape[0] >= 2:
-            model.fit_hyperparameters(X, self._scale(Y), n_subsample=self.n_subsample,
+            model.fit_hyperparameters(X, (Y - mean) / scale, n_subsample=self.n_subsample,
                                       seed=seed)
-        return model
+        model.partial_fit(X, (Y - mean) / scale)
+        return model, mean, scale
 
     def _scale(self, Y: np.ndarray) -> np.ndarray:
         return (Y - self.y_mean_) / self.y_scale_
@@ -351,9 +354,10 @@ class SSGPRRegressor(_RegressorBase):
         """Fit the hyper-parameters (if ``optimize``), then learn (X, y) in one pass."""
         X, y = _validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         Y = self._check_y(y)
+        model, mean, scale = self._new_ssgpr(X, Y)
+        # only a fit that succeeded replaces the model and its target scaling
         self._y_1d = np.ndim(y) == 1
-        self.model_ = self._new_ssgpr(X, Y)
-        self.model_.partial_fit(X, self._scale(Y))
+        self.model_, self.y_mean_, self.y_scale_ = model, mean, scale
         return self
 
     def partial_fit(self, X: ArrayLike, y: ArrayLike) -> SSGPRRegressor:
@@ -363,11 +367,13 @@ class SSGPRRegressor(_RegressorBase):
                               reset=first)
         Y = self._check_y(y)
         if first:
+            model, mean, scale = self._new_ssgpr(X, Y)  # learns (X, y) too
             self._y_1d = np.ndim(y) == 1
-            self.model_ = self._new_ssgpr(X, Y)
-        elif Y.shape[1] != self.model_.n_out:
+            self.model_, self.y_mean_, self.y_scale_ = model, mean, scale
+            return self
+        if Y.shape[1] != self.model_.n_out:
             raise ValueError(f"y has {Y.shape[1]} outputs, the model has {self.model_.n_out}")
-        self.model_.partial_fit(X, self._scale(Y))
+        self.model_.partial_fit(X, self._scale(Y))  # validates; unchanged on bad input
         return self
 
     def predict(self, X: ArrayLike, return_std: bool = False) -> Any:
