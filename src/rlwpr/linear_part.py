@@ -38,10 +38,13 @@ import numpy as np
 
 from . import _kernels as K
 from . import _layout as L
+from . import _params as P
 
 _JIT = {"cache": True, "nogil": True}
 
-LINEAR_DEFAULTS: dict[str, Any] = {"linear": False, "linear_lambda": 1.0, "linear_P0": 1e4}
+#: The linear part's parameters' defaults (types and ranges: rlwpr._params.LINEAR, checked
+#: with the network's other parameters).
+LINEAR_DEFAULTS: dict[str, Any] = P.defaults(P.LINEAR)
 
 
 @numba.njit(**_JIT)
@@ -118,15 +121,8 @@ class LinearPart:
         self._init_linear()
 
     def _init_linear(self) -> None:
-        p = self._params  # type: ignore[attr-defined]
-        for name in ("linear",):
-            if not isinstance(p[name], bool | np.bool_):
-                raise TypeError(f"{name} must be True or False, got {p[name]!r}")
+        p = self._params  # type: ignore[attr-defined]  # checked by Network._build_prm
         lam, p0 = p["linear_lambda"], p["linear_P0"]
-        if isinstance(lam, bool) or not isinstance(lam, int | float) or not 0.0 < lam <= 1.0:
-            raise ValueError(f"linear_lambda must be a number in (0, 1], got {lam!r}")
-        if isinstance(p0, bool) or not isinstance(p0, int | float) or not 0.0 < p0 < 1e12:
-            raise ValueError(f"linear_P0 must be a positive number < 1e12, got {p0!r}")
         n, n_out = self.n_in, self.n_out  # type: ignore[attr-defined]
         self._lam_lin = float(lam)
         if p["linear"]:

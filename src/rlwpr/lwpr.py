@@ -14,14 +14,13 @@ same compiled code for both (``rlwpr._kernels``).
 
 from __future__ import annotations
 
-import math
-import numbers
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
 from . import _layout as L
-from .linear_part import LINEAR_DEFAULTS, LinearPart
-from .network import BASE_DEFAULTS, Array, Network
+from . import _params as P
+from .linear_part import LinearPart
+from .network import Array, Network
 
 
 class LWPR(LinearPart, Network):
@@ -54,7 +53,8 @@ class LWPR(LinearPart, Network):
     """
 
     _LM: ClassVar[int] = L.LM_PLS
-    _DEFAULTS: ClassVar[dict[str, Any]] = {**BASE_DEFAULTS, **LINEAR_DEFAULTS}
+    _PARAMETERS: ClassVar[dict[str, P.Param]] = {**P.BASE, **P.LINEAR}
+    _DEFAULTS: ClassVar[dict[str, Any]] = P.defaults(_PARAMETERS)
 
 
 class RFWR(LinearPart, Network):
@@ -67,11 +67,8 @@ class RFWR(LinearPart, Network):
     """
 
     _LM: ClassVar[int] = L.LM_RLS
-    _DEFAULTS: ClassVar[dict[str, Any]] = {**BASE_DEFAULTS, "init_P": 1e4, **LINEAR_DEFAULTS}
+    _PARAMETERS: ClassVar[dict[str, P.Param]] = {**P.BASE, **P.RFWR_ONLY, **P.LINEAR}
+    _DEFAULTS: ClassVar[dict[str, Any]] = P.defaults(_PARAMETERS)
 
-    def _extra_prm(self, prm: Array, p: Mapping[str, Any]) -> None:
-        v = p["init_P"]
-        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) \
-                or v <= 0:
-            raise ValueError(f"init_P must be a positive finite number, got {v!r}")
-        prm[L.P_RLS_P0] = float(v)
+    def _extra_prm(self, prm: Array, v: Mapping[str, Any]) -> None:
+        prm[L.P_RLS_P0] = v["init_P"]

@@ -21,38 +21,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _kernels as K
 from . import _layout as L
+from . import _params as P
 
 Array = NDArray[np.float64]
 
-#: Parameters common to every network, with the reference library's defaults (lwpr.md §3).
-BASE_DEFAULTS: dict[str, Any] = {
-    "init_D": 25.0,
-    "init_alpha": 50.0,
-    "penalty": 1e-6,
-    "w_gen": 0.1,
-    "w_prune": 1.0,
-    "add_threshold": 0.5,
-    "diag_only": True,
-    "update_D": True,
-    "meta": False,
-    "meta_rate": 250.0,
-    "init_lambda": 0.999,
-    "final_lambda": 0.99999,
-    "tau_lambda": 0.9999,
-    "init_S2": 1e-10,
-    "kernel": "gaussian",
-    "w_cutoff": 0.001,
-    "prune_rule": "wider",
-    "max_rfs": None,
-    "add_projections": True,
-    "template_projections": True,
-    "norm_in": None,
-    "norm_out": None,
-    "lookup": "full",
-    "max_neighbours": 32,
-    "neighbour_margin": 0.0,
-    "robust": None,
-}
+#: Parameters common to every network, with the reference library's defaults (lwpr.md §3);
+#: their types and ranges are the table :data:`rlwpr._params.BASE`.
+BASE_DEFAULTS: dict[str, Any] = P.defaults(P.BASE)
 
 _KERNELS = {"gaussian": 0, "bisquare": 1}
 _PRUNE_RULES = {"narrower": 0, "wider": 1}
@@ -192,6 +167,8 @@ class Network:
     """
 
     _LM: ClassVar[int] = L.LM_PLS
+    #: The parameter table (rlwpr._params) this class validates against, and its defaults.
+    _PARAMETERS: ClassVar[dict[str, P.Param]] = P.BASE
     _DEFAULTS: ClassVar[dict[str, Any]] = BASE_DEFAULTS
     _INITIAL_CAPACITY: ClassVar[int] = 16
 
@@ -200,12 +177,7 @@ class Network:
             raise _bad(f"n_in must be a positive integer, got {n_in!r}")
         if not isinstance(n_out, numbers.Integral) or isinstance(n_out, bool) or n_out < 1:
             raise _bad(f"n_out must be a positive integer, got {n_out!r}")
-        unknown = sorted(set(params) - set(self._DEFAULTS))
-        if unknown:
-            raise TypeError(
-                f"unknown parameter(s) for {type(self).__name__}: {', '.join(unknown)}; "
-                f"known: {', '.join(sorted(self._DEFAULTS))}"
-            )
+        P.check_names(self._PARAMETERS, params, type(self).__name__)
         self.n_in = int(n_in)
         self.n_out = int(n_out)
         self._params: dict[str, Any] = {**self._DEFAULTS, **params}
@@ -248,61 +220,28 @@ class Network:
         n, n_out = self.n_in, self.n_out
         prm = np.zeros(L.N_PARAMS + 3 * n * n + n + n_out)
 
-        def num(name: str, lo: float | None = None, hi: float | None = None,
-                lo_open: bool = False, hi_open: bool = False) -> float:
-            v = p[name]
-            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
-                raise _bad(f"{name} must be a finite number, got {v!r}")
-            v = float(v)
-            if lo is not None and (v < lo or (lo_open and v == lo)):
-                raise _bad(f"{name} must be {'>' if lo_open else '>='} {lo}, got {v}")
-            if hi is not None and (v > hi or (hi_open and v == hi)):
-                raise _bad(f"{name} must be {'<' if hi_open else '<='} {hi}, got {v}")
-            return v
-
-        def flag(name: str) -> float:
-            v = p[name]
-            if not isinstance(v, bool | np.bool_):
-                raise TypeError(f"{name} must be True or False, got {v!r}")
-            return 1.0 if v else 0.0
-
-        if p["kernel"] not in _KERNELS:
-            raise _bad(f"kernel must be one of {sorted(_KERNELS)}, got {p['kernel']!r}")
-        if p["prune_rule"] not in _PRUNE_RULES:
-            raise _bad(f"prune_rule must be one of {sorted(_PRUNE_RULES)}, got {p['prune_rule']!r}")
-        if p["lookup"] not in _LOOKUPS:
-            raise _bad(f"lookup must be one of {sorted(_LOOKUPS)}, got {p['lookup']!r}")
-        nbm = p["max_neighbours"]
-        if isinstance(nbm, bool) or not isinstance(nbm, numbers.Integral) or not 1 <= nbm <= 4096:
-            raise _bad(f"max_neighbours must be an integer in [1, 4096], got {nbm!r}")
-        prm[L.P_LOOKUP] = _LOOKUPS[p["lookup"]]
-        prm[L.P_NB_MARGIN] = num("neighbour_margin", 0.0, 1.0)
-        prm[L.P_KERNEL] = _KERNELS[p["kernel"]]
-        prm[L.P_PRUNE_MODE] = _PRUNE_RULES[p["prune_rule"]]
-        prm[L.P_DIAG] = flag("diag_only")
-        prm[L.P_UPDATE_D] = flag("update_D")
-        prm[L.P_META] = flag("meta")
-        prm[L.P_ADD_PROJ] = flag("add_projections")
-        prm[L.P_TMPL_NREG] = flag("template_projections")
-        prm[L.P_META_RATE] = num("meta_rate", 0.0)
-        prm[L.P_PENALTY] = num("penalty", 0.0)
-        prm[L.P_W_GEN] = num("w_gen", 0.0, 1.0, lo_open=True)
-        prm[L.P_W_PRUNE] = num("w_prune", 0.0, lo_open=True)
-        prm[L.P_ADD_THRESHOLD] = num("add_threshold", 0.0, lo_open=True)
-        prm[L.P_INIT_LAMBDA] = num("init_lambda", 0.0, 1.0, lo_open=True, hi_open=True)
-        prm[L.P_FINAL_LAMBDA] = num("final_lambda", 0.0, 1.0, lo_open=True, hi_open=True)
-        prm[L.P_TAU_LAMBDA] = num("tau_lambda", 0.0, 1.0, hi_open=True)
-        prm[L.P_INIT_S2] = num("init_S2", 0.0, lo_open=True)
-        prm[L.P_W_CUTOFF] = num("w_cutoff", 0.0, 1.0, hi_open=True)
-        mr = p["max_rfs"]
-        if mr is not None and (isinstance(mr, bool) or not isinstance(mr, numbers.Integral)
-                               or mr < 1):
-            raise _bad(f"max_rfs must be None or a positive integer, got {mr!r}")
-        prm[L.P_MAX_RFS] = 0.0 if mr is None else float(mr)
-        rb = p["robust"]
-        if rb is not None:
-            rb = num("robust", 0.0, lo_open=True)
-        self._robust = 0.0 if rb is None else rb
+        v = P.check(self._PARAMETERS, p)  # types and ranges (rlwpr._params)
+        prm[L.P_LOOKUP] = _LOOKUPS[v["lookup"]]
+        prm[L.P_NB_MARGIN] = v["neighbour_margin"]
+        prm[L.P_KERNEL] = _KERNELS[v["kernel"]]
+        prm[L.P_PRUNE_MODE] = _PRUNE_RULES[v["prune_rule"]]
+        prm[L.P_DIAG] = v["diag_only"]
+        prm[L.P_UPDATE_D] = v["update_D"]
+        prm[L.P_META] = v["meta"]
+        prm[L.P_ADD_PROJ] = v["add_projections"]
+        prm[L.P_TMPL_NREG] = v["template_projections"]
+        prm[L.P_META_RATE] = v["meta_rate"]
+        prm[L.P_PENALTY] = v["penalty"]
+        prm[L.P_W_GEN] = v["w_gen"]
+        prm[L.P_W_PRUNE] = v["w_prune"]
+        prm[L.P_ADD_THRESHOLD] = v["add_threshold"]
+        prm[L.P_INIT_LAMBDA] = v["init_lambda"]
+        prm[L.P_FINAL_LAMBDA] = v["final_lambda"]
+        prm[L.P_TAU_LAMBDA] = v["tau_lambda"]
+        prm[L.P_INIT_S2] = v["init_S2"]
+        prm[L.P_W_CUTOFF] = v["w_cutoff"]
+        prm[L.P_MAX_RFS] = 0.0 if v["max_rfs"] is None else float(v["max_rfs"])
+        self._robust = 0.0 if v["robust"] is None else v["robust"]
         D = _square_param(p["init_D"], n, "init_D", True)
         if p["diag_only"] and not np.allclose(D, np.diag(np.diag(D))):
             raise _bad("init_D must be diagonal when diag_only=True")
@@ -314,11 +253,12 @@ class Network:
         prm[o + 2 * n * n:o + 3 * n * n] = alpha.ravel()
         prm[o + 3 * n * n:o + 3 * n * n + n] = self._norm(p["norm_in"], n, "norm_in")
         prm[o + 3 * n * n + n:] = self._norm(p["norm_out"], n_out, "norm_out")
-        self._extra_prm(prm, p)
+        self._extra_prm(prm, v)
         return prm
 
-    def _extra_prm(self, prm: Array, p: Mapping[str, Any]) -> None:
-        """Hook for subclasses' own parameters."""
+    def _extra_prm(self, prm: Array, v: Mapping[str, Any]) -> None:
+        """Hook for subclasses: pack their own parameters ``v`` (checked against the
+        class's table) into ``prm``."""
 
     @staticmethod
     def _norm(v: Any, size: int, name: str) -> Array:
@@ -418,8 +358,7 @@ class Network:
     def set_lookup(self, lookup: str) -> None:
         """Switch between the full scan ("full") and neighbour search ("neighbours",
         rlwpr.md §4); switching to neighbours builds every RF's list (O(K²·n))."""
-        if lookup not in _LOOKUPS:
-            raise _bad(f"lookup must be one of {sorted(_LOOKUPS)}, got {lookup!r}")
+        lookup = P.BASE["lookup"].constraint.check("lookup", lookup)
         with self._writer:
             if lookup == self._params["lookup"]:
                 return

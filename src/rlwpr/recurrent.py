@@ -48,8 +48,6 @@ local recurrence to be stable (spectral radius of its companion matrix < 1).
 from __future__ import annotations
 
 import itertools
-import math
-import numbers
 from collections.abc import Iterable, Mapping
 from typing import Any, ClassVar
 
@@ -58,7 +56,8 @@ from numpy.typing import ArrayLike
 
 from . import _kernels as K
 from . import _layout as L
-from .network import BASE_DEFAULTS, Array, Network, _bad
+from . import _params as P
+from .network import Array, Network, _bad
 
 _RECURRENCE = {"local": 0, "global": 1}
 _SCHEDULE = {"all": 0, "cyclic": 1}
@@ -90,77 +89,36 @@ class RLWPR(Network):
     with 2 projections.
     """
 
-    _DEFAULTS: ClassVar[dict[str, Any]] = {
-        **BASE_DEFAULTS,
-        "order": 1,
-        "recurrence": "local",
-        "lambda_rec": 0.999,
-        "alpha_reg": 0.1,
-        "p0": 100.0,
-        "reg_schedule": "all",
-        "teacher_forcing": False,
-        "p_max": 1e12,
-        "gain_max": 0.99,
-        "local_model": "pls",
-        "init_P": 1e4,
-        "w_own_history": 0.1,
-        "nonneg_recurrence": False,
-        "gate_margin": 0.2,
-        # an RF created on-line next to a trained one starts with 2 projections:
-        # with the template's (more) untrained projections on a trajectory's
-        # collinear samples its slopes reached 100s within 25 updates and its
-        # first trustworthy prediction broke the torque limits in E3 (FEL)
-        "template_projections": False,
-    }
+    #: BASE and RECURRENT of rlwpr._params (RECURRENT also changes template_projections'
+    #: default to False: an RF created next to a trained one starts with 2 projections).
+    _PARAMETERS: ClassVar[dict[str, P.Param]] = {**P.BASE, **P.RECURRENT}
+    _DEFAULTS: ClassVar[dict[str, Any]] = P.defaults(_PARAMETERS)
 
     def __init__(self, n_in: int, n_out: int = 1, **params: Any) -> None:
-        lm = params.get("local_model", "pls")
-        if lm not in _LOCAL_MODELS:
-            raise _bad(f"local_model must be one of {sorted(_LOCAL_MODELS)}, got {lm!r}")
-        order = params.get("order", 1)
-        if isinstance(order, bool) or not isinstance(order, numbers.Integral) or order < 1:
-            raise _bad(f"order must be a positive integer, got {order!r}")
-        self._m = int(order)
+        # the two parameters that shape the state arrays, checked before they are built
+        T = self._PARAMETERS
+        lm = T["local_model"].constraint.check("local_model", params.get("local_model", "pls"))
+        self._m = int(T["order"].constraint.check("order", params.get("order", 1)))
         self._LM = _LOCAL_MODELS[lm]  # instance attribute: the local-model type of this network
         super().__init__(n_in, n_out, **params)
 
     def _order(self) -> int:
         return self._m
 
-    def _extra_prm(self, prm: Array, p: Mapping[str, Any]) -> None:
-        def num(name: str, lo: float, hi: float | None, lo_open: bool, hi_open: bool) -> float:
-            v = p[name]
-            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
-                raise _bad(f"{name} must be a finite number, got {v!r}")
-            v = float(v)
-            if v < lo or (lo_open and v == lo) or (hi is not None and (v > hi or (
-                    hi_open and v == hi))):
-                raise _bad(f"{name}={v} is out of range")
-            return v
-
-        if p["recurrence"] not in _RECURRENCE:
-            raise _bad(f"recurrence must be 'local' or 'global', got {p['recurrence']!r}")
-        if p["reg_schedule"] not in _SCHEDULE:
-            raise _bad(f"reg_schedule must be 'all' or 'cyclic', got {p['reg_schedule']!r}")
-        if not isinstance(p["teacher_forcing"], bool | np.bool_):
-            raise TypeError("teacher_forcing must be True or False")
-        prm[L.P_REC_MODE] = _RECURRENCE[p["recurrence"]]
-        prm[L.P_REG_SCHEDULE] = _SCHEDULE[p["reg_schedule"]]
-        prm[L.P_TEACHER] = 1.0 if p["teacher_forcing"] else 0.0
-        prm[L.P_LAMBDA_REC] = num("lambda_rec", 0.0, 1.0, True, False)
-        prm[L.P_ALPHA_REG] = num("alpha_reg", 0.0, None, False, False)
-        prm[L.P_P0_REC] = num("p0", 0.0, None, True, False)
-        prm[L.P_PREC_MAX] = num("p_max", 0.0, None, True, False)
-        g = p["gain_max"]
+    def _extra_prm(self, prm: Array, v: Mapping[str, Any]) -> None:
+        prm[L.P_REC_MODE] = _RECURRENCE[v["recurrence"]]
+        prm[L.P_REG_SCHEDULE] = _SCHEDULE[v["reg_schedule"]]
+        prm[L.P_TEACHER] = v["teacher_forcing"]
+        prm[L.P_LAMBDA_REC] = v["lambda_rec"]
+        prm[L.P_ALPHA_REG] = v["alpha_reg"]
+        prm[L.P_P0_REC] = v["p0"]
+        prm[L.P_PREC_MAX] = v["p_max"]
         # Σ|β_rec| ≤ gain_max < 1 is what makes the guard a stability condition (module doc)
-        prm[L.P_REC_GAIN_MAX] = 0.0 if g is None else num("gain_max", 0.0, 1.0, True, True)
-        prm[L.P_RLS_P0] = num("init_P", 0.0, None, True, False)
-        prm[L.P_W_OWN] = num("w_own_history", 0.0, 1.0, False, False)
-        if not isinstance(p["nonneg_recurrence"], bool | np.bool_):
-            raise TypeError("nonneg_recurrence must be True or False")
-        prm[L.P_REC_NONNEG] = 1.0 if p["nonneg_recurrence"] else 0.0
-        gm = p["gate_margin"]
-        prm[L.P_REC_GATE] = -1.0 if gm is None else num("gate_margin", 0.0, 1.0, False, True)
+        prm[L.P_REC_GAIN_MAX] = 0.0 if v["gain_max"] is None else v["gain_max"]
+        prm[L.P_RLS_P0] = v["init_P"]
+        prm[L.P_W_OWN] = v["w_own_history"]
+        prm[L.P_REC_NONNEG] = v["nonneg_recurrence"]
+        prm[L.P_REC_GATE] = -1.0 if v["gate_margin"] is None else v["gate_margin"]
 
     @property
     def order(self) -> int:

@@ -55,13 +55,13 @@ def _store_params(est: BaseEstimator, params: dict[str, Any]) -> None:
 
 class _RegressorBase(RegressorMixin, BaseEstimator):
     _model_class: type[Network] = LWPR
-    _extra: tuple[str, ...] = ()
 
     def _model_params(self, X: np.ndarray) -> dict[str, Any]:
-        names = ("init_D", "init_alpha", "penalty", "w_gen", "w_prune", "add_threshold",
-                 "diag_only", "update_D", "meta", "meta_rate", "init_lambda", "final_lambda",
-                 "tau_lambda", "kernel", "max_rfs", "norm_in", "norm_out", *self._extra)
-        p = {k: getattr(self, k) for k in names}
+        """The network's parameters among this estimator's: those of the network class's
+        parameter table (``_PARAMETERS``, rlwpr._params), which validates them when the
+        network is built; n_epochs and random_state are the estimator's own."""
+        table = self._model_class._PARAMETERS
+        p = {k: v for k, v in self.get_params(deep=False).items() if k in table}
         if isinstance(p["init_D"], str):
             if p["init_D"] != "auto":
                 raise ValueError(
@@ -174,7 +174,6 @@ class RFWRRegressor(_RegressorBase):
     __doc__ = ("scikit-learn estimator for :class:`rlwpr.RFWR`; ``init_P`` as there."
                + _COMMON_DOC)
     _model_class = RFWR
-    _extra = ("init_P",)
 
     def __init__(self, init_D: Any = "auto", init_alpha: float = 50.0, penalty: float = 1e-6,
                  w_gen: float = 0.1, w_prune: float = 1.0, add_threshold: float = 0.5,
@@ -197,7 +196,6 @@ class RLWPRRegressor(_RegressorBase):
     """
 
     _model_class = RLWPR
-    _extra = ("order", "recurrence", "lambda_rec", "alpha_reg", "p0", "teacher_forcing")
 
     def __init__(self, init_D: Any = "auto", init_alpha: float = 50.0, penalty: float = 1e-6,
                  w_gen: float = 0.1, w_prune: float = 1.0, add_threshold: float = 0.5,

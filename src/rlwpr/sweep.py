@@ -267,10 +267,10 @@ def _parse_block(b: Any, where: str) -> dict[str, Any]:
     if not isinstance(params, dict):
         raise GridError(f"{where}: 'params' must be an object: name -> list of values")
     cls = LEARNERS[learner][0]
-    bad = set(params) - set(cls._DEFAULTS)
+    bad = set(params) - set(cls._PARAMETERS)
     if bad:
         raise GridError(f"{where}: unknown {cls.__name__} parameter(s) "
-                        f"{', '.join(sorted(bad))}; known: {', '.join(sorted(cls._DEFAULTS))}")
+                        f"{', '.join(sorted(bad))}; known: {', '.join(sorted(cls._PARAMETERS))}")
     for name, values in params.items():
         if not isinstance(values, list) or not values:
             raise GridError(

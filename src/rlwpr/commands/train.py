@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         spec = cfg[args.model]
         params = {**spec.get("params", {}), **_params(args.param)}
         cls = LWPR if args.model == "lwpr" else RLWPR
-        unknown = set(params) - set(cls._DEFAULTS)
+        unknown = set(params) - set(cls._PARAMETERS)
         if unknown:
             raise ValueError(f"unknown {cls.__name__} parameter(s): {', '.join(sorted(unknown))}")
         inputs = args.inputs or spec["inputs"]

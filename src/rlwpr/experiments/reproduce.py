@@ -123,7 +123,7 @@ def _check_open(cfg: Mapping[str, Any]) -> None:
             raise ConfigError(f"e1.{'lwpr' if cls is LWPR else 'rlwpr'}.inputs: unknown data "
                               f"set field(s) {bad_f or inputs!r}; "
                               f"known: {', '.join(k for k in FIELDS if FIELDS[k][2] == 'joint')}")
-        bad = set(params) - set(cls._DEFAULTS)
+        bad = set(params) - set(cls._PARAMETERS)
         if bad:
             raise ConfigError(f"unknown {cls.__name__} parameter(s) in {where}: "
                               f"{', '.join(sorted(bad))}")
