@@ -102,10 +102,10 @@ def test_networks_validate_exactly_the_table(cls):
 
 
 def test_unknown_names_list_the_known_ones():
-    with pytest.raises(TypeError, match="unknown parameter.*for RLWPR: linear;") as info:
+    with pytest.raises(TypeError, match=r"unknown parameter.*for RLWPR: linear;") as info:
         RLWPR(2, 1, linear=True)
     assert "gate_margin" in str(info.value) and "lambda_rec" in str(info.value)
-    with pytest.raises(TypeError, match="unknown parameter.*for LWPR: order"):
+    with pytest.raises(TypeError, match=r"unknown parameter.*for LWPR: order"):
         LWPR(2, 1, order=2)
 
 
