@@ -14,13 +14,13 @@ from __future__ import annotations
 
 from typing import Any
 
+from ._version import __version__ as __version__
+from .fuzzy import from_rules
 from .io import load, save
 from .lwpr import LWPR, RFWR
 from .network import Network, suggest_init_D
 from .recurrent import RLWPR, split_sequences
 from .ssgpr import SSGPR
-
-__version__ = "0.2.0"
 
 __all__ = [
     "LWPR",
@@ -43,10 +43,6 @@ _SKLEARN_NAMES = {"LWPRRegressor", "RFWRRegressor", "RLWPRRegressor", "SSGPRRegr
 
 
 def __getattr__(name: str) -> Any:
-    if name == "from_rules":
-        from .fuzzy import from_rules
-
-        return from_rules
     if name in _SKLEARN_NAMES:
         try:
             from . import sklearn as _sk

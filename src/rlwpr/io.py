@@ -58,11 +58,14 @@ import numpy as np
 
 from . import _kernels as K
 from . import _layout as L
+from . import lwpr_c
 from ._files import NpzReader, atomic_write
-from .network import Network
+from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
+from .network import NETWORK_CLASSES, Network
+from .ssgpr import SSGPR
 
-FORMAT_NAME = "rlwpr-model"
-FORMAT_VERSION = 2
+FORMAT_NAME = MODEL_FORMAT
+FORMAT_VERSION = MODEL_FORMAT_VERSION
 #: Format version 1 (rlwpr 0.1.0) differs from 2 only in the state layout: 30 slots of
 #: parameters (2 now follow: the recurrence gate, template_projections), 11 scalars at the
 #: head of an F row (3 recurrence-gate scalars follow now), 59 layout entries. LWPR and RFWR
@@ -73,13 +76,6 @@ _V1_N_SCALARS = 11
 _V1_N_LAYOUT = 59
 #: Values of ``format`` for :func:`save`: the project's own file, the C library's two.
 SAVE_FORMATS = ("npz", "lwpr-binary", "lwpr-xml")
-
-
-def _classes() -> dict[str, type[Network]]:
-    from .lwpr import LWPR, RFWR
-    from .recurrent import RLWPR
-
-    return {"LWPR": LWPR, "RFWR": RFWR, "RLWPR": RLWPR}
 
 
 def _jsonable(v: Any) -> Any:
@@ -106,15 +102,11 @@ def save(model: Network, path: str | os.PathLike[str], format: str = "npz") -> N
     if name == "SSGPR":
         model.save(path)  # type: ignore[attr-defined]
         return
-    if name not in _classes():
+    if name not in NETWORK_CLASSES:
         raise TypeError(f"cannot save objects of type {name}")
     if format != "npz":
-        from . import lwpr_c
-
         lwpr_c.save(model, path, format)
         return
-    from . import __version__
-
     with model._lock:  # one consistent state, not one half-way through an update
         header = {
             "format": FORMAT_NAME,
@@ -182,8 +174,7 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
     """
     where = repr(os.fspath(path))
     if os.path.isfile(path):  # a regular file: sniff for the C library's formats (a FIFO
-        from . import lwpr_c  # or device is refused by NpzReader without being opened)
-
+        # or device is refused by NpzReader without being opened)
         with open(path, "rb") as fh:
             head = fh.read(64)
         if lwpr_c.sniff(head) in ("lwpr-binary", "lwpr-xml", "gzip"):
@@ -210,15 +201,13 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
                              f"library reads ({FORMAT_VERSION}); upgrade rlwpr")
         if header.get("class") == "SSGPR":  # another learner's arrays: its own reader
             z.close()
-            from .ssgpr import SSGPR
-
             return SSGPR.load(path)
         missing = sorted(set(_NEED) - z.names)
         if missing:
             raise ValueError(f"{where} is not a complete rlwpr model file: missing entries "
                              f"{missing}")
         cname = header.get("class")
-        cls = _classes().get(cname) if isinstance(cname, str) else None
+        cls = NETWORK_CLASSES.get(cname) if isinstance(cname, str) else None
         if cls is None:
             raise ValueError(f"unknown model class {cname!r} in {where}")
         if ver == 1 and cname == "RLWPR":

@@ -19,11 +19,13 @@ from typing import Any, ClassVar
 
 from . import _layout as L
 from . import _params as P
+from ._mixins import SaveAndRules
 from .linear_part import LinearPart
-from .network import Array, Network
+from .network import Array, Network, network_class
 
 
-class LWPR(LinearPart, Network):
+@network_class
+class LWPR(LinearPart, SaveAndRules, Network):
     """Locally Weighted Projection Regression.
 
     ``LWPR(n_in, n_out=1, **params)`` with the parameters of ``lwpr.md`` §3
@@ -57,7 +59,8 @@ class LWPR(LinearPart, Network):
     _DEFAULTS: ClassVar[dict[str, Any]] = P.defaults(_PARAMETERS)
 
 
-class RFWR(LinearPart, Network):
+@network_class
+class RFWR(LinearPart, SaveAndRules, Network):
     """Receptive Field Weighted Regression: LWPR's RFs with full local regression.
 
     Same parameters as :class:`LWPR` (add_threshold and add_projections have no

@@ -47,6 +47,8 @@ from xml.parsers import expat
 import numpy as np
 
 from . import _layout as L
+from ._files import atomic_write
+from .network import NETWORK_CLASSES
 
 BINARY_MAGIC = b"LWPR"
 BINARY_END = b"RPWL"
@@ -660,8 +662,7 @@ def _simple(A: np.ndarray, diagonal: bool) -> Any:
 
 def to_lwpr(cm: CModel) -> Any:
     """An :class:`rlwpr.LWPR` with the state of a parsed C model."""
-    from .lwpr import LWPR
-
+    LWPR = NETWORK_CLASSES["LWPR"]
     f = cm.fields
     n, n_out = cm.n_in, cm.n_out
     params = {
@@ -731,9 +732,7 @@ def _info_key(model: Any) -> tuple:
 
 def c_format_problems(model: Any) -> list[str]:
     """Why ``model`` cannot be written in a C library format (empty: it can)."""
-    from .lwpr import LWPR
-
-    if type(model) is not LWPR:
+    if type(model) is not NETWORK_CLASSES["LWPR"]:
         return [f"{type(model).__name__} models (the C library implements LWPR only)"]
     p = model._params
     bad = []
@@ -877,8 +876,6 @@ def load(path: str | os.PathLike[str]) -> Any:
 
 def save(model: Any, path: str | os.PathLike[str], fmt: str) -> None:
     """Write ``model`` as the C library would (fmt "lwpr-binary" or "lwpr-xml")."""
-    from ._files import atomic_write
-
     with model._lock:  # one consistent state, not one half-way through an update
         cm = from_lwpr(model)
     data = format_binary(cm) if fmt == "lwpr-binary" else \

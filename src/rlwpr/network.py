@@ -1,10 +1,12 @@
 """The Python face of a locally weighted network: parameters, validation, state.
 
 :class:`Network` holds what LWPR, RFWR and RLWPR have in common: the
-parameters of ``lwpr.md`` §3, input/output normalisation, the flat state
-arrays of :mod:`rlwpr._layout` (grown by doubling), validation of every input
-before the compiled kernels see it, counts, read access to the receptive
-fields, and save/load. The learning rule itself is in :mod:`rlwpr._kernels`.
+parameters of ``lwpr.md`` §3 (validated through the table of :mod:`rlwpr._params`),
+input/output normalisation, the flat state arrays of :mod:`rlwpr._layout` (grown by
+doubling), validation of every input before the compiled kernels see it, counts, read
+access to the receptive fields, and the state that :mod:`rlwpr.io` saves. The learning
+rule itself is in :mod:`rlwpr._kernels`; ``save``, ``rules`` and ``to_fis`` come from
+:mod:`rlwpr._mixins` (the modules they call import this one).
 """
 
 from __future__ import annotations
@@ -752,21 +754,6 @@ class Network:
             raise _bad(f"output must be an integer in [0, {self.n_out}), got {output!r}")
         return int(output)
 
-    # ------------------------------------------------------------------ fuzzy view
-    def rules(self, output: int = 0, **kwargs: Any) -> Any:
-        """The rule base of one output as a first-order TSK system (tsk.md);
-        see :func:`rlwpr.fuzzy.extract_rules`."""
-        from .fuzzy import extract_rules
-
-        return extract_rules(self, output=output, **kwargs)
-
-    def to_fis(self, output: int = 0, path: Any = None, **kwargs: Any) -> str:
-        """The rule base of one output as MATLAB Fuzzy Logic Toolbox ``.fis``
-        text (Sugeno); also written to ``path`` if given. See :func:`rlwpr.fuzzy.to_fis`."""
-        from .fuzzy import to_fis
-
-        return to_fis(self, output=output, path=path, **kwargs)
-
     # ------------------------------------------------------------------ state
     def _state(self) -> dict[str, Array]:
         """The learned state, trimmed to the RFs in use (for saving and for tests)."""
@@ -792,17 +779,23 @@ class Network:
         self.__dict__.update(state)
         self._init_sync()
 
-    def save(self, path: Any, format: str = "npz") -> None:
-        """Save to a versioned, code-free ``.npz`` file (see :mod:`rlwpr.io`), or with
-        ``format="lwpr-binary"`` / ``"lwpr-xml"`` as the LWPR C library's model file
-        (LWPR only; see :mod:`rlwpr.lwpr_c`)."""
-        from .io import save
-
-        save(self, path, format=format)
-
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(n_in={self.n_in}, n_out={self.n_out}, "
                 f"num_rfs={self.num_rfs}, n_data={self.n_data})")
+
+
+#: The network classes by name: what a model file's "class" (rlwpr.io) and a rule base's
+#: ``kind`` (rlwpr.fuzzy) refer to. lwpr.py and recurrent.py add theirs with
+#: :func:`network_class`, so that io and fuzzy can build any network without importing
+#: the modules that define them (which take ``save``/``rules`` from io and fuzzy:
+#: rlwpr._mixins).
+NETWORK_CLASSES: dict[str, type[Network]] = {}
+
+
+def network_class(cls: type[Network]) -> type[Network]:
+    """Class decorator: list ``cls`` in :data:`NETWORK_CLASSES` under its name."""
+    NETWORK_CLASSES[cls.__name__] = cls
+    return cls
 
 
 def suggest_init_D(X: ArrayLike, width: float = 0.25,

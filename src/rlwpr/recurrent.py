@@ -57,14 +57,16 @@ from numpy.typing import ArrayLike
 from . import _kernels as K
 from . import _layout as L
 from . import _params as P
-from .network import Array, Network, _bad
+from ._mixins import SaveAndRules
+from .network import Array, Network, _bad, network_class
 
 _RECURRENCE = {"local": 0, "global": 1}
 _SCHEDULE = {"all": 0, "cyclic": 1}
 _LOCAL_MODELS = {"pls": L.LM_PLS, "rls": L.LM_RLS}
 
 
-class RLWPR(Network):
+@network_class
+class RLWPR(SaveAndRules, Network):
     """Recurrent LWPR (the seed paper's RLWPR network).
 
     ``RLWPR(n_in, n_out=1, order=1, recurrence="local", lambda_rec=0.999,

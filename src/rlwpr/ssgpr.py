@@ -35,6 +35,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _ssgpr_kernels as K
 from ._files import NpzReader, atomic_write
+from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
+from .gp_hyper import fit_gp_hyperparameters  # scipy only when called
 from .network import _as_batch, _as_float_array
 
 Array = NDArray[np.float64]
@@ -297,8 +299,6 @@ class SSGPR:
         prior. Needs scipy.
         Returns self; ``hyperparameter_fit`` holds the fit's details (time, NLL).
         """
-        from .gp_hyper import fit_gp_hyperparameters
-
         Xv = self._batch(X, self.n_in, "X")
         Yv = self._batch(Y, self.n_out, "Y")
         if Xv.shape[0] != Yv.shape[0]:
@@ -340,10 +340,8 @@ class SSGPR:
     def save(self, path: str | os.PathLike[str]) -> None:
         """Save to a versioned, code-free ``.npz`` (the format of :mod:`rlwpr.io`,
         class "SSGPR"; entries Om, Rp, W, B, ratio, st)."""
-        from . import __version__
-        from .io import FORMAT_NAME, FORMAT_VERSION
-
-        header = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "class": "SSGPR",
+        header = {"format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION,
+                  "class": "SSGPR",
                   "n_in": self.n_in, "n_out": self.n_out, "params": self.params,
                   "library_version": __version__}
         text, arrays = np.array(json.dumps(header)), {k: v.copy() for k, v in
@@ -368,15 +366,13 @@ class SSGPR:
             except (json.JSONDecodeError, RecursionError) as exc:
                 raise ValueError(f"corrupt model header in {where}: {exc}") from None
             arrays = {k: z.read(k, np.float64) for k in need}
-        from .io import FORMAT_NAME, FORMAT_VERSION
-
-        if not isinstance(header, dict) or header.get("format") != FORMAT_NAME \
+        if not isinstance(header, dict) or header.get("format") != MODEL_FORMAT \
                 or header.get("class") != "SSGPR":
             raise ValueError(f"{where} is not an rlwpr SSGPR model file")
         ver = header.get("format_version")
-        if not isinstance(ver, int) or not 1 <= ver <= FORMAT_VERSION:
+        if not isinstance(ver, int) or not 1 <= ver <= MODEL_FORMAT_VERSION:
             raise ValueError(f"{where} has format version {ver!r}; this library reads "
-                             f"1..{FORMAT_VERSION}")
+                             f"1..{MODEL_FORMAT_VERSION}")
         om = arrays["Om"].shape
         p = header.get("params")
         wsh = arrays["W"].shape

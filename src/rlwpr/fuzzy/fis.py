@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 
 from .._files import write_text
+from ..network import Network
 from .rules import SIGMA_MIN, Array, RuleBase, extract_rules
 
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
@@ -68,8 +69,6 @@ def _rule_base(obj: Any, output: int, **kw: Any) -> RuleBase:
         if kw:
             raise TypeError(f"unexpected keyword(s) with a RuleBase: {', '.join(sorted(kw))}")
         return obj
-    from ..network import Network
-
     if isinstance(obj, Network):
         return extract_rules(obj, output=output, **kw)
     raise TypeError(f"expected a network or a RuleBase, got {type(obj).__name__}")

@@ -22,11 +22,12 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .rules import RuleBase
+if TYPE_CHECKING:  # rules imports this module (extract_rules); annotations only here
+    from .rules import RuleBase
 
 #: Partition: per input, label → (centre, sigma) of a Gaussian fuzzy set.
 Partition = list[dict[str, tuple[float, float]]]

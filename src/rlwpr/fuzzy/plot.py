@@ -12,6 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._files import save_figure
+from .linguistic import constrained
 from .rules import RuleBase
 
 
@@ -59,7 +60,6 @@ def plot_rules(rb: RuleBase, path: str | os.PathLike[str],
                              constrained_layout=True)
     flat = axes.ravel()
     cmap = plt.get_cmap("tab20")
-    from .linguistic import constrained
 
     cons = constrained(rb, [(a + (b - a) / 12, b - (b - a) / 12) for a, b in rr])
     for i in range(n):

@@ -47,15 +47,14 @@ from __future__ import annotations
 import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _layout as L
-
-if TYPE_CHECKING:  # pragma: no cover
-    from ..network import Network
+from ..network import NETWORK_CLASSES, Network
+from . import linguistic, tsk
 
 Array = NDArray[np.float64]
 
@@ -269,24 +268,18 @@ class RuleBase:
 
     def firing_strengths(self, X: ArrayLike) -> Array:
         """Firing strength of every rule at every row of X: (N, K)."""
-        from .tsk import firing_strengths
-
-        return firing_strengths(self, X)
+        return tsk.firing_strengths(self, X)
 
     def predict(self, X: ArrayLike, cutoff: float | None = None) -> Array:
         """The TSK system's output at every row of X (N,) (feed-forward rules only);
         see :func:`rlwpr.fuzzy.tsk_predict`."""
-        from .tsk import tsk_predict
-
-        return tsk_predict(self, X, cutoff=cutoff)
+        return tsk.tsk_predict(self, X, cutoff=cutoff)
 
     def predict_sequence(self, X: ArrayLike, y_prev: ArrayLike | None = None,
                          cutoff: float | None = None) -> Array:
         """The TSK system's outputs along one trajectory (N,), carrying the
         recurrent state; see :func:`rlwpr.fuzzy.tsk_predict_sequence`."""
-        from .tsk import tsk_predict_sequence
-
-        return tsk_predict_sequence(self, X, y_prev=y_prev, cutoff=cutoff)
+        return tsk.tsk_predict_sequence(self, X, y_prev=y_prev, cutoff=cutoff)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain Python data (lists, numbers, strings), e.g. for JSON."""
@@ -360,12 +353,9 @@ def _widths(dg: Array, norm_in: Array) -> Array:
 
 
 def _kind_of(model: Network) -> str:
-    from ..lwpr import LWPR, RFWR
-    from ..recurrent import RLWPR
-
-    for cls in (RLWPR, RFWR, LWPR):
-        if isinstance(model, cls):
-            return cls.__name__
+    for kind in ("RLWPR", "RFWR", "LWPR"):  # most specific first
+        if isinstance(model, NETWORK_CLASSES[kind]):
+            return kind
     raise TypeError(f"expected an LWPR, RFWR or RLWPR model, got {type(model).__name__}")
 
 
@@ -434,7 +424,5 @@ def extract_rules(model: Network, output: int = 0, *,
     )
     if getattr(model, "_LW", None) is not None:  # LWPR(linear=True): the background rule
         rb.background_slope, rb.background_intercept = model.linear_part(j)
-    from .linguistic import default_ranges
-
-    rb.extra["input_range"] = default_ranges(rb)
+    rb.extra["input_range"] = linguistic.default_ranges(rb)
     return rb

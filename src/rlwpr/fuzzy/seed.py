@@ -54,7 +54,7 @@ import numpy as np
 
 from .. import _layout as L
 from .._kernels import M_MAX, VALUE_MAX
-from ..network import Network
+from ..network import NETWORK_CLASSES, Network
 from .rules import KINDS, Array, RuleBase
 
 _RULE_KEYS = {"centre": "centre", "center": "centre", "sigma": "sigma", "width": "sigma",
@@ -163,10 +163,7 @@ def from_rules(rules: Any, n_in: int | None = None, kind: str | None = None,
         raise ValueError(f"strength must be a finite number > 2·n_in = {2 * n} (pseudo-samples "
                          f"per rule; the network trusts an RF after more than 2n data), got "
                          f"{strength!r}")
-    from ..lwpr import LWPR, RFWR
-    from ..recurrent import RLWPR
-
-    classes = {"LWPR": LWPR, "RFWR": RFWR, "RLWPR": RLWPR}
+    classes = {k: NETWORK_CLASSES[k] for k in KINDS}
     if model is not None:
         if params:
             raise TypeError(f"with model= the parameters are the model's; unexpected: "

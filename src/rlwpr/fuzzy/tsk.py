@@ -20,11 +20,13 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .rules import Array, RuleBase
+if TYPE_CHECKING:  # rules imports this module (RuleBase.predict); annotations only here
+    from .rules import Array, RuleBase
 
 
 def _check_cutoff(rb: RuleBase, cutoff: float | None) -> float:
