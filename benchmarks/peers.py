@@ -38,7 +38,8 @@ def main() -> None:
         pc["rows"] = a.rows.split(",")
     for kv in a.set:
         k, v = kv.split("=", 1)
-        pc[k] = json.loads(v)
+        v = json.loads(v)  # a setting's object is merged over the config's (sizes from there)
+        pc[k] = {**pc[k], **v} if isinstance(pc.get(k), dict) and isinstance(v, dict) else v
     pc["lwpr_params"] = cfg["e1"]["lwpr"].get("params", {})
     pc["lwpr_presentations"] = cfg["e1"]["presentations"]
     from rlwpr.datasets import load_dataset, make_dataset

@@ -364,12 +364,12 @@ def train_row(ds: Any, task: Task, return_model: bool = False
     cls = LEARNERS[task.learner][0]
     cfg = {"eval_train_samples": task.eval_train_samples,
            "eval_test_samples": task.eval_test_samples}
-    d = e1._data(ds, task.inputs, cfg, task.seed)
+    d = e1.training_data(ds, task.inputs, cfg, task.seed)
     model = cls(d["X"].shape[1], d["Y"].shape[1], **task.params)
     P = task.presentations
     curve, secs = e1.train_with_curve(model, d["X"], d["Y"], d["groups"], P, P, d["evals"],
                                       seed=task.seed)
-    f = e1._final(model, curve, secs, d)
+    f = e1.final_numbers(model, curve, secs, d)
     row = {
         "id": task.id, "learner": task.learner, "inputs": task.inputs, "seed": task.seed,
         "presentations": f["presentations"], "grid_params": task.grid_params,

@@ -44,10 +44,12 @@ __all__ = [
     "Curve",
     "E1Result",
     "ablation",
+    "final_numbers",
     "nmse",
     "run_e1",
     "select_movements",
     "train_with_curve",
+    "training_data",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -239,7 +241,12 @@ def inputs_of(part: Any, names: str) -> FloatArray:
     return np.hstack(cols)
 
 
-def _data(ds: Any, inputs: str, cfg: Mapping[str, Any], seed: int) -> dict[str, Any]:
+def training_data(ds: Any, inputs: str, cfg: Mapping[str, Any], seed: int) -> dict[str, Any]:
+    """E1's arrays for one network on the inputs ``inputs`` (e.g. "q_d,qd_d"): the
+    training rows ``X``, ``Y``, ``groups`` (movement ids, time order), the evaluation
+    subsets ``evals`` (whole movements, about ``cfg["eval_train_samples"]`` /
+    ``cfg["eval_test_samples"]`` rows, seeded) for :func:`train_with_curve`, and the
+    whole test set ``X_test``, ``Y_test``, ``groups_test`` for :func:`final_numbers`."""
     tr, te = ds.train, ds.test
     mtr = select_movements(tr.movement, int(cfg["eval_train_samples"]), seed)
     mte = select_movements(te.movement, int(cfg["eval_test_samples"]), seed + 1)
@@ -251,8 +258,11 @@ def _data(ds: Any, inputs: str, cfg: Mapping[str, Any], seed: int) -> dict[str, 
             "X_test": Xte, "Y_test": Yte, "groups_test": te.movement}
 
 
-def _final(model: Network, curve: Curve, train_s: float, d: Mapping[str, Any]
-           ) -> dict[str, Any]:
+def final_numbers(model: Network, curve: Curve, train_s: float, d: Mapping[str, Any]
+                  ) -> dict[str, Any]:
+    """The final row of a trained network (``d`` from :func:`training_data`): the
+    curve's last train/test nMSE, the nMSE on the whole test set (overall and per
+    joint; RLWPR free-running), RF counts, training time, presentations, n_in."""
     test_full, test_joint = _evaluate(model, d["X_test"], d["Y_test"], d["groups_test"])
     return {"train_nmse": curve.train_nmse[-1], "test_nmse": curve.test_nmse[-1],
             "test_nmse_full": test_full, "test_nmse_per_joint": [float(v) for v in test_joint],
@@ -269,7 +279,8 @@ def run_e1(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
     further RLWPR networks trained with the same budget and curves (e.g. the
     global recurrence); they appear in the results under their names.
 
-    ``cfg`` is the ``e1`` section of the configuration (see ``configs/paper.json``).
+    ``cfg`` is the ``e1`` section of the configuration (see ``configs/paper.json``);
+    ``cfg["rlwpr"]["chunk"]`` is :func:`train_with_curve`'s ``chunk`` (0: whole movements).
     ``progress(name, total, step)`` is a factory for progress callbacks: it is
     called once per network with its name and total, and returns a callable
     taking the number of new presentations (or None).
@@ -285,14 +296,14 @@ def run_e1(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
         todo.append((vname, RLWPR, cfg["rlwpr"]["inputs"],
                      {**cfg["rlwpr"].get("params", {}), **over}))
     for name, cls, inputs, params in todo:
-        d = _data(ds, inputs, cfg, seed)
+        d = training_data(ds, inputs, cfg, seed)
         model = cls(d["X"].shape[1], d["Y"].shape[1], **params)
         cb = progress(name, P, 0) if progress is not None else None
         curve, secs = train_with_curve(model, d["X"], d["Y"], d["groups"], P, every,
                                        d["evals"], seed=seed, progress=cb,
-                                       chunk=int(cfg["rlwpr"].get("chunk", 0)))
+                                       chunk=int(cfg["rlwpr"]["chunk"]))
         curves[name], models[name] = curve, model
-        final[name] = _final(model, curve, secs, d)
+        final[name] = final_numbers(model, curve, secs, d)
         final[name]["inputs"] = inputs
     res = E1Result(curves, final, models)
     res.table = table1_rows(res, ds, cfg)
@@ -365,7 +376,7 @@ def ablation(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
     P = int(ab["presentations"])
     base = dict(cfg["rlwpr"].get("params", {}))
     inputs = cfg["rlwpr"]["inputs"]
-    d = _data(ds, inputs, cfg, seed)
+    d = training_data(ds, inputs, cfg, seed)
     rows = []
     todo: list[tuple[str, type[Network], dict[str, Any]]] = [
         ("RLWPR (base)", RLWPR, base),
@@ -377,8 +388,8 @@ def ablation(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
         cb = progress(name, P, 0) if progress is not None else None
         curve, secs = train_with_curve(model, d["X"], d["Y"], d["groups"], P, P,
                                        d["evals"], seed=seed, progress=cb,
-                                       chunk=int(cfg["rlwpr"].get("chunk", 0)))
-        f = _final(model, curve, secs, d)
+                                       chunk=int(cfg["rlwpr"]["chunk"]))
+        f = final_numbers(model, curve, secs, d)
         rows.append({"name": name, "params": {k: v for k, v in params.items()
                                               if k not in base or base[k] != v},
                      **{k: f[k] for k in ("train_nmse", "test_nmse", "test_nmse_full",

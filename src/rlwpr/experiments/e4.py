@@ -174,7 +174,8 @@ def _known_lag(d: E4Data, mask: NDArray[np.bool_]) -> FloatArray:
 
 def run_e4(cfg: Mapping[str, Any], seed: int = 0,
            progress: Callable[[str], object] | None = None) -> E4Result:
-    """Run E4 per ``cfg`` (the ``e4`` section of ``configs/paper.json``): ``n_samples``,
+    """Run E4 per ``cfg`` (the ``e4`` section of ``configs/paper.json``, every key
+    required: the sizes are the configuration's, not this function's): ``n_samples``,
     ``n_test``, ``time_constant`` [s], ``epochs``, ``params`` (parameters of RFWR and
     RLWPR, whose local model is the full RLS one), ``lwpr_params`` (LWPR's),
     ``example_joint`` (0-based, for the figure)."""
@@ -186,7 +187,7 @@ def run_e4(cfg: Mapping[str, Any], seed: int = 0,
     Ytr, Yte = d.tau[tr], d.tau[te]
     gtr, gte = d.movement[tr], d.movement[te]
     epochs = int(cfg["epochs"])
-    params = dict(cfg.get("params", {}))
+    params = dict(cfg["params"])
     rows: list[dict[str, Any]] = []
     preds: dict[str, FloatArray] = {}
 
@@ -199,7 +200,7 @@ def run_e4(cfg: Mapping[str, Any], seed: int = 0,
 
     row(CMD, "free-running", d.tau_cmd[te], None, 0.0)
     row(KNOWN, "free-running", _known_lag(d, te), None, 0.0)
-    lw_params = dict(cfg.get("lwpr_params", {}))
+    lw_params = dict(cfg["lwpr_params"])
     for name, cls, kw, sp in ((LWPR_FF, LWPR, lw_params, False), (LWPR_SP, LWPR, lw_params, True),
                               (RFWR_FF, RFWR, params, False), (RFWR_SP, RFWR, params, True)):
         X = d.inputs(tr, sp)
@@ -221,7 +222,7 @@ def run_e4(cfg: Mapping[str, Any], seed: int = 0,
             PS = np.concatenate([r.predict_sequence(X, y_prev=X[0, 12:18], history=Y)
                                  for X, Y in seqs])
             row(name + ", fed the true τ(n−1)", "series-parallel", PS, r.num_rfs, secs)
-            rfs = r.receptive_fields(int(cfg.get("example_joint", 1)))
+            rfs = r.receptive_fields(int(cfg["example_joint"]))
             beta_example = rfs["beta_rec_effective"][:, 0].tolist()
         say(name)
     ff_best = min(_find(rows, LWPR_FF), _find(rows, RFWR_FF))
@@ -234,7 +235,7 @@ def run_e4(cfg: Mapping[str, Any], seed: int = 0,
                "met_gain": bool(ff_best / rl >= 5.0), "met_ratio": bool(rl / sp_best <= 2.0),
                "beta_rec_example_joint": beta_example}
     # one held-out movement for the figure: where the lag matters most on that joint
-    j = int(cfg.get("example_joint", 1))
+    j = int(cfg["example_joint"])
     ids = np.unique(gte)
     lag_err = [float(np.abs(Yte[gte == i, j] - d.tau_cmd[te][gte == i, j]).mean()) for i in ids]
     sel = gte == ids[int(np.argmax(lag_err))]

@@ -130,20 +130,20 @@ class _Row:
 
 
 def _lwpr(d: Mapping[str, Any], cfg: Mapping[str, Any], model: Any, seconds: float | None,
-          linear: bool) -> _Row:
+          linear: bool, seed: int) -> _Row:
     from ..lwpr import LWPR
     from .e1 import train_with_curve
 
     if model is None:
-        params = dict(cfg.get("lwpr_params", {}))
+        params = dict(cfg["lwpr_params"])
         if linear:
             params["linear"] = True
         model = LWPR(18, 6, **params)
-        P = int(cfg.get("lwpr_presentations", 120000))
+        P = int(cfg["lwpr_presentations"])
         ev = {"train": (d["Xtr"][:200], d["Ytr"][:200], np.zeros(200)),
               "test": (d["Xte"][:200], d["Yte"][:200], np.zeros(200))}
         _, seconds = train_with_curve(model, d["Xtr"], d["Ytr"], np.zeros(len(d["Xtr"])), P, P,
-                                      ev, seed=int(cfg.get("seed", 0)))
+                                      ev, seed=seed)
     out = np.zeros(6)
     us = _median_us(lambda x: model.predict(x, out=out), d["Xte"])
     import copy
@@ -159,22 +159,22 @@ def _ssgpr(d: Mapping[str, Any], kind: str, cfg: Mapping[str, Any], seed: int) -
     from ..ssgpr import SSGPR
 
     Xs, Ytr = d["Xs"], d["Ytr"]
-    c = cfg.get("ssgpr", {})
+    c = cfg["ssgpr"]
     note = ""
     t0 = time.perf_counter()
     if kind == "ssgpr_iso":
-        m = SSGPR(18, 6, n_features=200, seed=seed)
-        m.fit_hyperparameters(Xs, Ytr, n_subsample=int(c.get("n_subsample", 1000)), seed=seed,
-                              isotropic=True, min_noise=float(c.get("min_noise", 1e-4)))
-        note = (f"200 features, ℓ = {m.length_scales[0, 0]:.3g} fit "
+        nf = int(c["n_features_iso"])
+        m = SSGPR(18, 6, n_features=nf, seed=seed)
+        m.fit_hyperparameters(Xs, Ytr, n_subsample=int(c["n_subsample"]), seed=seed,
+                              isotropic=True, min_noise=float(c["min_noise"]))
+        note = (f"{nf} features, ℓ = {m.length_scales[0, 0]:.3g} fit "
                 f"{m.hyperparameter_fit['seconds']:.1f} s")
     else:
-        nf = int(c.get("n_features_per_output" if kind == "ssgpr_ard_out" else "n_features",
-                       300))
+        nf = int(c["n_features_per_output" if kind == "ssgpr_ard_out" else "n_features"])
         ell = np.ones((6, 18)) if kind == "ssgpr_ard_out" else 1.0
         m = SSGPR(18, 6, n_features=nf, length_scales=ell, seed=seed)
-        m.fit_hyperparameters(Xs, Ytr, n_subsample=int(c.get("n_subsample", 1000)), seed=seed,
-                              min_noise=float(c.get("min_noise", 1e-4)))
+        m.fit_hyperparameters(Xs, Ytr, n_subsample=int(c["n_subsample"]), seed=seed,
+                              min_noise=float(c["min_noise"]))
         note = f"{nf} features, ℓ fit {m.hyperparameter_fit['seconds']:.1f} s"
     rng = np.random.default_rng(seed)
     idx = rng.permutation(len(Xs))
@@ -197,9 +197,9 @@ def _exact_gp(d: Mapping[str, Any], cfg: Mapping[str, Any], seed: int) -> _Row:
 
     from ..gp_hyper import fit_gp_hyperparameters
 
-    c = cfg.get("exact_gp", {})
+    c = cfg["exact_gp"]
     rng = np.random.default_rng(seed)
-    n_rows, n_fit = int(c.get("rows", 3000)), int(c.get("fit_rows", 1000))
+    n_rows, n_fit = int(c["rows"]), int(c["fit_rows"])
     idx = rng.permutation(len(d["Xs"]))
     Xr, Yr = d["Xs"][idx[:n_rows]], d["Ytr"][idx[:n_rows]]
     t0 = time.perf_counter()
@@ -297,17 +297,17 @@ def run_peers(ds: Any, cfg: Mapping[str, Any], lwpr: Any = None,
     Xtr, Ytr, Xte, Yte = tr.inputs(), tr.targets(), te.inputs(), te.targets()
     std = Xtr.std(axis=0)
     std = np.where(std > 1e-12, std, 1.0)
-    ot = cfg.get("other_toolbox", {})
+    ot = cfg["other_toolbox"]
     oth: tuple[FloatArray, FloatArray] | None
     try:
-        oth = other_toolbox_set(int(ot.get("n_samples", 5000)), int(ot.get("seed", 1000)))
+        oth = other_toolbox_set(int(ot["n_samples"]), int(ot["seed"]))
         oth_note = "Robotics Toolbox Puma560.rne, gravity-free, viscous friction"
     except ImportError as exc:
         oth, oth_note = None, f"skipped: {exc}"
     d = {"Xtr": Xtr, "Ytr": Ytr, "Xte": Xte, "Yte": Yte, "std": std, "Xs": Xtr / std,
          "Xtes": Xte / std}
     rows: list[dict[str, Any]] = []
-    rows_cfg = list(cfg.get("rows", ROWS))
+    rows_cfg = list(cfg["rows"])
     if "lwpr" not in rows_cfg and cfg.get("reference", True):
         rows_cfg.insert(0, "lwpr")
     for kind in rows_cfg:
@@ -318,7 +318,8 @@ def run_peers(ds: Any, cfg: Mapping[str, Any], lwpr: Any = None,
         try:
             if kind in ("lwpr", "lwpr_linear"):
                 r = _lwpr(d, cfg, lwpr if kind == "lwpr" else None,
-                          lwpr_seconds if kind == "lwpr" else None, kind == "lwpr_linear")
+                          lwpr_seconds if kind == "lwpr" else None, kind == "lwpr_linear",
+                          seed)
             elif kind.startswith("ssgpr"):
                 r = _ssgpr(d, kind, cfg, seed)
             elif kind == "exact_gp":
@@ -352,8 +353,8 @@ def run_peers(ds: Any, cfg: Mapping[str, Any], lwpr: Any = None,
             a, b = r.get(k), ref.get(k)
             r[f"{k}_ratio"] = (a / b) if (a is not None and b) else None
     return {"rows": rows, "reference": "lwpr",
-            "other_toolbox": {"n_samples": int(ot.get("n_samples", 5000)),
-                              "seed": int(ot.get("seed", 1000)), "source": oth_note},
+            "other_toolbox": {"n_samples": int(ot["n_samples"]),
+                              "seed": int(ot["seed"]), "source": oth_note},
             "config": dict(cfg)}
 
 

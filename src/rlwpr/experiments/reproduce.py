@@ -2,7 +2,9 @@
 
 :func:`load_config` reads the versioned configuration (``configs/paper.json``
 by default; a variant file is deep-merged over it, so it only needs the keys
-it changes; unknown keys are an error). :func:`reproduce` runs
+it changes; unknown keys are an error); every size of a full and of a quick run is
+there (``quick`` is deep-merged over the rest by ``--quick``). :func:`reproduce` runs
+the :data:`STEPS`, one function each (``step_*``, passing a :class:`Run` on):
 
 1. the data set (:func:`rlwpr.datasets.make_dataset`, seeded);
 2. E1 (:mod:`.e1`): LWPR on 18 inputs and RLWPR on 12, learning curves,
@@ -29,7 +31,8 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from importlib import resources
 from typing import Any
 
@@ -37,8 +40,9 @@ import numpy as np
 
 from .._files import write_text
 
-__all__ = ["CONFIG_VERSION", "ConfigError", "default_config", "load_config", "model_file",
-           "reproduce"]
+__all__ = ["CONFIG_VERSION", "STEPS", "ConfigError", "Run", "default_config", "load_config",
+           "model_file", "reproduce", "start", "step_dataset", "step_e1", "step_e2", "step_e3",
+           "step_e4", "step_peers", "step_report", "step_warmup"]
 
 #: The configuration format this code reads.
 CONFIG_VERSION = 1
@@ -213,71 +217,111 @@ def _close(bars: list[Any]) -> None:
     bars.clear()
 
 
-def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int | None = None,
-              quiet: bool = False) -> dict[str, Any]:
-    """Run the whole pipeline per ``config`` (from :func:`load_config`) into folder ``out``.
+@dataclass
+class Run:
+    """What one :func:`reproduce` run carries from step to step: the folder, the
+    configuration and seed, the results written to ``results.json`` (``seconds``: the
+    wall time of each step), and each step's outcome for the later ones."""
 
-    Returns the results dictionary also written to ``out/results.json``.
-    """
+    out: str
+    cfg: dict[str, Any]
+    seed: int
+    quiet: bool
+    say: Callable[..., None]
+    results: dict[str, Any]
+    seconds: dict[str, float] = field(default_factory=dict)
+    t_all: float = 0.0
+    ds: Any = None  #: the data set (step_dataset)
+    r1: Any = None  #: E1Result (step_e1)
+    r2: Any = None  #: E2Result (step_e2)
+    r3: Any = None  #: E3Result (step_e3)
+    e4_figure: str | None = None  #: E4's figure file (step_e4; None when E4 is off)
+
+
+def start(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int | None = None,
+          quiet: bool = False) -> Run:
+    """A run of ``config`` into folder ``out`` (created), before any step."""
     from .. import __version__
-    from .._progress import Progress
-    from ..datasets import make_dataset, save_dataset
-    from ..robots import puma560
-    from . import e1, e2, e3, report
 
     cfg = copy.deepcopy(dict(config))
     if seed is not None:
         cfg["seed"] = int(seed)
     s = int(cfg["seed"])
     os.makedirs(out, exist_ok=True)
-    t_all = time.perf_counter()
     say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
     results: dict[str, Any] = {
         "rlwpr_version": __version__, "mode": cfg.get("mode", "full"), "seed": s,
         "config": cfg, "machine": {"python": sys.version.split()[0],
                                    "platform": platform.platform(),
                                    "cpus": os.cpu_count()}}
-    seconds: dict[str, float] = {}
+    return Run(os.fspath(out), cfg, s, quiet, say, results, t_all=time.perf_counter())
 
-    # 0. numba: compile the kernels (or load them from numba's cache) before anything is
-    # timed, so that E1's training times are the learners' and not the compiler's
+
+def step_warmup(run: Run) -> None:
+    """numba: compile the kernels (or load them from numba's cache) before anything is
+    timed, so that E1's training times are the learners' and not the compiler's."""
     from .warmup import warm_up
 
+    seconds, say = run.seconds, run.say
     seconds["numba_warmup"] = warm_up()
     say(f"numba kernels compiled or loaded from the cache ({seconds['numba_warmup']:.1f} s, "
         "not part of any timing below)")
 
-    # 1. data set
+
+def step_dataset(run: Run) -> None:
+    """The PUMA 560 data set (seeded), saved as ``dataset.npz``."""
+    from .._progress import Progress
+    from ..datasets import make_dataset, save_dataset
+
+    cfg, s, say, out, seconds = run.cfg, run.seed, run.say, run.out, run.seconds
     t = time.perf_counter()
     dcfg = cfg["dataset"]
     n = int(dcfg["n_samples"])
-    with Progress(n * 10, "data set (1 kHz steps)", enabled=not quiet) as bar:
+    with Progress(n * 10, "data set (1 kHz steps)", enabled=not run.quiet) as bar:
         ds = make_dataset(n_samples=n, seed=s, n_test=int(dcfg["n_test"]),
                           coulomb=bool(dcfg["coulomb"]), progress=bar.update)
     save_dataset(os.path.join(out, "dataset.npz"), ds)
     seconds["dataset"] = time.perf_counter() - t
-    results["dataset"] = {"n_samples": len(ds), "n_train": len(ds.train), "n_test": len(ds.test),
-                          "movements": len(ds.movements), "seconds": seconds["dataset"]}
+    run.results["dataset"] = {"n_samples": len(ds), "n_train": len(ds.train),
+                              "n_test": len(ds.test), "movements": len(ds.movements),
+                              "seconds": seconds["dataset"]}
     say(f"data set: {len(ds.train)} train / {len(ds.test)} test samples, "
         f"{len(ds.movements)} movements ({seconds['dataset']:.1f} s)")
+    run.ds = ds
 
-    # 2. E1
+
+def step_e1(run: Run) -> None:
+    """E1: LWPR and RLWPR (and the configured variants) with learning curves, the
+    ablation if enabled; the trained networks saved as ``<name>.npz``."""
+    from . import e1
+
+    cfg, s, say, out, ds = run.cfg, run.seed, run.say, run.out, run.ds
     t = time.perf_counter()
     bars: list[Any] = []
-    r1 = e1.run_e1(ds, cfg["e1"], seed=s, progress=_bar_factory(not quiet, bars))
+    r1 = e1.run_e1(ds, cfg["e1"], seed=s, progress=_bar_factory(not run.quiet, bars))
     _close(bars)
     if cfg["e1"]["ablation"]["enabled"]:
-        r1.ablation = e1.ablation(ds, cfg["e1"], seed=s, progress=_bar_factory(not quiet, bars))
+        r1.ablation = e1.ablation(ds, cfg["e1"], seed=s,
+                                  progress=_bar_factory(not run.quiet, bars))
         _close(bars)
-    seconds["e1"] = time.perf_counter() - t
-    results["e1"] = r1.to_dict()
+    run.seconds["e1"] = time.perf_counter() - t
+    run.results["e1"] = r1.to_dict()
     for name, model in r1.models.items():
         model.save(os.path.join(out, model_file(name)))
     for name, f in r1.final.items():
         say(f"E1 {name}: train nMSE {f['train_nmse']:.4f}, test nMSE {f['test_nmse']:.4f}, "
             f"RFs {f['rfs_per_output']}, {f['seconds']:.1f} s")
+    run.r1 = r1
 
-    # 3. E2
+
+def step_e2(run: Run) -> None:
+    """E2: Table II timings (RNE, RLWPR, RLWPR-NV, LWPR) on E1's networks; the scaling
+    with the RF count if ``e2.scaling_init_Ds`` is not empty."""
+    from .._progress import Progress
+    from ..robots import puma560
+    from . import e1, e2
+
+    cfg, s, say, ds, r1 = run.cfg, run.seed, run.say, run.ds, run.r1
     t = time.perf_counter()
     c2 = cfg["e2"]
     te = ds.test
@@ -293,26 +337,35 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
 
         seqs = split_sequences(tr.inputs("q_d,qd_d")[mt], tr.targets()[mt], tr.movement[mt])
         with Progress(len(c2["scaling_init_Ds"]), "E2 scaling (models)",
-                      enabled=not quiet) as bar:
+                      enabled=not run.quiet) as bar:
             for D in c2["scaling_init_Ds"]:
                 r2.scaling += e2.scaling(seqs, X12, Yte, init_Ds=(float(D),), seed=s)
                 bar.update(1)
-    seconds["e2"] = time.perf_counter() - t
-    results["e2"] = r2.to_dict()
+    run.seconds["e2"] = time.perf_counter() - t
+    run.results["e2"] = r2.to_dict()
+    run.r2 = r2
 
-    # 4. E3
+
+def step_e3(run: Run) -> None:
+    """E3: adaptation under disturbances by feedback error learning, with E1's RLWPR as
+    the off-line network (``e3.use_e1_network``; E3's own trainer if that fails, said in
+    ``e3_fallback``). The sizes are ``e3.settings`` of the configuration over
+    :class:`.e3.E3Config`'s defaults (``quick.e3.settings`` in paper.json for --quick)."""
+    from .._progress import Progress
+    from . import e3
+
+    cfg, s, say, r1, results = run.cfg, run.seed, run.say, run.r1, run.results
     t = time.perf_counter()
     c3 = cfg["e3"]
-    base3 = e3.quick_config() if cfg.get("mode") == "quick" else e3.full_config()
     settings = {k: tuple(v) if isinstance(v, list) else v for k, v in c3["settings"].items()}
-    e3cfg = base3.replace(seed=s, **settings)
+    e3cfg = e3.E3Config(**{**settings, "seed": s})
     net = r1.models["RLWPR"] if c3["use_e1_network"] else None
     def rep_done(msg: str) -> None:  # one line per run and repetition (and other news)
         if " rep " in msg:
             bar.update(1)
 
     with Progress(3 * e3cfg.repetitions, f"E3 (3 runs × {e3cfg.repetitions} repetitions)",
-                  enabled=not quiet) as bar:
+                  enabled=not run.quiet) as bar:
         try:
             r3 = e3.run_e3(e3cfg, network=net, progress=rep_done)
             e3_network = "E1" if net is not None else "E3 trainer"
@@ -332,7 +385,7 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
                 bar.count = 0
                 r3 = e3.run_e3(e3cfg, network=None, runs=("RNE",), progress=rep_done)
                 e3_network = "none"
-    seconds["e3"] = time.perf_counter() - t
+    run.seconds["e3"] = time.perf_counter() - t
     results["e3"] = {
         "network": e3_network,
         "config": {k: (list(v) if isinstance(v, tuple) else v)
@@ -346,10 +399,35 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
         "seconds": r3.seconds, "info": r3.info, "paper": dict(e3.PAPER_NMSE)}
     say("E3 (joint-tracking nMSE, last repetition): " + ", ".join(
         f"{k} {v:.4f}" for k, v in r3.final().items()))
+    run.r3 = r3
 
-    # 4b. E4: actuator dynamics, where output feedback is the right tool
-    r4 = _run_e4(cfg, s, out, say, results, seconds)
-    # 4c. peers: the learners a user would pick instead, on E1's task
+
+def step_e4(run: Run) -> None:
+    """E4 (:mod:`.e4`, not in the paper): actuator dynamics, where output feedback is the
+    right tool, if ``e4.enabled``; its figure's file name in ``run.e4_figure``."""
+    from . import e4
+
+    cfg, s, say, out, seconds = run.cfg, run.seed, run.say, run.out, run.seconds
+    c4 = cfg.get("e4", {})
+    if not c4.get("enabled", False):
+        return
+    t = time.perf_counter()
+    say("E4: PUMA 560 with actuator lag, learning the delivered torque ...")
+    r4 = e4.run_e4(c4, seed=s)
+    seconds["e4"] = time.perf_counter() - t
+    run.results["e4"] = r4.to_dict()
+    fig = e4.plot_e4(r4, os.path.join(out, e4.FIGURE))
+    tg = r4.config["targets"]
+    say(f"E4: RLWPR nMSE {tg['rlwpr']:.3e}, {tg['gain_over_feedforward']:.1f}x better than the "
+        f"best feed-forward learner, {tg['ratio_to_series_parallel']:.2f}x the series-parallel "
+        f"one ({seconds['e4']:.0f} s)")
+    run.e4_figure = os.path.basename(fig)
+
+
+def step_peers(run: Run) -> None:
+    """The peers (:mod:`.peers`, if ``peers.enabled``): the learners a user would pick
+    instead of LWPR, on E1's task, beside E1's LWPR."""
+    cfg, s, say, ds, r1 = run.cfg, run.seed, run.say, run.ds, run.r1
     pc = cfg.get("peers", {})
     if pc.get("enabled"):
         from . import peers
@@ -357,21 +435,27 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
         t = time.perf_counter()
         pcfg = {**pc, "lwpr_params": cfg["e1"]["lwpr"].get("params", {}),
                 "lwpr_presentations": cfg["e1"]["presentations"]}
-        results["peers"] = peers.run_peers(ds, pcfg, lwpr=r1.models["LWPR"],
-                                           lwpr_seconds=r1.final["LWPR"]["seconds"], seed=s,
-                                           progress=say)
-        seconds["peers"] = time.perf_counter() - t
+        run.results["peers"] = peers.run_peers(ds, pcfg, lwpr=r1.models["LWPR"],
+                                               lwpr_seconds=r1.final["LWPR"]["seconds"],
+                                               seed=s, progress=say)
+        run.seconds["peers"] = time.perf_counter() - t
 
-    # 5. report
+
+def step_report(run: Run) -> None:
+    """The figures, ``results.json`` (NaN and infinity written as null, listed under
+    ``non_finite``) and ``report.md``."""
+    from . import report
+
+    out, say, seconds, results = run.out, run.say, run.seconds, run.results
     t = time.perf_counter()
-    figs = report.figures(out, r1, r3, ds)
-    if r4 is not None:
-        figs["e4"] = r4
+    figs = report.figures(out, run.r1, run.r3, run.ds)
+    if run.e4_figure is not None:
+        figs["e4"] = run.e4_figure
     seconds["report"] = time.perf_counter() - t
-    seconds["total"] = time.perf_counter() - t_all
+    seconds["total"] = time.perf_counter() - run.t_all
     results["seconds"] = seconds
     results["figures"] = figs
-    results["models"] = [model_file(k) for k in r1.models]
+    results["models"] = [model_file(k) for k in run.r1.models]
     non_finite: dict[str, str] = {}
     clean = _jsonable(results, non_finite)
     if non_finite:
@@ -381,30 +465,29 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
                    "note) or undefined; inf: a prediction that diverged.",
             "values": non_finite}
     write_text(os.path.join(out, "results.json"), json.dumps(clean, indent=1, allow_nan=False))
-    report.write_markdown(os.path.join(out, "report.md"), results, r2)
+    report.write_markdown(os.path.join(out, "report.md"), results, run.r2)
     say(f"wrote {os.path.join(out, 'report.md')} ({seconds['total']:.0f} s in all)")
-    return results
 
 
-def _run_e4(cfg: Mapping[str, Any], s: int, out: str, say: Any, results: dict[str, Any],
-            seconds: dict[str, float]) -> str | None:
-    """E4 (:mod:`.e4`) into ``results["e4"]``; returns its figure's file name (None if off)."""
-    from . import e4
+#: The steps of :func:`reproduce`, in order (each reads what the earlier ones left in
+#: the :class:`Run`).
+STEPS: tuple[tuple[str, Callable[[Run], None]], ...] = (
+    ("numba warm-up", step_warmup), ("data set", step_dataset), ("E1", step_e1),
+    ("E2", step_e2), ("E3", step_e3), ("E4", step_e4), ("peers", step_peers),
+    ("report", step_report))
 
-    c4 = cfg.get("e4", {})
-    if not c4.get("enabled", False):
-        return None
-    t = time.perf_counter()
-    say("E4: PUMA 560 with actuator lag, learning the delivered torque ...")
-    r4 = e4.run_e4(c4, seed=s)
-    seconds["e4"] = time.perf_counter() - t
-    results["e4"] = r4.to_dict()
-    fig = e4.plot_e4(r4, os.path.join(out, e4.FIGURE))
-    tg = r4.config["targets"]
-    say(f"E4: RLWPR nMSE {tg['rlwpr']:.3e}, {tg['gain_over_feedforward']:.1f}x better than the "
-        f"best feed-forward learner, {tg['ratio_to_series_parallel']:.2f}x the series-parallel "
-        f"one ({seconds['e4']:.0f} s)")
-    return os.path.basename(fig)
+
+def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int | None = None,
+              quiet: bool = False) -> dict[str, Any]:
+    """Run the whole pipeline per ``config`` (from :func:`load_config`) into folder ``out``:
+    the :data:`STEPS` in order.
+
+    Returns the results dictionary also written to ``out/results.json``.
+    """
+    run = start(out, config, seed=seed, quiet=quiet)
+    for _, step in STEPS:
+        step(run)
+    return run.results
 
 
 def model_file(name: str) -> str:

@@ -1,0 +1,98 @@
+"""`reproduce()` as named steps; the experiments' sizes only in configs/paper.json."""
+
+from __future__ import annotations
+
+import ast
+import inspect
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rlwpr
+from rlwpr.experiments import reproduce as rp
+
+EXPERIMENTS = Path(rlwpr.__file__).resolve().parent / "experiments"
+
+
+def test_reproduce_runs_the_named_steps_in_order(monkeypatch, tmp_path):
+    names = [n for n, _ in rp.STEPS]
+    assert names == ["numba warm-up", "data set", "E1", "E2", "E3", "E4", "peers", "report"]
+    seen = []
+
+    def fake(name):
+        def step(run):
+            assert isinstance(run, rp.Run) and run.seed == 7 and run.cfg["seed"] == 7
+            seen.append(name)
+            run.results[name] = len(seen)
+        return step
+
+    monkeypatch.setattr(rp, "STEPS", tuple((n, fake(n)) for n in names))
+    res = rp.reproduce(tmp_path / "out", rp.load_config(quick=True), seed=7, quiet=True)
+    assert seen == names and (tmp_path / "out").is_dir()
+    assert res["seed"] == 7 and res["mode"] == "quick" and res["report"] == len(names)
+    # no step is longer than a screen: the pipeline reads as its steps
+    for n, f in vars(rp).items():
+        if n.startswith("step_"):
+            assert len(inspect.getsource(f).splitlines()) < 70, n
+
+
+def _numeric_get_defaults(path: Path) -> list[str]:
+    """``x.get("key", <number>)`` calls: a size with a default in the code."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) \
+                and node.func.attr == "get" and len(node.args) == 2 \
+                and isinstance(node.args[1], ast.Constant) \
+                and type(node.args[1].value) in (int, float):
+            out.append(f"{path.name}:{node.lineno}: {ast.unparse(node)}")
+    return out
+
+
+@pytest.mark.parametrize("module", ["e1", "e4", "peers", "reproduce"])
+def test_sizes_come_only_from_the_configuration(module):
+    assert _numeric_get_defaults(EXPERIMENTS / f"{module}.py") == []
+
+
+def test_quick_and_full_sizes_are_in_paper_json():
+    from rlwpr.experiments import e3
+
+    full, quick = rp.load_config(), rp.load_config(quick=True)
+    # E3: the full run is E3Config's defaults, the quick one paper.json's quick settings
+    assert full["e3"]["settings"] == {}
+    q = e3.E3Config(**quick["e3"]["settings"])
+    assert (q.repetitions, q.move_duration, q.hold, q.train_samples, q.train_epochs) == \
+        (12, 2.0, 0.3, 3000, 8)
+    # every size the peers and E4 read is there, in both modes
+    for cfg in (full, quick):
+        p = cfg["peers"]
+        for k in ("n_features", "n_features_per_output", "n_features_iso", "n_subsample",
+                  "min_noise"):
+            assert k in p["ssgpr"], k
+        assert {"rows", "fit_rows"} <= set(p["exact_gp"])
+        assert {"n_samples", "seed"} <= set(p["other_toolbox"])
+        assert {"n_samples", "n_test", "time_constant", "epochs", "example_joint", "params",
+                "lwpr_params"} <= set(cfg["e4"])
+    assert quick["peers"]["ssgpr"]["n_features"] < full["peers"]["ssgpr"]["n_features"]
+
+
+def test_a_missing_size_is_an_error_not_a_silent_default():
+    from rlwpr.experiments import peers
+
+    cfg = dict(rp.load_config(quick=True)["peers"])
+    del cfg["other_toolbox"]
+    with pytest.raises(KeyError, match="other_toolbox"):
+        peers.run_peers(_NoData(), cfg)
+
+
+class _NoData:
+    """A data set stand-in: run_peers reads the configuration before any data."""
+
+    class _Part:
+        def inputs(self):
+            return np.ones((3, 18))
+
+        def targets(self):
+            return np.ones((3, 6))
+
+    train = test = _Part()
