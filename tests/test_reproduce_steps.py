@@ -96,3 +96,16 @@ class _NoData:
             return np.ones((3, 6))
 
     train = test = _Part()
+
+
+def test_a_variant_files_e3_settings_apply_over_the_quick_sizes(tmp_path):
+    import json
+
+    f = tmp_path / "v.json"
+    f.write_text(json.dumps({"e3": {"settings": {"repetitions": 2}},
+                             "quick": {"e3": {"settings": {"hold": 0.1}}}}))
+    q = rp.load_config(f, quick=True)["e3"]["settings"]
+    assert q["repetitions"] == 2 and q["hold"] == 0.1 and q["move_duration"] == 2.0
+    full = rp.load_config(f)["e3"]["settings"]
+    assert full == {"repetitions": 2}
+    assert rp.load_config(quick=True)["e3"]["settings"]["repetitions"] == 12  # not changed

@@ -176,6 +176,7 @@ def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False
         ConfigError: unreadable file, wrong ``config_version``, unknown keys or parameters.
     """
     cfg = default_config()
+    variant_e3: list[dict[str, Any]] = []  # the variant file's E3 settings (main, quick)
     if path is not None:
         if not os.path.isfile(path):
             raise ConfigError(f"{os.fspath(path)}: no such file")
@@ -191,9 +192,15 @@ def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False
                               f"{over.get('config_version')!r}; this rlwpr reads "
                               f"{CONFIG_VERSION}")
         cfg = _merge(cfg, over)
+        variant_e3 = [part.get("e3", {}).get("settings", {}) for part in
+                      (over, over.get("quick", {}))]
     quick_over = cfg.pop("quick", {})
     if quick:
         cfg = _merge(cfg, quick_over)
+        # the E3 sizes of --quick are paper.json's quick.e3.settings; a variant file's E3
+        # settings still apply over them (as over E3's quick sizes before they moved here)
+        for settings in variant_e3:
+            cfg["e3"]["settings"].update(copy.deepcopy(settings))
     cfg["mode"] = "quick" if quick else "full"
     _check_open(cfg)
     return cfg
