@@ -365,7 +365,7 @@ def extract_rules(model: Network, output: int = 0, *,
                   input_units: Sequence[str] | None = None,
                   output_unit: str = "",
                   cutoff: float = 0.001) -> RuleBase:
-    """The rule base of output ``output`` of a network (``Network.rules``).
+    """The rule base of output ``output`` of a network (``model.rules(output)``).
 
     One rule per trustworthy RF (untrustworthy RFs are left out, as the network
     leaves them out of its predictions), in RF order. ``cutoff`` is stored
