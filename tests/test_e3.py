@@ -8,12 +8,15 @@ import pytest
 pytest.importorskip("pinocchio")
 
 from rlwpr.experiments.e3 import (
+    EXTRA_RUNS,
     PAPER_NMSE,
     RUNS,
     disturbances,
     e3_table,
+    full_config,
     movement,
     nmse,
+    paper_settings,
     plot_e3,
     quick_config,
     run_e3,
@@ -46,6 +49,10 @@ def test_quick_e3_fel_beats_rne_and_offline(quick):
     # the off-line network is the plug-in: passed in, returned unchanged
     assert train_offline_network(net) is net
     assert res.info["fel_updates"] > 0
+    # a ridge prior on the slopes of RFs created by FEL (rlwpr.control.fel); the
+    # off-line network keeps its own init_S2
+    assert res.info["fel_init_S2"] == cfg.fel_init_S2 == 1.0
+    assert net.params["init_S2"] == 1e-10
 
 
 def test_e3_reporting(quick, tmp_path):
@@ -93,3 +100,46 @@ def test_movement_and_nmse():
     m, per = nmse(q_d + 0.1, q_d)
     np.testing.assert_allclose(per, 0.01 / q_d[:, 0].var())
     assert m == pytest.approx(per.mean())
+
+
+def test_e3_sizes_come_from_paper_json():
+    from rlwpr.experiments.reproduce import default_config
+
+    cfg = default_config()
+    full, quick = cfg["e3"]["settings"], {**cfg["e3"]["settings"],
+                                          **cfg["quick"]["e3"]["settings"]}
+    for c, want in ((full_config(), full), (quick_config(), quick)):
+        for k in ("repetitions", "move_duration", "hold", "train_samples", "train_epochs"):
+            assert getattr(c, k) == want[k], k
+    assert quick_config().repetitions < full_config().repetitions
+    assert quick_config(repetitions=3).repetitions == 3  # changes win
+    assert paper_settings(True)["repetitions"] == quick["repetitions"]
+
+
+def test_e3_result_to_dict(quick):
+    import json
+
+    cfg, _net, res = quick
+    d = json.loads(json.dumps(res.to_dict(), allow_nan=True))
+    assert d["config"]["repetitions"] == cfg.repetitions
+    assert d["config"]["q_start"] == list(cfg.q_start)
+    for key in ("nmse", "effort", "ff_share", "max_error"):
+        assert set(d[key]) == set(RUNS)
+        for r in RUNS:
+            np.testing.assert_array_equal(d[key][r], getattr(res, key)[r])
+    np.testing.assert_array_equal(d["nmse_joint"]["RNE"], res.nmse_joint["RNE"])
+    np.testing.assert_array_equal(d["payload_mass"], res.payload_mass)
+    assert d["summary"]["RLWPR_FEL"]["nmse_final"] == res.final()["RLWPR_FEL"]
+    assert d["paper"] == PAPER_NMSE and d["info"]["fel_updates"] == res.info["fel_updates"]
+
+
+def test_ssgpr_fel_row_runs():
+    """The SSGPR feed-forward learning by FEL (issue 13's row of E3), two repetitions."""
+    assert EXTRA_RUNS == ("SSGPR_FEL",)
+    cfg = quick_config(repetitions=2, train_samples=1500, ssgpr_features=60,
+                       ssgpr_subsample=200)
+    res = run_e3(cfg, runs=("RNE", "SSGPR_FEL"))
+    assert res.runs == ("RNE", "SSGPR_FEL")
+    assert np.all(np.isfinite(res.nmse["SSGPR_FEL"])) and res.info["ssgpr_fel_updates"] > 0
+    assert "train" not in res.seconds and res.seconds["train_ssgpr"] > 0
+    assert np.all(res.ff_share["SSGPR_FEL"] > 0)

@@ -433,6 +433,25 @@ class Network:
             if lookup == "neighbours":
                 K.rebuild_neighbours(self._F, self._G, self._S, self._prm, self._lay)
 
+    def set_init_S2(self, init_S2: float) -> None:
+        """Change ``init_S2`` of a trained network: the value the sum Σ w s² of a new
+        PLS projection starts from (``lwpr.md`` §4-5), for RFs and projections created
+        from now on; the projections that exist keep their statistics.
+
+        It is a ridge prior on each projection's regression coefficient,
+        β = Σ w s y / (λⁿ·init_S2 + Σ w s²), in normalised units: 1 weighs like one
+        sample of unit spread and is negligible once an RF has seen many. On-line
+        adaptation along one repeated path (feedback error learning, ``rlwpr.md`` §5)
+        needs it: an RF created there sees a short stretch of the path only, whose
+        inputs hardly vary, and with the default 1e-10 its slopes are the ratio of
+        two tiny numbers. Validated as in the constructor and saved with the model.
+        """
+        p = {**self._params, "init_S2": init_S2}
+        self._build_prm(p)  # validates (ValueError naming init_S2), changes nothing
+        with self._writer:
+            self._params["init_S2"] = p["init_S2"]
+            self._prm[L.P_INIT_S2] = float(p["init_S2"])
+
     # ------------------------------------------------------------------ capacity
     @property
     def capacity(self) -> int:

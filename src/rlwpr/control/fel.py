@@ -44,6 +44,25 @@ metric learning); ``gain`` (default 1, the paper's eq. 17) scales τ_PD in the
 pseudo-target. ``pd_average=True`` uses the mean τ_PD over the control steps
 of (t_{k−1}, t_k] instead of the sample at t_k (the same at the control rate).
 The last pending pair of a trajectory is dropped at :meth:`FELFeedForward.reset`.
+
+New receptive fields (``init_S2``). FEL adapts a network trained off-line on
+many movements, along one path repeated over and over. Where the path leaves
+the training data the network creates RFs, and such an RF learns its linear
+model from a short stretch of that one path: inputs that hardly vary and move
+together, and torque changes caused by q̈ (not an input) put on tiny changes of
+q. Each PLS projection's slope is Σ w s y / (init_S2 + Σ w s²); with the
+library's init_S2 = 1e-10 it is the ratio of two tiny numbers, and the RF is
+trustworthy after 2n updates. In the E3 experiment such RFs broke the torque
+limits (0.2.0 full run): one created at the start of the movement reached
+normalised slopes of ~900 on q after 57 updates and, the strongest RF near the
+path, predicted −339 N m (joint 2, 0.58 s into repetition 1); one created at
+the hold position (flat in q by the metric copied from a trained neighbour) was
+active at 0.94 at the start of the next repetition, 2.2 rad away, and one
+sample there turned it to −148 N m (joint 1, repetition 48). ``init_S2``
+(E3: 1.0, in normalised units one sample of unit spread) is set on the network
+(:meth:`rlwpr.LWPR.set_init_S2`) before learning: a ridge prior on the slopes
+of every RF and projection created on-line, negligible for the RFs of the
+off-line training. ``None`` (the default) leaves the network as it is.
 """
 
 from __future__ import annotations
@@ -86,6 +105,9 @@ class FELFeedForward(NetworkFeedForward):
         pd_average: use the mean τ_PD over the last network period.
         enabled: learn (True) or behave like the frozen network but with the
             one-step-behind timing (False; for tests).
+        init_S2: if given, set on the model (``model.set_init_S2(init_S2)``)
+            before learning: the ridge prior on the slopes of RFs created on-line
+            (module docstring). ``None``: the model's own.
 
     The controller must call :meth:`learn` with τ_PD of each control step
     before calling the module (``CoactivationController`` does).
@@ -95,10 +117,17 @@ class FELFeedForward(NetworkFeedForward):
 
     def __init__(self, model: Any, inputs: str | Sequence[str] = "q_d,qd_d",
                  period: float | None = 0.01, cutoff: float = 0.001, gain: float = 1.0,
-                 pd_average: bool = False, enabled: bool = True) -> None:
+                 pd_average: bool = False, enabled: bool = True,
+                 init_S2: float | None = None) -> None:
         super().__init__(model, inputs, period, cutoff)
         if not np.isfinite(gain):
             raise ValueError(f"gain must be finite, got {gain}")
+        if init_S2 is not None:
+            if not callable(getattr(model, "set_init_S2", None)):
+                raise TypeError(f"init_S2 is given but {type(model).__name__} has no PLS "
+                                "projections (no set_init_S2)")
+            model.set_init_S2(init_S2)
+        self.init_S2 = init_S2
         self.gain = float(gain)
         self.pd_average = bool(pd_average)
         self.enabled = bool(enabled)

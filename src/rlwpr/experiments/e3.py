@@ -44,6 +44,16 @@ necessary in this simulation and both configurable:
   with K_I ≈ 0.3·K_P/(10 ms) = 30·K_P per second, beyond the Routh bound
   K_I/K_P < K_D/b = 2ζω_n ≈ 26 s⁻¹ of a PD loop at 3 Hz (plus the one-tick
   delay). With 0.3 the bound holds with margin;
+* a ridge prior on the slopes of RFs created while FEL learns (``fel_init_S2``
+  = 1.0: :meth:`rlwpr.LWPR.set_init_S2` on the FEL copy; the library's init_S2
+  is 1e-10). An RF created on-line learns its linear model from a short
+  stretch of the one repeated path — inputs that hardly vary, the torque's
+  dependence on q̈ put on tiny changes of q — and is trustworthy after 2n
+  updates. Without the prior such RFs broke the torque limits in the full run
+  of 0.2.0: with E1's network at the first tick of repetition 48 (−155 N m on
+  joint 1), with E3's own network 0.58 s into repetition 1 (normalised slopes
+  ~900 on q after 57 updates, −339 N m on joint 2); see
+  :mod:`rlwpr.control.fel`;
 * ``w_own_history=0.1`` for the off-line network — an RF whose activation is
   below 0.1 takes the network's previous output as its recurrent history
   instead of its own. With the library default (0.001) an RF far from its
@@ -59,12 +69,14 @@ control steps and joints [N m]) and the feed-forward share Σ|τ_FF| /
 (Σ|τ_FF| + Σ|τ_PD|) (gravity compensation excluded: it is the same model term
 in every run).
 
-Run ``python -m rlwpr.experiments.e3 [--quick] [--out DIR]``.
+The sizes of the full and the quick run (repetitions, movement, the built-in
+trainer's data) are those of ``configs/paper.json`` (section ``e3.settings``
+and its ``quick`` override): :func:`full_config` and :func:`quick_config` read
+them. ``rlwpr reproduce`` runs E3 with the rest of the paper.
 """
 
 from __future__ import annotations
 
-import argparse
 import copy
 import dataclasses
 import math
@@ -76,7 +88,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._files import save_figure, write_text
+from .._files import save_figure
 from ..control import (
     PUMA560_TORQUE_LIMITS,
     CoactivationController,
@@ -84,7 +96,6 @@ from ..control import (
     FELFeedForward,
     NetworkFeedForward,
     RNEFeedForward,
-    plot_gains,
 )
 from ..robots import puma560
 from ..sim import MinimumJerk, Plant, Trajectory, simulate
@@ -98,9 +109,9 @@ __all__ = [
     "disturbances",
     "e3_table",
     "full_config",
-    "main",
     "movement",
     "nmse",
+    "paper_settings",
     "plot_e3",
     "quick_config",
     "run_e3",
@@ -139,6 +150,7 @@ class E3Config:
     seed: int = 0
     network_period: float = 0.01
     fel_gain: float = 0.3
+    fel_init_S2: float | None = 1.0
     torque_limit: tuple[float, ...] | None = PUMA560_TORQUE_LIMITS
     integrator: str = "rk4"
     # the built-in off-line training (until the E1 pipeline provides the network)
@@ -158,18 +170,30 @@ class E3Config:
         return dataclasses.replace(self, **changes)
 
 
+def paper_settings(quick: bool = False) -> dict[str, Any]:
+    """The E3 settings of the shipped ``configs/paper.json`` (``e3.settings``, with its
+    ``quick`` override when ``quick``), lists as tuples: the one place the sizes of the
+    full and the quick run are written."""
+    from .reproduce import default_config
+
+    cfg = default_config()
+    settings = dict(cfg["e3"]["settings"])
+    if quick:
+        settings.update(cfg.get("quick", {}).get("e3", {}).get("settings", {}))
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in settings.items()}
+
+
 def full_config(**changes: Any) -> E3Config:
-    """The full E3: 50 repetitions of a 3 s movement + 0.5 s hold."""
-    return E3Config(**changes)
+    """The full E3 of ``configs/paper.json`` (50 repetitions of a 3 s movement + 0.5 s
+    hold), with ``changes``."""
+    return E3Config(**{**paper_settings(False), **changes})
 
 
 def quick_config(**changes: Any) -> E3Config:
-    """A reduced E3 for tests (< 60 s): 12 repetitions, 2 s movement + 0.3 s hold,
-    3000 training samples."""
-    base = {"repetitions": 12, "move_duration": 2.0, "hold": 0.3, "train_samples": 3000,
-            "train_epochs": 8}
-    base.update(changes)
-    return E3Config(**base)
+    """The reduced E3 of ``configs/paper.json``'s ``quick`` section (for tests and the
+    quick run: 12 repetitions, 2 s movement + 0.3 s hold, 3000 training samples), with
+    ``changes``."""
+    return E3Config(**{**paper_settings(True), **changes})
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,6 +227,25 @@ class E3Result:
     def runs(self) -> tuple[str, ...]:
         """The runs present, in order."""
         return tuple(self.nmse)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able data (lists, numbers, strings): the configuration, the
+        disturbances, every per-repetition series, the summary over the last
+        min(10, R) repetitions, the times, the facts and the paper's values."""
+        R = len(self.payload_mass)
+        return {
+            "config": {k: (list(v) if isinstance(v, tuple) else v)
+                       for k, v in dataclasses.asdict(self.config).items()},
+            "payload_mass": self.payload_mass.tolist(),
+            "friction_scale": self.friction_scale.tolist(),
+            "nmse": {k: v.tolist() for k, v in self.nmse.items()},
+            "nmse_joint": {k: v.tolist() for k, v in self.nmse_joint.items()},
+            "effort": {k: v.tolist() for k, v in self.effort.items()},
+            "ff_share": {k: v.tolist() for k, v in self.ff_share.items()},
+            "max_error": {k: v.tolist() for k, v in self.max_error.items()},
+            "summary": self.summary(min(10, R)),
+            "seconds": dict(self.seconds), "info": dict(self.info),
+            "paper": dict(PAPER_NMSE)}
 
     def last_mean(self, k: int = 10) -> dict[str, float]:
         """Mean nMSE over the last ``k`` repetitions, per run."""
@@ -333,7 +376,7 @@ def _feedforward(run: str, nominal: Any, network: Any, config: E3Config,
                                   period=config.network_period)
     if run == "RLWPR_FEL":
         return FELFeedForward(copy.deepcopy(network), "q_d,qd_d", period=config.network_period,
-                              gain=config.fel_gain)
+                              gain=config.fel_gain, init_S2=config.fel_init_S2)
     raise ValueError(f"unknown run {run!r}; runs: {RUNS}")
 
 
@@ -408,6 +451,7 @@ def run_e3(
         if run == "RLWPR_FEL":
             info["fel_updates"] = int(ff.n_updates)
             info["fel_network_rfs"] = list(ff.model.num_rfs)
+            info["fel_init_S2"] = ff.model.params["init_S2"]
         if run == "SSGPR_FEL":
             info["ssgpr_fel_updates"] = int(ff.n_updates)
         for k, v in zip(("nmse", "nmse_joint", "effort", "ff_share", "max_error"),
@@ -500,40 +544,3 @@ def plot_e3(result: E3Result, path: str) -> str:
     save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path
-
-
-def main(argv: Sequence[str] | None = None) -> E3Result:
-    """Command line: run E3, print the table, write the PNG."""
-    import os
-
-    p = argparse.ArgumentParser(description="E3: adaptation by feedback error learning")
-    p.add_argument("--quick", action="store_true", help="the reduced setting of the tests")
-    p.add_argument("--repetitions", type=int, default=None)
-    p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--out", default=".",
-                   help="directory for e3.txt, e3.png, coactivation_gains.png")
-    p.add_argument("--verbose", action="store_true")
-    a = p.parse_args(argv)
-    changes: dict[str, Any] = {}
-    if a.repetitions is not None:
-        changes["repetitions"] = a.repetitions
-    if a.seed is not None:
-        changes["seed"] = a.seed
-    cfg = quick_config(**changes) if a.quick else full_config(**changes)
-    t0 = time.perf_counter()
-    res = run_e3(cfg, progress=print if a.verbose else None)
-    wall = time.perf_counter() - t0
-    os.makedirs(a.out, exist_ok=True)
-    table = e3_table(res) + "\n\n" + "time: " + ", ".join(
-        f"{k} {v:.1f} s" for k, v in res.seconds.items()) + f"; total {wall:.1f} s\n" + \
-        f"info: {res.info}\n"
-    print(table)
-    write_text(os.path.join(a.out, "e3.txt"), table)
-    print("wrote", plot_e3(res, os.path.join(a.out, "e3.png")))
-    gains = CoactivationGains.from_bandwidth(puma560(), cfg.f_min, cfg.f_max, cfg.damping_ratio)
-    print("wrote", plot_gains(gains, os.path.join(a.out, "coactivation_gains.png")))
-    return res
-
-
-if __name__ == "__main__":
-    main()
