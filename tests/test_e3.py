@@ -134,12 +134,21 @@ def test_e3_result_to_dict(quick):
 
 
 def test_ssgpr_fel_row_runs():
-    """The SSGPR feed-forward learning by FEL (issue 13's row of E3), two repetitions."""
+    """The SSGPR feed-forward learning by FEL (issue 13's row of E3), one repetition,
+    with an SSGPR given (hyper-parameters set by hand: the fit is slow for a unit test)."""
+    from rlwpr import SSGPR
+    from rlwpr.datasets import make_dataset
+
     assert EXTRA_RUNS == ("SSGPR_FEL",)
-    cfg = quick_config(repetitions=2, train_samples=1500, ssgpr_features=60,
-                       ssgpr_subsample=200)
-    res = run_e3(cfg, runs=("RNE", "SSGPR_FEL"))
-    assert res.runs == ("RNE", "SSGPR_FEL")
+    cfg = quick_config(repetitions=1, hold=0.1)
+    ds = make_dataset(n_samples=800, seed=1, n_test=0)
+    X, Y = ds.inputs("q_d,qd_d,qdd_d"), ds.targets()
+    gp = SSGPR(18, 6, n_features=40, length_scales=X.std(axis=0) * 3.0,
+               signal_var=1.0, noise_var=0.01, seed=0)
+    gp.partial_fit(X, Y)
+    before = gp.predict(X[:5])
+    res = run_e3(cfg, runs=("RNE", "SSGPR_FEL"), ssgpr=gp)
+    assert res.runs == ("RNE", "SSGPR_FEL") and "train" not in res.seconds
     assert np.all(np.isfinite(res.nmse["SSGPR_FEL"])) and res.info["ssgpr_fel_updates"] > 0
-    assert "train" not in res.seconds and res.seconds["train_ssgpr"] > 0
     assert np.all(res.ff_share["SSGPR_FEL"] > 0)
+    np.testing.assert_array_equal(gp.predict(X[:5]), before)  # the run learns on a copy

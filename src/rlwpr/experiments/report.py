@@ -316,12 +316,16 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
     for run, d in s.items():
         # like with like: the paper's value is repetition 50's, so only a run that has a
         # repetition 50 is set beside it (and then at repetition 50)
-        if R >= 50:
+        pv = d["paper_nmse_rep50"]
+        if pv is None or not math.isfinite(pv):  # a run of ours (SSGPR_FEL)
+            paper, ratio = "— (not in the paper)", "—"
+        elif R >= 50:
             at50 = float(e3["nmse"][run][49])
             paper, ratio = f"{d['paper_nmse_rep50']}", _ratio(at50, d["paper_nmse_rep50"])
         else:
             paper, ratio = "— (rep 50 only)", "—"
-        lines.append(f"| {run} | {_f(d['nmse_final'], '.3e')} | {paper} | {ratio} | "
+        label = f"{run} (q, q̇, q̈; not the paper's)" if run == "SSGPR_FEL" else run
+        lines.append(f"| {label} | {_f(d['nmse_final'], '.3e')} | {paper} | {ratio} | "
                      f"{_f(d[f'nmse_last{k}'], '.3e')} | {_f(d['nmse_first'], '.3e')} | "
                      f"{d[f'effort_last{k}']:.1f} | {d[f'ff_share_last{k}']:.2f} |")
     lines.append("")
@@ -332,7 +336,7 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
         lines.append("")
     fin = {r: d["nmse_final"] for r, d in s.items()}
     if all(r in fin for r in ("RNE", "RLWPR_OFF", "RLWPR_FEL")):
-        order = sorted(fin, key=fin.get)  # type: ignore[arg-type]
+        order = sorted(("RNE", "RLWPR_OFF", "RLWPR_FEL"), key=fin.get)  # the paper's runs
         if order[0] == "RLWPR_FEL":
             lines.append(f"As in the paper, RLWPR_FEL tracks best after {R} repetitions "
                          f"({fin['RLWPR_FEL']:.3e} against RLWPR_OFF {fin['RLWPR_OFF']:.3e} "
@@ -342,7 +346,7 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
                          f"{order[0]} ({fin[order[0]]:.3e}); RLWPR_FEL reaches "
                          f"{fin['RLWPR_FEL']:.3e}.")
         k0 = max(1, min(10, R // 5))
-        early = {r: float(np.mean(e3["nmse"][r][:k0])) for r in fin}
+        early = {r: float(np.mean(e3["nmse"][r][:k0])) for r in ("RNE", "RLWPR_OFF", "RLWPR_FEL")}
         if early["RLWPR_FEL"] > min(early["RNE"], early["RLWPR_OFF"]):
             lines.append(f"As in the paper, RLWPR_FEL is worse than another run over the first "
                          f"{k0} repetitions (mean {early['RLWPR_FEL']:.3e} against RNE "
@@ -359,6 +363,11 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
             lines.append(f"RLWPR_OFF ({fin['RLWPR_OFF']:.3e}) tracks worse than RNE of the "
                          f"nominal model ({fin['RNE']:.3e}) here; in the paper the two are "
                          "close (0.1596 vs 0.1667).")
+    if "SSGPR_FEL" in fin and "RLWPR_FEL" in fin:
+        lines.append(f"SSGPR_FEL (an `rlwpr.SSGPR` on (q_d, q̇_d, q̈_d), trained off-line on "
+                     f"E3's nominal data set, learning by the same FEL): rep {R} "
+                     f"{fin['SSGPR_FEL']:.3e} against RLWPR_FEL {fin['RLWPR_FEL']:.3e} and RNE "
+                     f"{fin.get('RNE', math.nan):.3e}.")
     lines += ["", f"![Figs. 4-5]({res['figures']['fig45']})", ""]
     return lines
 

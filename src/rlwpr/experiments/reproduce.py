@@ -97,7 +97,7 @@ def _check_open(cfg: Mapping[str, Any]) -> None:
     from ..datasets import FIELDS
     from ..lwpr import LWPR
     from ..recurrent import RLWPR
-    from .e3 import E3Config
+    from .e3 import EXTRA_RUNS, E3Config
 
     def count(where: str, v: Any, lo: int, hi: int = 10**9) -> None:
         if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
@@ -162,6 +162,9 @@ def _check_open(cfg: Mapping[str, Any]) -> None:
             raise ConfigError(f"e3.settings.{k} must be like the default {default!r}, got {v!r}")
     if "repetitions" in settings:
         count("e3.settings.repetitions", settings["repetitions"], 1, 10_000)
+    extra = cfg["e3"]["extra_runs"]
+    if not isinstance(extra, list) or not set(extra) <= set(EXTRA_RUNS):
+        raise ConfigError(f"e3.extra_runs must be a list of {list(EXTRA_RUNS)}, got {extra!r}")
 
 
 def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False
@@ -307,14 +310,16 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
     settings = {k: tuple(v) if isinstance(v, list) else v for k, v in c3["settings"].items()}
     e3cfg = base3.replace(seed=s, **settings)
     net = r1.models["RLWPR"] if c3["use_e1_network"] else None
+    runs3 = (*e3.RUNS, *c3["extra_runs"])
     def rep_done(msg: str) -> None:  # one line per run and repetition (and other news)
         if " rep " in msg:
             bar.update(1)
 
-    with Progress(3 * e3cfg.repetitions, f"E3 (3 runs × {e3cfg.repetitions} repetitions)",
+    with Progress(len(runs3) * e3cfg.repetitions,
+                  f"E3 ({len(runs3)} runs × {e3cfg.repetitions} repetitions)",
                   enabled=not quiet) as bar:
         try:
-            r3 = e3.run_e3(e3cfg, network=net, progress=rep_done)
+            r3 = e3.run_e3(e3cfg, network=net, runs=runs3, progress=rep_done)
             e3_network = "E1" if net is not None else "E3 trainer"
         except Exception as exc:  # E1's network may make FEL unstable: fall back, say so
             if net is None:
@@ -323,7 +328,7 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
             say(f"E3 with E1's network failed ({exc}); using E3's own off-line trainer")
             bar.count = 0
             try:
-                r3 = e3.run_e3(e3cfg, network=None, progress=rep_done)
+                r3 = e3.run_e3(e3cfg, network=None, runs=runs3, progress=rep_done)
                 e3_network = "E3 trainer"
             except Exception as exc2:  # a miss to report, not a crash of the whole run
                 results["e3_failed"] = f"{type(exc2).__name__}: {exc2}"
@@ -333,17 +338,7 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
                 r3 = e3.run_e3(e3cfg, network=None, runs=("RNE",), progress=rep_done)
                 e3_network = "none"
     seconds["e3"] = time.perf_counter() - t
-    results["e3"] = {
-        "network": e3_network,
-        "config": {k: (list(v) if isinstance(v, tuple) else v)
-                   for k, v in e3cfg.__dict__.items()},
-        "payload_mass": r3.payload_mass.tolist(), "friction_scale": r3.friction_scale.tolist(),
-        "nmse": {k: v.tolist() for k, v in r3.nmse.items()},
-        "effort": {k: v.tolist() for k, v in r3.effort.items()},
-        "ff_share": {k: v.tolist() for k, v in r3.ff_share.items()},
-        "max_error": {k: v.tolist() for k, v in r3.max_error.items()},
-        "summary": r3.summary(min(10, e3cfg.repetitions)),
-        "seconds": r3.seconds, "info": r3.info, "paper": dict(e3.PAPER_NMSE)}
+    results["e3"] = {"network": e3_network, **r3.to_dict()}
     say("E3 (joint-tracking nMSE, last repetition): " + ", ".join(
         f"{k} {v:.4f}" for k, v in r3.final().items()))
 
