@@ -61,7 +61,8 @@ def test_quick_report_files(quick_report):
         assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
     md = (out / "report.md").read_text()
     for heading in ("## E1", "## E2", "## E3", "0.024", "0.016", "0.0461", "ratio", "## E4",
-                    "series-parallel", "persistence", "## Peers"):
+                    "series-parallel", "persistence", "## Peers",
+                    "SSGPR_FEL (q, q̇, q̈; not the paper's)", "— (not in the paper)"):
         assert heading in md
     assert (out / "e4_actuator_lag.png").stat().st_size > 0
 
@@ -105,7 +106,7 @@ def test_quick_results_json(quick_report):
     for r in res["e2"]["rows"]:
         if not r["note"].startswith("not measured"):
             assert r["predict_us"] > 0
-    for run in ("RNE", "RLWPR_OFF", "RLWPR_FEL"):
+    for run in ("RNE", "RLWPR_OFF", "RLWPR_FEL", "SSGPR_FEL"):  # SSGPR_FEL: e3.extra_runs
         v = res["e3"]["nmse"][run]
         assert len(v) == res["e3"]["config"]["repetitions"] and all(math.isfinite(x) for x in v)
     rows = {r["key"]: r for r in res["peers"]["rows"]}
@@ -174,6 +175,13 @@ def test_config_variant_and_errors(tmp_path):
     good.write_text(json.dumps({"config_version": 1, "e1": {"rlwpr": {"params": {
         "init_D": 0.3, "recurrence": "global"}}}}))
     cfg = load_config(good)
+    assert cfg["e3"]["extra_runs"] == ["SSGPR_FEL"]
+    # a variant's E3 settings are merged key by key over paper.json's sizes
+    e3v = tmp_path / "e3v.json"
+    e3v.write_text(json.dumps({"e3": {"settings": {"repetitions": 7}}}))
+    s3 = load_config(e3v)["e3"]["settings"]
+    assert s3["repetitions"] == 7 and s3["move_duration"] == 3.0
+    assert load_config(e3v, quick=True)["e3"]["settings"]["repetitions"] == 12
     base = load_config()["e1"]["rlwpr"]["params"]
     assert cfg["e1"]["rlwpr"]["params"] == {**base, "init_D": 0.3, "recurrence": "global"}
     assert cfg["e1"]["lwpr"] == load_config()["e1"]["lwpr"]  # untouched sections kept
@@ -181,6 +189,8 @@ def test_config_variant_and_errors(tmp_path):
         "typo.json": ({"e1": {"presentation": 5}}, "e1.presentation"),
         "param.json": ({"e1": {"lwpr": {"params": {"init_d": 1}}}}, "init_d"),
         "e3.json": ({"e3": {"settings": {"repetition": 3}}}, "repetition"),
+        "runs.json": ({"e3": {"extra_runs": ["SSGPR_FEL", "GP_FEL"]}}, "extra_runs"),
+        "runs2.json": ({"e3": {"extra_runs": "SSGPR_FEL"}}, "extra_runs"),
         "version.json": ({"config_version": 99}, "config_version"),
     }
     for fname, (content, word) in cases.items():

@@ -487,7 +487,7 @@ def e3_table(result: E3Result, k: int = 10) -> str:
 
 def plot_e3(result: E3Result, path: str) -> str:
     """Plot like the paper's Figs. 4-5: nMSE per repetition for RNE, RLWPR_OFF and
-    RLWPR_FEL (one panel each, same log scale), all three together, and the drawn
+    RLWPR_FEL (and SSGPR_FEL if run; one panel each, same log scale), all together, and the drawn
     disturbances (payload [kg] and friction scale on their own labelled axes).
 
     The paper reports only repetition 50; it is drawn (a star at x = 50) only when this
@@ -509,13 +509,16 @@ def plot_e3(result: E3Result, path: str) -> str:
     if paper_drawn:
         allv = np.concatenate([allv, [PAPER_NMSE[r] for r in runs if r in PAPER_NMSE]])
     lo, hi = (float(allv.min()) * 0.8, float(allv.max()) * 1.25) if allv.size else (1e-6, 1.0)
-    colours = {"RNE": "tab:blue", "RLWPR_OFF": "tab:orange", "RLWPR_FEL": "tab:green"}
+    colours = {"RNE": "tab:blue", "RLWPR_OFF": "tab:orange", "RLWPR_FEL": "tab:green",
+               "SSGPR_FEL": "tab:red"}
     for ax, r in zip(axes, runs, strict=False):
         ax.plot(reps, result.nmse[r], "o-", ms=3, color=colours.get(r))
         if paper_drawn and r in PAPER_NMSE:
             title = (f"{r}: rep 50 {result.nmse[r][49]:.3g} (paper, rep 50: "
                      f"{PAPER_NMSE[r]:.4g}, star)")
             ax.plot([50], [PAPER_NMSE[r]], "*", ms=10, color=colours.get(r), mec="k")
+        elif r not in PAPER_NMSE:
+            title = f"{r} (not in the paper): rep {R} (last) {result.nmse[r][-1]:.3g}"
         else:
             title = (f"{r}: rep {R} (last) {result.nmse[r][-1]:.3g}; the paper gives rep 50 "
                      "only, not shown beside a shorter run")
