@@ -141,7 +141,9 @@ def test_bad_config_value_is_found_before_any_work(tmp_path, monkeypatch, capsys
                          ({"e1": {"ablation": {"presentations": -1}}},
                           "e1.ablation.presentations"),
                          ({"e1": {"lwpr": {"inputs": "q_d,nope"}}}, "nope"),
-                         ({"e3": {"settings": {"repetitions": "many"}}}, "repetitions")):
+                         ({"e3": {"settings": {"fel_gain": "high"}}}, "fel_gain"),
+                         ({"quick": {"e3": {"settings": {"repetitions": "many"}}}},
+                          "repetitions")):
         bad.write_text(json.dumps(over))
         assert _main(["reproduce", "--quick", "--config", str(bad), "--out",
                       str(tmp_path / "r")]) == 2
