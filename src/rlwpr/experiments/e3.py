@@ -35,8 +35,8 @@ Our setting (documented choices; all in :class:`E3Config`):
   copy keeps learning across repetitions (``reset()`` of its recurrent history
   only, at the start of each repetition).
 
-Two settings that differ from the paper's (eq. 17 has no gain), both found
-necessary in this simulation and both configurable:
+Three settings that differ from the paper's (eq. 17 has no gain), all found
+necessary in this simulation and all configurable:
 
 * FEL gain 0.3 — the pseudo-target is ŷ + 0.3·τ_PD. With gain 1 FEL is
   unstable here: one update moves the network's next prediction by up to
