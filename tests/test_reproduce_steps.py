@@ -58,9 +58,12 @@ def test_quick_and_full_sizes_are_in_paper_json():
     from rlwpr.experiments import e3
 
     full, quick = rp.load_config(), rp.load_config(quick=True)
-    # E3: the full run is E3Config's defaults, the quick one paper.json's quick settings
-    assert full["e3"]["settings"] == {}
+    # E3: both sizes are paper.json's (e3.settings, and quick.e3.settings over it)
+    f = e3.E3Config(**full["e3"]["settings"])
+    assert (f.repetitions, f.move_duration, f.hold) == (50, 3.0, 0.5)
+    assert e3.full_config() == f
     q = e3.E3Config(**quick["e3"]["settings"])
+    assert e3.quick_config() == q
     assert (q.repetitions, q.move_duration, q.hold, q.train_samples, q.train_epochs) == \
         (12, 2.0, 0.3, 3000, 8)
     # every size the peers and E4 read is there, in both modes
@@ -107,5 +110,5 @@ def test_a_variant_files_e3_settings_apply_over_the_quick_sizes(tmp_path):
     q = rp.load_config(f, quick=True)["e3"]["settings"]
     assert q["repetitions"] == 2 and q["hold"] == 0.1 and q["move_duration"] == 2.0
     full = rp.load_config(f)["e3"]["settings"]
-    assert full == {"repetitions": 2}
+    assert full["repetitions"] == 2 and full["move_duration"] == 3.0
     assert rp.load_config(quick=True)["e3"]["settings"]["repetitions"] == 12  # not changed
