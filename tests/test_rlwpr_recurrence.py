@@ -10,6 +10,7 @@ from rlwpr import LWPR, RLWPR
 from rlwpr import _layout as L
 from rlwpr.fuzzy import tsk_predict_sequence
 from rlwpr.problems.dynamic import make_sequences, nmse
+from rlwpr.recurrent import SampleOrder
 
 
 @pytest.fixture(scope="module")
@@ -110,6 +111,63 @@ def test_rules_from_a_network_with_a_zero_width(recurrence):
     from rlwpr.fuzzy.linguistic import rule_table, rule_texts
 
     assert len(rule_texts(rb)) == rb.n_rules and len(rule_table(rb)) == rb.n_rules
+
+
+def test_sample_order_feed_forward_part_is_the_shuffled_lwpr():
+    """presentation="samples": the feed-forward part (all gates closed) is exactly an
+    LWPR fed the same samples in the same shuffled order, the recurrence learns from
+    free-running histories and is used where it helps (AR: β_rec ≈ 0.8)."""
+    train, test = make_sequences(20, seed=1), make_sequences(5, seed=2)
+    r = RLWPR(1, 1, init_D=40.0).fit(train, epochs=2, presentation="samples", burn_in=10)
+    X = np.concatenate([s[0] for s in train])
+    Y = np.concatenate([s[1] for s in train])
+    lw = LWPR(1, 1, init_D=40.0, template_projections=False).fit(X, Y, epochs=2)
+    assert r.num_rfs == lw.num_rfs
+    Xte = np.concatenate([s[0] for s in test])
+    Yte = np.concatenate([s[1] for s in test])
+    F0 = r._F.copy()
+    r._F[:, :, L.F_GATE] = 0.0
+    ff = np.concatenate([r.predict_sequence(s[0]) for s in test])
+    r._F[:] = F0
+    assert np.max(np.abs(ff - lw.predict(Xte))) <= 1e-10
+    rf = r.receptive_fields()
+    on = rf["rec_gate"] & rf["trustworthy"]
+    assert on.mean() > 0.6
+    assert abs(np.median(rf["beta_rec"][on, 0]) - 0.8) < 0.05
+    P = np.concatenate([r.predict_sequence(s[0]) for s in test])
+    assert nmse(P, Yte) < 0.05 * nmse(ff, Yte)
+
+
+def test_sample_order_burn_in_is_the_free_running_history():
+    """Each update of SampleOrder sees the current network's own free-running output:
+    with a burn-in covering the whole trajectory, the outputs stored for the rows
+    before the last update are what predict_sequence of the network before that update
+    gives."""
+    train = make_sequences(3, seed=7)
+    r = RLWPR(1, 1, init_D=40.0).fit(train, epochs=1)
+    so = SampleOrder(r, train, burn_in=10_000, seed=3)
+    so.learn(so.n_samples - 1)  # everything but the last sample of the epoch
+    k = int(so._order[-1])
+    s0 = int(so.start[k])
+    ref = r.predict_sequence(so.X[s0:k + 1])
+    so.learn(1)
+    assert np.max(np.abs(so.own[s0:k] - ref[:-1])) <= 1e-12
+    with pytest.raises(ValueError, match="burn_in"):
+        SampleOrder(r, train, burn_in=-1)
+    with pytest.raises(ValueError, match="presentation"):
+        RLWPR(1, 1).fit(train, presentation="rows")
+
+
+def test_sample_order_static_problem_keeps_the_gate_closed():
+    """No dynamics: with the default gate margin RLWPR trained in sample order is its
+    feed-forward part (never worse than it)."""
+    train, test = _static_sequences(30, 3), _static_sequences(8, 4)
+    r = RLWPR(1, 1, init_D=20.0).fit(train, epochs=3, presentation="samples")
+    Yte = np.concatenate([s[1] for s in test])
+    e_rec = nmse(np.concatenate([r.predict_sequence(s[0]) for s in test]), Yte)
+    r._F[:, :, L.F_GATE] = 0.0
+    e_ff = nmse(np.concatenate([r.predict_sequence(s[0]) for s in test]), Yte)
+    assert e_rec <= 1.01 * e_ff, (e_rec, e_ff)
 
 
 def test_actuator_lag_of_the_plant():

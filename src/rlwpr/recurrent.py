@@ -289,14 +289,26 @@ class RLWPR(Network):
 
     # ------------------------------------------------------------------ learning
     def fit(self, sequences: Iterable[tuple[ArrayLike, ArrayLike]], epochs: int = 1,  # type: ignore[override]
-            shuffle: bool = True, seed: int | None = 0) -> RLWPR:
+            shuffle: bool = True, seed: int | None = 0, presentation: str = "sequences",
+            burn_in: int = 10) -> RLWPR:
         """Learn from whole trajectories: a list of (X_i, Y_i), each in time order.
 
-        Every epoch presents the trajectories in a seeded random order (never
-        single shuffled samples), each from a reset state. Before the first
-        update, norm_in / norm_out left as None become the data's standard
-        deviations.
+        ``presentation="sequences"`` (default): every epoch presents the
+        trajectories in a seeded random order, each from a reset state, in time
+        order within each. ``presentation="samples"``: every epoch presents the
+        samples of all trajectories in a seeded random order, as LWPR sees them;
+        before each update the network runs free over the ``burn_in`` samples
+        before it in its trajectory, so that the recurrent input is its own
+        current free-running output (:class:`SampleOrder`; why:
+        ``docs/rlwpr-e1.md`` §4). Before the first update, norm_in / norm_out
+        left as None become the data's standard deviations.
         """
+        if presentation not in ("sequences", "samples"):
+            raise _bad(f"presentation must be 'sequences' or 'samples', got {presentation!r}")
+        if presentation == "samples":
+            so = SampleOrder(self, sequences, burn_in=burn_in, seed=seed, shuffle=shuffle)
+            so.learn(self._check_epochs(epochs) * so.n_samples)
+            return self
         seqs = []
         for i, item in enumerate(sequences):
             try:
@@ -354,6 +366,98 @@ class RLWPR(Network):
         rfs["Gamma"] = self._field(j, L.L_GRHO, n * m).reshape(k, n, m)
         rfs["sse_ff"] = self._F[j, :k, L.F_SSE_FF].copy()
         rfs["sse_rec"] = self._F[j, :k, L.F_SSE_REC].copy()
+
+
+class SampleOrder:
+    """Sample-order training of an RLWPR: samples shuffled, recurrent inputs free-running.
+
+    ``SampleOrder(model, sequences, burn_in=10, seed=0)``; :meth:`learn` ``(n)``
+    presents the next n samples (one update each). An epoch is a seeded random
+    permutation of all samples of all trajectories (``shuffle=False``: in
+    order). Before the update at sample k the network is reset to its own
+    stored outputs before sample k − ``burn_in`` of k's trajectory (at rest at
+    the trajectory's start) and runs free, predicting with ``advance``, over the
+    samples in between; so the update sees the recurrent input the *current*
+    network produces free-running, up to the burn-in's start, whose influence
+    decays like β_rec^burn_in (|β_rec| ≤ gain_max). The stored outputs are
+    refreshed by every burn-in step and update.
+
+    Why: the feed-forward part of an RLWPR is an LWPR (its local models, metrics
+    and RFs do not depend on the recurrence), and an LWPR fed whole movements
+    in time order learns far worse than one fed shuffled samples (E1: test
+    nMSE 1.0-1.1 after 10,000 presentations against 0.53; ``docs/rlwpr-e1.md``
+    §4). Cost: ``burn_in`` predictions per update.
+    """
+
+    def __init__(self, model: RLWPR, sequences: Iterable[tuple[ArrayLike, ArrayLike]],
+                 burn_in: int = 10, seed: int | None = 0, shuffle: bool = True) -> None:
+        if not isinstance(model, RLWPR):
+            raise TypeError("SampleOrder trains an RLWPR")
+        if isinstance(burn_in, bool) or not isinstance(burn_in, numbers.Integral) or burn_in < 0:
+            raise _bad(f"burn_in must be a non-negative integer, got {burn_in!r}")
+        Xs, Ys, starts = [], [], []
+        n0 = 0
+        for i, item in enumerate(sequences):
+            try:
+                Xi, Yi = item
+            except (TypeError, ValueError):
+                raise _bad(f"sequence {i} must be a pair (X, Y)") from None
+            Xv = model._batch(Xi, model.n_in, f"X of sequence {i}")
+            Yv = model._batch(Yi, model.n_out, f"Y of sequence {i}")
+            if Xv.shape[0] != Yv.shape[0]:
+                raise _bad(f"sequence {i}: X and Y lengths differ ({Xv.shape[0]} != "
+                           f"{Yv.shape[0]})")
+            Xs.append(Xv)
+            Ys.append(Yv)
+            starts.append(np.full(Xv.shape[0], n0, dtype=np.int64))
+            n0 += Xv.shape[0]
+        if not Xs:
+            raise _bad("no sequences given")
+        self.model = model
+        self.X = np.ascontiguousarray(np.concatenate(Xs))
+        self.Y = np.ascontiguousarray(np.concatenate(Ys))
+        self.start = np.concatenate(starts)
+        self.burn_in = int(burn_in)
+        self.shuffle = bool(shuffle)
+        self._rng = model._rng(seed)
+        with model._writer:
+            model._estimate_norms(self.X, self.Y)
+            model._check_range(self.X, self.Y, model.norm_in, model.norm_out)
+        self.own = np.zeros_like(self.Y)  # the network's latest own output at every row
+        self._order = np.empty(0, dtype=np.int64)
+        self._pos = 0
+
+    @property
+    def n_samples(self) -> int:
+        """Samples per epoch."""
+        return int(self.X.shape[0])
+
+    def learn(self, n: int) -> None:
+        """Present the next ``n`` samples (continuing the current epoch's order)."""
+        from ._sample_order import learn_samples
+
+        m = self.model
+        hist = np.zeros((m.n_out, m.order))
+        conf = np.empty(m.n_out)
+        left = int(n)
+        with m._writer:
+            while left > 0:
+                if self._pos >= len(self._order):
+                    N = self.n_samples
+                    self._order = (self._rng.permutation(N) if self.shuffle
+                                   else np.arange(N)).astype(np.int64)
+                    self._pos = 0
+                end = min(len(self._order), self._pos + left)
+                pos = self._pos
+                while pos < end:
+                    pos = learn_samples(m._F, m._G, m._S, m._prm, m._lay, m._ws, self.X,
+                                        self.Y, self._order[:end], self.start, self.own,
+                                        m.norm_out, self.burn_in, 0.001, pos, hist, conf,
+                                        m.capacity)
+                    m._ensure_capacity(int(m._S[:, L.S_NUM_RFS].max()))
+                left -= end - self._pos
+                self._pos = end
+            m.reset()
 
 
 def split_sequences(X: ArrayLike, Y: ArrayLike, groups: ArrayLike) -> list[tuple[Array, Array]]:

@@ -33,10 +33,10 @@ def register(subparsers: Any) -> None:
         help="train LWPR or RLWPR on a data set (.npz) and save the model",
         description=(
             "Train on the training split of a data set written by 'rlwpr dataset': LWPR on "
-            "the desired (q, q̇, q̈) (18 inputs) or RLWPR on (q, q̇) (12 inputs, whole "
-            "movements), target the gravity-free feed-forward torque tau_ff, with the E1 "
-            "hyper-parameters of the configuration. Prints the train/test nMSE and saves the "
-            "model (.npz, read with rlwpr.load)."
+            "the desired (q, q̇, q̈) (18 inputs) or RLWPR on (q, q̇) (12 inputs, presented as "
+            "the config's e1.rlwpr.presentation says), target the gravity-free feed-forward "
+            "torque tau_ff, with the E1 hyper-parameters of the configuration. Prints the "
+            "train/test nMSE and saves the model (.npz, read with rlwpr.load)."
         ),
     )
     p.add_argument("data", metavar="DATASET", help="data set file (.npz) from 'rlwpr dataset'")
@@ -47,8 +47,8 @@ def register(subparsers: Any) -> None:
                    help="configuration JSON deep-merged over paper.json")
     p.add_argument("--presentations", type=int_range(1, MAX_PRESENTATIONS), default=None,
                    metavar="N", help="training presentations, 1 to "
-                   f"{MAX_PRESENTATIONS} (default: the config's e1.presentations; RLWPR "
-                   "learns whole movements, so it may present up to one movement more)")
+                   f"{MAX_PRESENTATIONS} (default: the config's e1.presentations; an RLWPR "
+                   "presented whole movements may present up to one movement more)")
     p.add_argument("--inputs", default=None, metavar="FIELDS",
                    help="comma-separated input fields (default: the config's)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
@@ -122,7 +122,8 @@ def run(args: argparse.Namespace) -> int:
         compile_s = warm_up()
         with Progress(P, f"training {cls.__name__}", enabled=not args.quiet) as bar:
             curve, secs = e1.train_with_curve(model, X, Y, tr.movement, P, P, evals,
-                                              seed=args.seed, progress=bar.update)
+                                              seed=args.seed, progress=bar.update,
+                                              **(e1._order_of(cfg) if cls is RLWPR else {}))
         model.save(args.out)
     except KeyboardInterrupt:
         return interrupted(f"rlwpr train: interrupted; no model written ({args.out} unchanged)")

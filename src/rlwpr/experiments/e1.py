@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 
 from ..lwpr import LWPR
 from ..network import Network
-from ..recurrent import RLWPR, split_sequences
+from ..recurrent import RLWPR, SampleOrder, split_sequences
 
 __all__ = [
     "PAPER_TABLE1",
@@ -135,6 +135,8 @@ def train_with_curve(
     seed: int = 0,
     progress: Callable[[int], object] | None = None,
     chunk: int = 0,
+    presentation: str = "sequences",
+    burn_in: int = 10,
 ) -> tuple[Curve, float]:
     """Train ``model`` for ``presentations`` samples, measuring nMSE every ``eval_every``.
 
@@ -150,7 +152,16 @@ def train_with_curve(
     movement's first piece from rest), instead of whole movements: the local
     models then see the workspace about as a shuffled LWPR does, while the
     recurrent part still learns along (short) free-running stretches.
+
+    ``presentation="samples"`` (RLWPR only, E1's default): the training samples
+    in a seeded random order, epoch after epoch, as LWPR sees them, each
+    learned after a free-running burn-in of ``burn_in`` samples of its movement
+    (:class:`rlwpr.recurrent.SampleOrder`); a curve point falls exactly every
+    ``eval_every`` presentations, and the training time includes the burn-in
+    predictions. ``"sequences"``: whole movements (or ``chunk`` pieces) as above.
     """
+    if presentation not in ("sequences", "samples"):
+        raise ValueError(f"presentation must be 'sequences' or 'samples', got {presentation!r}")
     model._estimate_norms(X, Y)  # as fit(): norm_in/norm_out from the training data
     rng = np.random.default_rng(seed)
     curve = Curve()
@@ -176,6 +187,22 @@ def train_with_curve(
         curve.rfs.append(list(model.num_rfs))
         curve.seconds.append(train_s)
 
+    if recurrent and presentation == "samples":
+        assert seqs is not None
+        so = SampleOrder(model, seqs, burn_in=burn_in, seed=seed)  # type: ignore[arg-type]
+        while done < presentations:
+            n = min(next_eval - done, presentations - done, _CHUNK)
+            t = time.perf_counter()
+            so.learn(n)
+            train_s += time.perf_counter() - t
+            done += n
+            if progress is not None:
+                progress(n)
+            if done >= next_eval and done < presentations:
+                record()
+                next_eval += eval_every
+        record()
+        return curve, train_s
     while done < presentations:
         if recurrent:
             assert seqs is not None
@@ -290,13 +317,21 @@ def run_e1(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
         cb = progress(name, P, 0) if progress is not None else None
         curve, secs = train_with_curve(model, d["X"], d["Y"], d["groups"], P, every,
                                        d["evals"], seed=seed, progress=cb,
-                                       chunk=int(cfg["rlwpr"].get("chunk", 0)))
+                                       **_order_of(cfg))
         curves[name], models[name] = curve, model
         final[name] = _final(model, curve, secs, d)
         final[name]["inputs"] = inputs
     res = E1Result(curves, final, models)
     res.table = table1_rows(res, ds, cfg)
     return res
+
+
+def _order_of(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """How RLWPR is presented its training data (``e1.rlwpr``: presentation, burn_in, chunk)."""
+    r = cfg["rlwpr"]
+    return {"chunk": int(r.get("chunk", 0)),
+            "presentation": str(r.get("presentation", "sequences")),
+            "burn_in": int(r.get("burn_in", 10))}
 
 
 def _range_check(Y_hat: FloatArray, Y_train: FloatArray) -> dict[str, Any]:
@@ -377,7 +412,7 @@ def ablation(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
         cb = progress(name, P, 0) if progress is not None else None
         curve, secs = train_with_curve(model, d["X"], d["Y"], d["groups"], P, P,
                                        d["evals"], seed=seed, progress=cb,
-                                       chunk=int(cfg["rlwpr"].get("chunk", 0)))
+                                       **_order_of(cfg))
         f = _final(model, curve, secs, d)
         rows.append({"name": name, "params": {k: v for k, v in params.items()
                                               if k not in base or base[k] != v},
