@@ -10,7 +10,9 @@ Part 1, a dynamic system whose output depends on its own past:
 y(n) = f(x(n)) + 0.8·y(n−1) (``rlwpr.problems.dynamic``), 60 training and 20
 test trajectories of 300 steps, 5 epochs, init_D = 40 for every model.
 LWPR sees x(n) only; the "oracle" LWPR sees [x(n), y(n−1)] with the *true* past
-(one-step prediction); RLWPR sees x(n) only and runs free on the test set.
+(one-step prediction); RLWPR sees x(n) only and runs free on the test set;
+``presentation=samples`` rows train it in sample order (shuffled samples, each
+after a free-running burn-in of 10 steps, ``RLWPR.fit(presentation="samples")``).
 
 Part 2, the paper's structural claim on a mechanical system: a planar 2-link
 arm (no gravity, point masses at the link ends, viscous joint friction) along
@@ -60,15 +62,23 @@ def part1() -> None:
         ("RLWPR local, lambda_rec=0.99", dict(lambda_rec=0.99)),
     ]
     variants += [("RLWPR global, init_D=100", dict(recurrence="global", init_D=100.0)),
-                 ("RLWPR local, init_D=100", dict(init_D=100.0))]
+                 ("RLWPR local, init_D=100", dict(init_D=100.0)),
+                 # sample order (shuffled samples, free-running burn-in of 10 steps), as E1
+                 ("RLWPR local, presentation=samples", dict(_fit=dict(presentation="samples"))),
+                 ("RLWPR global, presentation=samples",
+                  dict(recurrence="global", _fit=dict(presentation="samples"))),
+                 ("RLWPR local, presentation=samples, init_D=100",
+                  dict(init_D=100.0, _fit=dict(presentation="samples")))]
     rows = [(*r[:2], float("nan"), *r[2:]) for r in rows]
     t = time.perf_counter()
     m = LWPR(2, 1, init_D=100.0).fit(Xo, Yo, epochs=5)
     rows.append(("LWPR oracle, init_D=100", nmse(m.predict(Xot), Yot), float("nan"),
                  m.num_rfs[0], time.perf_counter() - t))
     for name, kw in variants:
+        kw = dict(kw)
+        fit_kw = kw.pop("_fit", {})
         t = time.perf_counter()
-        r = RLWPR(1, 1, **{"init_D": D, **kw}).fit(train, epochs=5)
+        r = RLWPR(1, 1, **{"init_D": D, **kw}).fit(train, epochs=5, **fit_kw)
         secs = time.perf_counter() - t
         P = np.concatenate([r.predict_sequence(s[0]) for s in test])
         S = np.concatenate([series_parallel(r, s[0], s[1]) for s in test])
@@ -137,14 +147,15 @@ def part2() -> None:
         rows.append((f"LWPR on (q, qd, qdd), init_D={D}", nmse(P, Yte), m.num_rfs,
                      time.perf_counter() - t))
     for D in (0.5, 2.0):
-        for rec in ("local", "global"):
+        for rec, pres in (("local", "sequences"), ("global", "sequences"),
+                          ("local", "samples")):
             t = time.perf_counter()
             r = RLWPR(4, 2, init_D=D, w_gen=0.2, recurrence=rec, order=2).fit(
-                [(np.hstack(s[:2]), s[3]) for s in train], epochs=5)
+                [(np.hstack(s[:2]), s[3]) for s in train], epochs=5, presentation=pres)
             secs = time.perf_counter() - t
             P = np.concatenate([r.predict_sequence(np.hstack(s[:2])) for s in test])
-            rows.append((f"RLWPR {rec} order 2 on (q, qd), init_D={D}", nmse(P, Yte), r.num_rfs,
-                         secs))
+            rows.append((f"RLWPR {rec} order 2 on (q, qd), presentation={pres}, init_D={D}",
+                         nmse(P, Yte), r.num_rfs, secs))
             S = np.concatenate([series_parallel(r, np.hstack(s[:2]), s[3]) for s in test])
             rows.append(("  same, series-parallel (true torque fed in)", nmse(S, Yte),
                          r.num_rfs, secs))

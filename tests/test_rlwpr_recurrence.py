@@ -170,6 +170,31 @@ def test_sample_order_static_problem_keeps_the_gate_closed():
     assert e_rec <= 1.01 * e_ff, (e_rec, e_ff)
 
 
+def test_guard_recurrence_closes_an_output_whose_recurrence_does_not_help(ar):
+    """The network-level guard keeps the recurrence where it lowers the free-running
+    error (the AR system itself) and closes every gate of the output where it does not
+    (the same x, but a target without dynamics), leaving exactly the feed-forward part."""
+    model, test = ar
+    F0 = model._F.copy()
+    assert model.guard_recurrence(test) == [True]
+    assert np.array_equal(model._F[:, :, L.F_GATE], F0[:, :, L.F_GATE])
+    static = [(x, y - 0.8 * np.vstack([np.zeros((1, 1)), y[:-1]])) for x, y in test]
+    try:
+        assert model.guard_recurrence(static) == [False]
+        assert model.recurrence_kept_ == [False]
+        assert not model._F[0, :, L.F_GATE].any()
+        with pytest.raises(ValueError, match="lengths"):
+            model.guard_recurrence([(test[0][0], test[0][1][:-1])])
+    finally:
+        model._F[:] = F0
+    S0 = model._S.copy()
+    with pytest.raises(ValueError, match="no sequences"):
+        model.guard_recurrence([])
+    with pytest.raises(ValueError, match="NaN"):
+        model.guard_recurrence([(np.full((5, 1), np.nan), np.zeros((5, 1)))])
+    assert np.array_equal(model._F, F0) and np.array_equal(model._S, S0)
+
+
 def test_actuator_lag_of_the_plant():
     """A constant command step: the delivered torque is 1 − exp(−t/T) of the step."""
     from rlwpr.robots import puma560

@@ -308,6 +308,7 @@ class RLWPR(Network):
         if presentation == "samples":
             so = SampleOrder(self, sequences, burn_in=burn_in, seed=seed, shuffle=shuffle)
             so.learn(self._check_epochs(epochs) * so.n_samples)
+            self.guard_recurrence(so.sequences)
             return self
         seqs = []
         for i, item in enumerate(sequences):
@@ -333,7 +334,59 @@ class RLWPR(Network):
                 for i in order:
                     self.reset()
                     self._learn_batch(*seqs[i])
+        self.guard_recurrence(seqs)
         return self
+
+    def guard_recurrence(self, sequences: Iterable[tuple[ArrayLike, ArrayLike]]) -> list[bool]:
+        """Network-level guard (ours): never worse than the feed-forward part, free-running.
+
+        Runs the network free along ``sequences`` (trajectories (X_i, Y_i), e.g. the
+        training ones) twice — as it is, and with every recurrence gate closed (its
+        feed-forward part, an LWPR) — and closes every gate of an output whose
+        recurrence does not lower that output's free-running mean squared error by
+        at least ``gate_margin`` (the per-RF gate's margin, now judged on the
+        network's output along whole trajectories, where a per-RF gate cannot see
+        how the fed-back errors of many RFs add up). Returns, per output, whether
+        its recurrence was kept; also stored as ``recurrence_kept_``. With
+        ``gate_margin=None`` nothing is closed.
+
+        Called at the end of :meth:`fit`. Later updates re-judge each updated RF's
+        gate from its own statistics (on-line learning, e.g. FEL, keeps adapting);
+        call this again to re-apply the guard.
+        """
+        seqs = []
+        for i, item in enumerate(sequences):
+            try:
+                Xs, Ys = item
+            except (TypeError, ValueError):
+                raise _bad(f"sequence {i} must be a pair (X, Y)") from None
+            Xv = self._batch(Xs, self.n_in, f"X of sequence {i}")
+            Yv = self._batch(Ys, self.n_out, f"Y of sequence {i}")
+            if Xv.shape[0] != Yv.shape[0]:
+                raise _bad(f"sequence {i}: X and Y lengths differ ({Xv.shape[0]} != "
+                           f"{Yv.shape[0]})")
+            seqs.append((Xv, Yv))
+        if not seqs:
+            raise _bad("no sequences given")
+        gm = self._params["gate_margin"]
+        keep = [True] * self.n_out
+        with self._writer:
+            if gm is not None:
+                Y = np.concatenate([s[1] for s in seqs])
+                e_rec = ((np.concatenate([self.predict_sequence(X) for X, _ in seqs]) - Y) ** 2
+                         ).mean(0)
+                gates = self._F[:, :, L.F_GATE].copy()
+                self._F[:, :, L.F_GATE] = 0.0
+                e_ff = ((np.concatenate([self.predict_sequence(X) for X, _ in seqs]) - Y) ** 2
+                        ).mean(0)
+                self._F[:, :, L.F_GATE] = gates
+                for j in range(self.n_out):
+                    if not e_rec[j] < (1.0 - gm) * e_ff[j]:
+                        self._F[j, :, L.F_GATE] = 0.0
+                        keep[j] = False
+            self.reset()
+        self.recurrence_kept_ = keep
+        return keep
 
     def learn_sequence(self, X: ArrayLike, Y: ArrayLike, y_prev: ArrayLike | None = None
                        ) -> Array:
@@ -414,6 +467,7 @@ class SampleOrder:
         if not Xs:
             raise _bad("no sequences given")
         self.model = model
+        self.sequences = list(zip(Xs, Ys, strict=True))  # validated, for guard_recurrence
         self.X = np.ascontiguousarray(np.concatenate(Xs))
         self.Y = np.ascontiguousarray(np.concatenate(Ys))
         self.start = np.concatenate(starts)

@@ -159,6 +159,10 @@ def train_with_curve(
     (:class:`rlwpr.recurrent.SampleOrder`); a curve point falls exactly every
     ``eval_every`` presentations, and the training time includes the burn-in
     predictions. ``"sequences"``: whole movements (or ``chunk`` pieces) as above.
+
+    RLWPR: before every curve point (and at the end) the network-level guard
+    ``guard_recurrence`` is applied on the "train" evaluation movements (free-running,
+    as ``fit`` does at its end); its time counts as training time.
     """
     if presentation not in ("sequences", "samples"):
         raise ValueError(f"presentation must be 'sequences' or 'samples', got {presentation!r}")
@@ -179,7 +183,14 @@ def train_with_curve(
         seqs = pieces
     done, next_eval, train_s = 0, eval_every, 0.0
 
+    guard = split_sequences(*evals["train"]) if recurrent else None
+
     def record() -> None:
+        if guard is not None:  # the network delivered at this point: guarded (RLWPR docs)
+            t = time.perf_counter()
+            model.guard_recurrence(guard)  # type: ignore[attr-defined]
+            nonlocal train_s
+            train_s += time.perf_counter() - t
         curve.presentations.append(done)
         for name in ("train", "test"):
             Xe, Ye, ge = evals[name]

@@ -133,11 +133,11 @@ def plot_arm(ds: Any, path: str, n_movements: int = 4) -> str:
 
 #: Caption of the torque figure (also under it in report.md).
 TORQUE_CAPTION = (
-    "RLWPR runs free here, as in its test nMSE: from a reset state every step feeds the "
-    "network's own previous output back, so an error made early is carried along the unseen "
-    "movement (drifts and steps); a fast period-2 oscillation is a rule with a negative "
-    "recurrent coefficient flipping the sign of the fed-back error (the E1 ablation's "
-    "nonneg_recurrence variant forbids it). LWPR sees q̈ and predicts each sample on its own.")
+    "RLWPR runs free here, as in its test nMSE: from rest at the movement's start every step "
+    "feeds the network's own previous output back. On (q, q̇) that history adds nothing the "
+    "inputs lack (an all-pole filter cannot form q̈; docs/rlwpr-e1.md), so nearly every RF's "
+    "recurrence gate stays closed and RLWPR follows its feed-forward part, an LWPR on (q, q̇): "
+    "both miss the q̈-driven part of the torque that LWPR given q̈ or Δq̇/Δt reproduces.")
 
 
 def plot_torques(r1: Any, ds: Any, path: str) -> str:
