@@ -183,6 +183,12 @@ def test_guard_recurrence_closes_an_output_whose_recurrence_does_not_help(ar):
         assert model.guard_recurrence(static) == [False]
         assert model.recurrence_kept_ == [False]
         assert not model._F[0, :, L.F_GATE].any()
+        # re-applied on the AR trajectories (each from its true previous output): the RF
+        # gates come back from their own statistics and the recurrence is kept again
+        assert model.guard_recurrence([(x, y, y[0]) for x, y in test]) == [True]
+        assert np.array_equal(model._F[:, :, L.F_GATE], F0[:, :, L.F_GATE])
+        with pytest.raises(ValueError, match="y_prev"):
+            model.guard_recurrence([(test[0][0], test[0][1], [np.nan])])
         with pytest.raises(ValueError, match="lengths"):
             model.guard_recurrence([(test[0][0], test[0][1][:-1])])
     finally:

@@ -337,12 +337,15 @@ class RLWPR(Network):
         self.guard_recurrence(seqs)
         return self
 
-    def guard_recurrence(self, sequences: Iterable[tuple[ArrayLike, ArrayLike]]) -> list[bool]:
+    def guard_recurrence(self, sequences: Iterable[tuple[ArrayLike, ...]]) -> list[bool]:
         """Network-level guard (ours): never worse than the feed-forward part, free-running.
 
-        Runs the network free along ``sequences`` (trajectories (X_i, Y_i), e.g. the
-        training ones) twice — as it is, and with every recurrence gate closed (its
-        feed-forward part, an LWPR) — and closes every gate of an output whose
+        First re-opens every RF gate its own statistics open (so the guard can be
+        re-applied with other trajectories), then runs the network free along
+        ``sequences`` — trajectories (X_i, Y_i), e.g. the training ones, each from
+        rest, or (X_i, Y_i, y_prev_i) with the outputs before it as in
+        :meth:`reset` — twice: as it is, and with every recurrence gate closed (its
+        feed-forward part, an LWPR); and closes every gate of an output whose
         recurrence does not lower that output's free-running mean squared error by
         at least ``gate_margin`` (the per-RF gate's margin, now judged on the
         network's output along whole trajectories, where a per-RF gate cannot see
@@ -357,29 +360,41 @@ class RLWPR(Network):
         seqs = []
         for i, item in enumerate(sequences):
             try:
-                Xs, Ys = item
+                Xs, Ys, *rest = item
             except (TypeError, ValueError):
-                raise _bad(f"sequence {i} must be a pair (X, Y)") from None
+                raise _bad(f"sequence {i} must be a pair (X, Y) or (X, Y, y_prev)") from None
+            if len(rest) > 1:
+                raise _bad(f"sequence {i} must be a pair (X, Y) or (X, Y, y_prev)")
             Xv = self._batch(Xs, self.n_in, f"X of sequence {i}")
             Yv = self._batch(Ys, self.n_out, f"Y of sequence {i}")
             if Xv.shape[0] != Yv.shape[0]:
                 raise _bad(f"sequence {i}: X and Y lengths differ ({Xv.shape[0]} != "
                            f"{Yv.shape[0]})")
-            seqs.append((Xv, Yv))
+            y0 = rest[0] if rest else None
+            if y0 is not None:
+                self._history(y0, f"y_prev of sequence {i}")
+            seqs.append((Xv, Yv, y0))
         if not seqs:
             raise _bad("no sequences given")
         gm = self._params["gate_margin"]
         keep = [True] * self.n_out
         with self._writer:
             if gm is not None:
+                F = self._F
+                F[:, :, L.F_GATE] = np.where(F[:, :, L.F_SSE_REC] < (1.0 - gm)
+                                             * F[:, :, L.F_SSE_FF], 1.0, 0.0)
                 Y = np.concatenate([s[1] for s in seqs])
-                e_rec = ((np.concatenate([self.predict_sequence(X) for X, _ in seqs]) - Y) ** 2
-                         ).mean(0)
-                gates = self._F[:, :, L.F_GATE].copy()
-                self._F[:, :, L.F_GATE] = 0.0
-                e_ff = ((np.concatenate([self.predict_sequence(X) for X, _ in seqs]) - Y) ** 2
-                        ).mean(0)
-                self._F[:, :, L.F_GATE] = gates
+
+                def err() -> Array:
+                    P = np.concatenate([self.predict_sequence(X, y_prev=y0)
+                                        for X, _, y0 in seqs])
+                    return ((P - Y) ** 2).mean(0)
+
+                e_rec = err()
+                gates = F[:, :, L.F_GATE].copy()
+                F[:, :, L.F_GATE] = 0.0
+                e_ff = err()
+                F[:, :, L.F_GATE] = gates
                 for j in range(self.n_out):
                     if not e_rec[j] < (1.0 - gm) * e_ff[j]:
                         self._F[j, :, L.F_GATE] = 0.0

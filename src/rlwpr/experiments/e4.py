@@ -213,6 +213,9 @@ def run_e4(cfg: Mapping[str, Any], seed: int = 0,
         t = time.perf_counter()
         r = RLWPR(18, 6, **{**params, "local_model": "rls", "recurrence": rec}).fit(
             split_sequences(d.inputs(tr), Ytr, gtr), epochs=epochs, seed=seed)
+        # the guard judged as this network is used: each movement from the command at its start
+        r.guard_recurrence([(X, Y, X[0, 12:18]) for X, Y in
+                            split_sequences(d.inputs(tr), Ytr, gtr)])
         secs = time.perf_counter() - t
         seqs = split_sequences(d.inputs(te), Yte, gte)
         P = np.concatenate([r.predict_sequence(X, y_prev=X[0, 12:18]) for X, _ in seqs])
