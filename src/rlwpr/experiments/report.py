@@ -133,11 +133,13 @@ def plot_arm(ds: Any, path: str, n_movements: int = 4) -> str:
 
 #: Caption of the torque figure (also under it in report.md).
 TORQUE_CAPTION = (
-    "RLWPR runs free here, as in its test nMSE: from rest at the movement's start every step "
-    "feeds the network's own previous output back. On (q, q̇) that history adds nothing the "
-    "inputs lack (an all-pole filter cannot form q̈; docs/rlwpr-e1.md), so nearly every RF's "
-    "recurrence gate stays closed and RLWPR follows its feed-forward part, an LWPR on (q, q̇): "
-    "both miss the q̈-driven part of the torque that LWPR given q̈ or Δq̇/Δt reproduces.")
+    "RLWPR (dashed) runs free here, as in its test nMSE: from rest at the movement's start "
+    "every step feeds the network's own previous output back. On (q, q̇) that history adds "
+    "nothing the inputs lack (an all-pole filter cannot form q̈; docs/rlwpr-e1.md), so the "
+    "recurrence guard closes RLWPR's gates and it lies on its feed-forward part, LWPR on "
+    "(q, q̇) (green): both miss the q̈-driven part of the torque that LWPR given q̈ or Δq̇/Δt "
+    "reproduces. A variant that keeps its recurrence (it lowered the training movements' "
+    "free-running error) carries its errors along this unseen movement.")
 
 
 def plot_torques(r1: Any, ds: Any, path: str) -> str:
@@ -170,7 +172,9 @@ def plot_torques(r1: Any, ds: Any, path: str) -> str:
         ax.plot(t, Y[:, j], "k", lw=1.6, label="target $\\tau_{FF}$")
         for (lab, Yp), col in zip(preds.items(), ("tab:blue", "tab:red", "tab:green",
                                                    "tab:purple", "tab:brown"), strict=False):
-            ax.plot(t, Yp[:, j], color=col, lw=1, label=lab)
+            rec = lab.endswith("free-running")  # dashed on top: RLWPR may lie on its LWPR part
+            ax.plot(t, Yp[:, j], color=col, lw=1.3 if rec else 1, ls="--" if rec else "-",
+                    zorder=3 if rec else 2, label=lab)
         ax.set_ylabel(f"τ{j + 1} [N m]", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(True, alpha=0.3)
