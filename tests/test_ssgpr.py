@@ -352,3 +352,95 @@ def test_regressor_failing_fit_leaves_the_estimator_as_it_was():
     assert est.model_ is before[0]
     assert np.array_equal(est.y_mean_, before[1]) and np.array_equal(est.y_scale_, before[2])
     assert np.array_equal(est.predict(X[:5]), before[3])
+
+
+def test_linear_features_match_closed_form_and_extrapolate_a_linear_function():
+    """linear=True: z = D^-½[cos Ωx; sin Ωx; x; 1]; the posterior is the dense batch
+    solve of those features, and a linear target is predicted far outside the data
+    (where random features alone revert to the prior mean 0)."""
+    rng = np.random.default_rng(4)
+    X = rng.uniform(-1, 1, (600, 3))
+    Y = np.column_stack([3 * X[:, 0] - 2 * X[:, 1] + 1, np.sin(2 * X[:, 2])])
+    m = SSGPR(3, 2, n_features=12, length_scales=0.7, noise_var=1e-4, linear=True, seed=1)
+    assert m.n_basis == 2 * 12 + 3 + 1
+    Z = _Z(m, X)
+    A = X @ m._Om[0].T
+    ref = np.hstack([np.cos(A), np.sin(A), X, np.ones((600, 1))]) / np.sqrt(12)
+    assert np.allclose(Z, ref, rtol=0, atol=1e-14)
+    m.partial_fit(X, Y)
+    A_, b = _dense_reference(m, X, Y, 1.0, 1e-4)
+    assert np.abs(m._W[0] - np.linalg.solve(A_, b)).max() < 1e-8 * np.abs(m._W[0]).max()
+    far = np.array([[4.0, -3.0, 0.5], [-5.0, 2.0, 0.0]])
+    y_far = 3 * far[:, 0] - 2 * far[:, 1] + 1
+    err_lin = np.abs(m.predict(far)[:, 0] - y_far).max()
+    plain = SSGPR(3, 2, n_features=12, length_scales=0.7, noise_var=1e-4, seed=1)
+    plain.partial_fit(X, Y)
+    err_plain = np.abs(plain.predict(far)[:, 0] - y_far).max()
+    assert err_lin < 0.05 * np.abs(y_far).max() and err_plain > 10 * err_lin
+    with pytest.raises(ValueError, match="linear"):
+        SSGPR(3, 2, linear=1)
+
+
+def test_linear_model_save_load_and_forgetting_stay_consistent(tmp_path):
+    X, Y = _data(300, seed=5)
+    m = SSGPR(3, 2, n_features=8, noise_var=0.05, linear=True, forgetting=0.99)
+    m.partial_fit(X, Y)
+    A, b = _dense_reference(m, X, Y, 0.99, 0.05)
+    R = K.dense_from_packed(m._Rp[0], m.n_basis)
+    assert np.abs(R.T @ R - A).max() < 1e-12 * np.abs(A).max()
+    assert np.abs(m._W[0] - np.linalg.solve(A, b)).max() < 1e-9 * np.abs(m._W[0]).max()
+    rlwpr.save(m, tmp_path / "lin.npz")
+    r = rlwpr.load(tmp_path / "lin.npz")
+    assert r.params["linear"] is True and r.n_basis == m.n_basis
+    assert np.array_equal(r.predict(X[:5]), m.predict(X[:5]))
+
+
+def _trajectories(n_moves: int, seed: int):
+    """Smooth 2-D paths (one 'movement' = 100 rows) and a noise-free target."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 1, 100)[:, None]
+    X = np.vstack([a + (b - a) * (3 * t ** 2 - 2 * t ** 3)
+                   for a, b in zip(rng.uniform(-2, 2, (n_moves, 2)),
+                                   rng.uniform(-2, 2, (n_moves, 2)), strict=True)])
+    return X, (np.sin(1.5 * X[:, 0]) * np.cos(X[:, 1]) + 0.5 * X[:, 1])[:, None]
+
+
+def test_holdout_selection_fixes_the_over_fit_of_the_gp_noise():
+    """Noise-free data: the GP evidence gives σ_n²/σ_f² ≈ the floor; a model of few
+    random features with that ratio fits the training paths and errs between them.
+    holdout= chooses (ℓ factor, ratio) on held-out paths: the chosen pair is the
+    table's minimum, its table entry equals an independent dense solve, and the
+    on-line model it gives is better on new paths than the GP's raw values."""
+    pytest.importorskip("scipy")
+    X, Y = _trajectories(40, seed=2)
+    Xn, Yn = _trajectories(20, seed=3)
+    sel = SSGPR(2, 1, n_features=40, linear=True, seed=0)
+    sel.fit_hyperparameters(X, Y, holdout=0.25, block=100, n_subsample=150, max_iter=60,
+                            min_noise=1e-10, seed=0)
+    g = sel.hyperparameter_fit["groups"][0]
+    best = min(g["holdout_nmse"], key=lambda t: t[2])
+    assert (g["scale"], g["ratio"]) == (best[0], best[1])
+    sf2 = sel.params["signal_var"][0]
+    assert g["gp_ratio"] < 1e-6  # the evidence of noise-free data: ≈ the floor
+    raw = SSGPR(2, 1, n_features=40, linear=True, seed=0, signal_var=sf2,
+                length_scales=sel.length_scales[0] / g["scale"], noise_var=g["gp_ratio"] * sf2)
+    assert np.isclose(sel.params["noise_var"][0], g["ratio"] * sel.params["signal_var"][0])
+    # independent check of the chosen entry: the same blocks, np.linalg.solve
+    from rlwpr.ssgpr import _holdout_blocks
+
+    tr, va = _holdout_blocks(len(X), 100, 10000, 0.25, np.random.default_rng(1))
+    Z = _Z(sel, X)
+    W = np.linalg.solve(Z[tr].T @ Z[tr] + g["ratio"] * np.eye(sel.n_basis), Z[tr].T @ Y[tr])
+    assert np.isclose(((Z[va] @ W - Y[va]) ** 2).mean() / Y[va].var(), best[2], rtol=1e-6)
+    errs = []
+    for m in (raw, sel):
+        m.partial_fit(X, Y)
+        errs.append(((m.predict(Xn) - Yn) ** 2).mean() / Yn.var())
+    assert errs[1] < 0.7 * errs[0], errs
+    before = state_snapshot(sel)
+    for bad, match in [({"holdout": 1.0}, "holdout"), ({"holdout": True}, "holdout"),
+                       ({"holdout": 0.2, "block": 0}, "block"),
+                       ({"holdout": 0.2, "block": 3000}, "two blocks")]:
+        with pytest.raises(ValueError, match=match):
+            sel.fit_hyperparameters(X, Y, **bad)
+    assert_same_state(before, state_snapshot(sel))

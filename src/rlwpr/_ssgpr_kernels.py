@@ -8,15 +8,17 @@ per-output ARD):
     frequencies ω_i (rows), drawn ~ N(0, diag(1/ℓ²)).
 ``Rp[g]`` (n(n+1)/2,)
     the upper-triangular Cholesky factor R of A = r·I + ΦᵀΦ (AᵀA = RᵀR),
-    n = 2D, stored packed by rows: row k holds R[k, k:] at offset
-    ``k·n − k(k−1)/2``. Packing halves the memory the update streams through.
+    n = 2D (2D + n_in + 1 with linear features), stored packed by rows: row k
+    holds R[k, k:] at offset ``k·n − k(k−1)/2``. Packing halves the memory the
+    update streams through.
 ``W[g]`` (n, m)
     the posterior mean weights A⁻¹Φᵀy of the group's m outputs.
 ``B[g]`` (n, m)
     Φᵀy (the right-hand side; kept so the exact solve can be redone).
 
 Feature map (Gijsberts & Metta 2013, eq. 5): z(x) = D^-½ [cos(Ωx); sin(Ωx)],
-so zᵀz' ≈ k(x, x')/σ_f² for the Gaussian kernel k = σ_f² exp(−½ Σ (x_i−x'_i)²/ℓ_i²).
+so zᵀz' ≈ k(x, x')/σ_f² for the Gaussian kernel k = σ_f² exp(−½ Σ (x_i−x'_i)²/ℓ_i²);
+with the ``linear`` option z(x) = D^-½ [cos(Ωx); sin(Ωx); x; 1] (n = 2D + n_in + 1).
 
 One update with (x, y) and forgetting factor λ (A ← λA + zzᵀ, b ← λb + z yᵀ):
 
@@ -54,7 +56,9 @@ def _row(k, n):
 
 @numba.njit(**_JIT)
 def features(Om, x, z):
-    """z (2D,) ← D^-½ [cos(Ωx); sin(Ωx)] for one group's Om (D, n_in)."""
+    """z ← D^-½ [cos(Ωx); sin(Ωx)] for one group's Om (D, n_in): z (2D,); or, when
+    z is longer (2D + n_in + 1,: the model's ``linear`` option), D^-½ [cos(Ωx);
+    sin(Ωx); x; 1] — a linear term σ_f²(xᵀx' + 1)/D added to the kernel."""
     D, d = Om.shape
     s = 1.0 / math.sqrt(D)
     for i in range(D):
@@ -63,6 +67,10 @@ def features(Om, x, z):
             a += Om[i, j] * x[j]
         z[i] = s * math.cos(a)
         z[D + i] = s * math.sin(a)
+    if z.shape[0] > 2 * D:
+        for j in range(d):
+            z[2 * D + j] = s * x[j]
+        z[2 * D + d] = s
 
 
 @numba.njit(**_JIT)

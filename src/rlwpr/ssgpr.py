@@ -47,8 +47,14 @@ DEFAULTS: dict[str, Any] = {
     "signal_var": 1.0,
     "noise_var": 0.01,
     "forgetting": 1.0,
+    "linear": False,
     "seed": 0,
 }
+
+#: length-scale factors tried by ``fit_hyperparameters(..., holdout=...)``
+SELECT_SCALES = (0.4, 0.5, 0.6, 0.7, 0.85, 1.0)
+#: noise/signal ratios tried by ``fit_hyperparameters(..., holdout=...)`` (besides the GP's)
+SELECT_RATIOS = tuple(float(r) for r in np.logspace(-7, -1, 13))
 
 
 def _bad(msg: str) -> ValueError:
@@ -69,11 +75,16 @@ class SSGPR:
         forgetting: λ in (0, 1]: A ← λA + zzᵀ, b ← λb + zy per update (1: no
             forgetting; 0.9999 ≈ a window of 10⁴ samples). With λ < 1 the prior
             is refilled one coordinate per update so that A stays ≥ ≈ (σ_n²/σ_f²)·I.
+        linear: append the inputs and a constant to the features, D^-½ [x; 1]
+            (n_in + 1 more basis functions, the same prior): the kernel gains the
+            linear term σ_f²(xᵀx' + 1)/D, so functions linear in some inputs (robot
+            dynamics are linear in q̈) need no random features to express that.
         seed: seed of the frequencies.
 
     Example::
 
-        gp = SSGPR(18, 6, n_features=300).fit_hyperparameters(X[:2000], Y[:2000])
+        gp = SSGPR(18, 6, n_features=450, linear=True)
+        gp.fit_hyperparameters(X[:20000], Y[:20000], n_subsample=500, holdout=0.2)
         for x, y in stream:
             y_before = gp.update(x, y)
         mean, var = gp.predict(X_test, return_var=True)
@@ -103,6 +114,8 @@ class SSGPR:
         lam = p["forgetting"]
         if isinstance(lam, bool) or not isinstance(lam, numbers.Real) or not 0.0 < lam <= 1.0:
             raise _bad(f"forgetting must be a number in (0, 1], got {lam!r}")
+        if not isinstance(p["linear"], (bool, np.bool_)):
+            raise _bad(f"linear must be True or False, got {p['linear']!r}")
         sd = p["seed"]
         if isinstance(sd, bool) or not isinstance(sd, numbers.Integral) or sd < 0:
             raise _bad(f"seed must be a non-negative integer, got {sd!r}")
@@ -148,8 +161,9 @@ class SSGPR:
 
     @property
     def n_basis(self) -> int:
-        """Number of basis functions per group, 2·n_features."""
-        return 2 * int(self._params["n_features"])
+        """Number of basis functions per group: 2·n_features (+ n_in + 1 if linear)."""
+        lin = self.n_in + 1 if self._params["linear"] else 0
+        return 2 * int(self._params["n_features"]) + lin
 
     @property
     def length_scales(self) -> Array:
@@ -283,7 +297,9 @@ class SSGPR:
     # ------------------------------------------------------------------ hyper-parameters
     def fit_hyperparameters(self, X: ArrayLike, Y: ArrayLike, n_subsample: int = 1000,
                             seed: int = 0, max_iter: int = 200,
-                            isotropic: bool = False, min_noise: float = 1e-4) -> SSGPR:
+                            isotropic: bool = False, min_noise: float = 1e-4,
+                            holdout: float = 0.0, block: int = 300,
+                            n_select: int = 10000) -> SSGPR:
         """Length-scales, σ_f², σ_n² by maximising an exact GP's marginal likelihood
         on a seeded subsample of (X, Y) (at most ``n_subsample`` rows); see
         :func:`rlwpr.gp_hyper.fit_gp_hyperparameters`.
@@ -292,10 +308,26 @@ class SSGPR:
         output scaled by its RMS (so the noise/signal ratio is common); per-output
         length-scales: one fit per output. ``isotropic``: one length-scale for
         all inputs. ``min_noise``: floor of σ_n² relative to the (scaled) outputs'
-        mean square (see :func:`rlwpr.gp_hyper.fit_gp_hyperparameters`). Then the
-        frequencies are redrawn (same seed) and the learned state is reset to the new
-        prior. Needs scipy.
-        Returns self; ``hyperparameter_fit`` holds the fit's details (time, NLL).
+        mean square (see :func:`rlwpr.gp_hyper.fit_gp_hyperparameters`).
+
+        ``holdout`` > 0: then adapt the GP's values to *this* model's finite set of
+        features. The exact GP's evidence is the wrong criterion for them: its
+        noise is the data's (≈ 0 on simulated torques), but a model of 2D random
+        features also misfits by its kernel approximation, and its
+        long-length-scale directions are nearly collinear features; with the
+        GP's ratio σ_n²/σ_f² (1e-10 on E1) the weights interpolate the training
+        movements and extrapolate badly, more so with more features. So: X, Y
+        (in time order) are cut into contiguous blocks of ``block`` rows (≥ one
+        movement), at most ``n_select`` rows of them are drawn (seeded), a
+        fraction ``holdout`` of those blocks is held out, and the factor c of
+        ℓ ← c·ℓ (in :data:`SELECT_SCALES`) and the ratio r = σ_n²/σ_f² (in
+        :data:`SELECT_RATIOS` or the GP's) with the least held-out nMSE of the
+        closed-form posterior mean of these very features, (ΦᵀΦ + r I)⁻¹Φᵀy,
+        are kept (σ_n² ← r·σ_f²: the *effective* noise of the finite model).
+
+        Then the frequencies are redrawn (same seed) and the learned state is reset
+        to the new prior. Needs scipy. Returns self; ``hyperparameter_fit`` holds
+        the fit's details (time, NLL, the selection's table).
         """
         from .gp_hyper import fit_gp_hyperparameters
 
@@ -304,6 +336,15 @@ class SSGPR:
         if Xv.shape[0] != Yv.shape[0]:
             raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
                        f"{Yv.shape[0]})")
+        if isinstance(holdout, bool) or not isinstance(holdout, numbers.Real) \
+                or not 0.0 <= holdout < 1.0:
+            raise _bad(f"holdout must be a fraction in [0, 1), got {holdout!r}")
+        for name, v in (("block", block), ("n_select", n_select)):
+            if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1:
+                raise _bad(f"{name} must be a positive integer, got {v!r}")
+        if holdout > 0 and Xv.shape[0] < 2 * block:
+            raise _bad(f"holdout needs at least two blocks of {block} rows; got "
+                       f"{Xv.shape[0]} rows")
         t0 = time.perf_counter()
         rng = np.random.default_rng(seed)
         idx = rng.permutation(Xv.shape[0])[:max(2, int(n_subsample))]
@@ -322,6 +363,22 @@ class SSGPR:
             sf2[cols] = res["signal_var"] * rms ** 2
             sn2[cols] = res["noise_var"] * rms ** 2
             info["groups"].append({k: res[k] for k in ("nll", "n_iter", "success")})
+        info["gp_seconds"] = time.perf_counter() - t0
+        if holdout > 0:
+            E = np.random.default_rng(int(self._params["seed"])).standard_normal(
+                (G, int(self._params["n_features"]), self.n_in))
+            tr, va = _holdout_blocks(Xv.shape[0], block, n_select, holdout,
+                                     np.random.default_rng(seed + 1))
+            for g in range(G):
+                cols = list(range(self.n_out)) if G == 1 else [g]
+                c, r, table = _select_scale_ratio(
+                    Xv, Yv[:, cols], tr, va, E[g], ell[g], sn2[cols[0]] / sf2[cols[0]],
+                    bool(self._params["linear"]))
+                ell[g] *= c
+                sn2[cols] = r * sf2[cols]
+                info["groups"][g].update({"gp_ratio": float(sn2[cols[0]] / sf2[cols[0]]),
+                                          "scale": c, "ratio": r, "holdout_nmse": table})
+            info["select_rows"] = [int(tr.size), int(va.size)]
         new = {**self._params, "length_scales": ell if G > 1 else ell[0],
                "signal_var": sf2, "noise_var": sn2}
         self._ell, self._sf2, self._sn2 = self._check_params(new)
@@ -417,3 +474,53 @@ class SSGPR:
     def __repr__(self) -> str:
         return (f"SSGPR(n_in={self.n_in}, n_out={self.n_out}, n_features="
                 f"{self._params['n_features']}, groups={self.n_groups}, n_data={self.n_data})")
+
+
+
+def _holdout_blocks(N: int, block: int, n_select: int, holdout: float,
+                    rng: np.random.Generator) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Row indices (train, held out) of ≤ n_select rows in contiguous blocks of ``block``
+    rows, a fraction ``holdout`` of the drawn blocks (at least one) held out."""
+    nb = -(-N // block)
+    k = int(min(nb, max(2, n_select // block)))
+    chosen = np.sort(rng.choice(nb, size=k, replace=False))
+    n_va = int(min(k - 1, max(1, round(holdout * k))))
+    va_blocks = set(rng.choice(chosen, size=n_va, replace=False).tolist())
+    tr, va = [], []
+    for b in chosen.tolist():
+        (va if b in va_blocks else tr).append(np.arange(b * block, min(N, (b + 1) * block)))
+    return np.concatenate(tr), np.concatenate(va)
+
+
+def _select_scale_ratio(X: Array, Y: Array, tr: NDArray[np.int64], va: NDArray[np.int64],
+                        E: Array, ell: Array, gp_ratio: float, linear: bool
+                        ) -> tuple[float, float, list[list[float]]]:
+    """The (length-scale factor c, ratio r) of the least held-out nMSE of the batch
+    posterior mean W = (ΦᵀΦ + r I)⁻¹ΦᵀY of the features D^-½[cos(Ωx); sin(Ωx)(; x; 1)],
+    Ω = E/(cℓ) (E: the model's standard-normal draws), trained on rows ``tr`` and
+    scored on rows ``va`` (nMSE per output, averaged). Returns (c, r, table of
+    [c, r, nMSE] rows)."""
+    D = E.shape[0]
+    ratios = sorted({*SELECT_RATIOS, float(gp_ratio)})
+    var = Y[va].var(axis=0)
+    var = np.where(var > 1e-12, var, 1.0)
+
+    def phi(Om: Array, Xr: Array) -> Array:
+        A = Xr @ Om.T
+        parts = [np.cos(A), np.sin(A)]
+        if linear:
+            parts += [Xr, np.ones((len(Xr), 1))]
+        return np.hstack(parts) / math.sqrt(D)
+
+    table: list[list[float]] = []
+    for c in SELECT_SCALES:
+        Om = E / (c * ell)
+        Pt, Pv = phi(Om, X[tr]), phi(Om, X[va])
+        ev, V = np.linalg.eigh(Pt.T @ Pt)
+        VB = V.T @ (Pt.T @ Y[tr])
+        PvV = Pv @ V
+        for r in ratios:
+            pred = PvV @ (VB / (np.maximum(ev, 0.0) + r)[:, None])
+            table.append([c, r, float((((pred - Y[va]) ** 2).mean(axis=0) / var).mean())])
+    best = min(table, key=lambda t: t[2])
+    return best[0], best[1], table
