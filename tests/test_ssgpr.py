@@ -440,7 +440,8 @@ def test_holdout_selection_fixes_the_over_fit_of_the_gp_noise():
     before = state_snapshot(sel)
     for bad, match in [({"holdout": 1.0}, "holdout"), ({"holdout": True}, "holdout"),
                        ({"holdout": 0.2, "block": 0}, "block"),
-                       ({"holdout": 0.2, "block": 3000}, "two blocks")]:
+                       ({"holdout": 0.2, "block": 3000}, "two blocks"),
+                       ({"blas_threads": 0}, "blas_threads")]:
         with pytest.raises(ValueError, match=match):
             sel.fit_hyperparameters(X, Y, **bad)
     assert_same_state(before, state_snapshot(sel))

@@ -31,7 +31,7 @@ __all__ = ["fit_gp_hyperparameters", "gp_nll"]
 
 def gp_nll(theta: Array, X: Array, Y: Array) -> tuple[float, Array]:
     """(NLL, gradient) at θ = (log ℓ (d,), log σ_f², log σ_n²) for X (m, d), Y (m, p)."""
-    from scipy.linalg import cho_factor, cho_solve
+    from scipy.linalg import cho_factor, cho_solve, lapack
 
     m, d = X.shape
     p = Y.shape[1]
@@ -49,7 +49,11 @@ def gp_nll(theta: Array, X: Array, Y: Array) -> tuple[float, Array]:
     alpha = cho_solve(c, Y, check_finite=False)
     logdet = 2.0 * np.log(np.diag(c[0])).sum()
     nll = 0.5 * float((Y * alpha).sum()) + 0.5 * p * logdet + 0.5 * m * p * np.log(2 * np.pi)
-    Kinv = cho_solve(c, np.eye(m), check_finite=False)
+    # K⁻¹ from the factor (LAPACK potri: a third of the flops of solving with I)
+    Kinv, info = lapack.dpotri(c[0], lower=True)
+    if info != 0:
+        return 1e25, np.zeros_like(theta)
+    Kinv = np.tril(Kinv) + np.tril(Kinv, -1).T
     Q = alpha @ alpha.T - p * Kinv
     M = Q * Kf
     s = M.sum(axis=1)

@@ -299,7 +299,7 @@ class SSGPR:
                             seed: int = 0, max_iter: int = 200,
                             isotropic: bool = False, min_noise: float = 1e-4,
                             holdout: float = 0.0, block: int = 300,
-                            n_select: int = 10000) -> SSGPR:
+                            n_select: int = 10000, blas_threads: int | None = 1) -> SSGPR:
         """Length-scales, σ_f², σ_n² by maximising an exact GP's marginal likelihood
         on a seeded subsample of (X, Y) (at most ``n_subsample`` rows); see
         :func:`rlwpr.gp_hyper.fit_gp_hyperparameters`.
@@ -325,12 +325,15 @@ class SSGPR:
         closed-form posterior mean of these very features, (ΦᵀΦ + r I)⁻¹Φᵀy,
         are kept (σ_n² ← r·σ_f²: the *effective* noise of the finite model).
 
+        ``blas_threads``: BLAS threads during the fit (None: leave as is; needs
+        threadpoolctl, else ignored). 1 by default: the matrices are small, and on
+        a busy 2-core machine a multi-threaded BLAS made one NLL evaluation on
+        1000 rows 20–70× slower (4–12 s against 0.15 s).
+
         Then the frequencies are redrawn (same seed) and the learned state is reset
         to the new prior. Needs scipy. Returns self; ``hyperparameter_fit`` holds
         the fit's details (time, NLL, the selection's table).
         """
-        from .gp_hyper import fit_gp_hyperparameters
-
         Xv = self._batch(X, self.n_in, "X")
         Yv = self._batch(Y, self.n_out, "Y")
         if Xv.shape[0] != Yv.shape[0]:
@@ -342,9 +345,30 @@ class SSGPR:
         for name, v in (("block", block), ("n_select", n_select)):
             if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1:
                 raise _bad(f"{name} must be a positive integer, got {v!r}")
+        if blas_threads is not None and (isinstance(blas_threads, bool) or not isinstance(
+                blas_threads, numbers.Integral) or blas_threads < 1):
+            raise _bad(f"blas_threads must be None or a positive integer, got {blas_threads!r}")
         if holdout > 0 and Xv.shape[0] < 2 * block:
             raise _bad(f"holdout needs at least two blocks of {block} rows; got "
                        f"{Xv.shape[0]} rows")
+        with _blas_limit(blas_threads):
+            info, ell, sf2, sn2 = self._fit_hyper(Xv, Yv, n_subsample, seed, max_iter,
+                                                  isotropic, min_noise, holdout, block,
+                                                  n_select)
+        new = {**self._params, "length_scales": ell if self.n_groups > 1 else ell[0],
+               "signal_var": sf2, "noise_var": sn2}
+        self._ell, self._sf2, self._sn2 = self._check_params(new)
+        self._params = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                        for k, v in new.items()}
+        self._init_state()
+        self.hyperparameter_fit = info
+        return self
+
+    def _fit_hyper(self, Xv: Array, Yv: Array, n_subsample: int, seed: int, max_iter: int,
+                   isotropic: bool, min_noise: float, holdout: float, block: int,
+                   n_select: int) -> tuple[dict[str, Any], Array, Array, Array]:
+        from .gp_hyper import fit_gp_hyperparameters
+
         t0 = time.perf_counter()
         rng = np.random.default_rng(seed)
         idx = rng.permutation(Xv.shape[0])[:max(2, int(n_subsample))]
@@ -379,15 +403,8 @@ class SSGPR:
                 info["groups"][g].update({"gp_ratio": float(sn2[cols[0]] / sf2[cols[0]]),
                                           "scale": c, "ratio": r, "holdout_nmse": table})
             info["select_rows"] = [int(tr.size), int(va.size)]
-        new = {**self._params, "length_scales": ell if G > 1 else ell[0],
-               "signal_var": sf2, "noise_var": sn2}
-        self._ell, self._sf2, self._sn2 = self._check_params(new)
-        self._params = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
-                        for k, v in new.items()}
-        self._init_state()
         info["seconds"] = time.perf_counter() - t0
-        self.hyperparameter_fit = info
-        return self
+        return info, ell, sf2, sn2
 
     # ------------------------------------------------------------------ persistence
     def _arrays(self) -> dict[str, Array]:
@@ -475,6 +492,20 @@ class SSGPR:
         return (f"SSGPR(n_in={self.n_in}, n_out={self.n_out}, n_features="
                 f"{self._params['n_features']}, groups={self.n_groups}, n_data={self.n_data})")
 
+
+
+def _blas_limit(n: int | None) -> Any:
+    """A context limiting BLAS to n threads (threadpoolctl), or doing nothing."""
+    import contextlib
+
+    if n is None:
+        return contextlib.nullcontext()
+    try:
+        import scipy.linalg  # noqa: F401  (load scipy's own BLAS first, so it is limited too)
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - optional
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=int(n), user_api="blas")
 
 
 def _holdout_blocks(N: int, block: int, n_select: int, holdout: float,
