@@ -106,10 +106,10 @@ def test_approximates_the_exact_gp():
     assert np.allclose(np.sqrt(var[:, 0]), np.sqrt(sd_gp ** 2 + sn2), rtol=0.25)
 
 
-def _long_run(n_updates: int, lam: float = 1.0):
+def _long_run(n_updates: int, lam: float = 1.0, linear: bool = False):
     rng = np.random.default_rng(7)
     m = SSGPR(4, 2, n_features=16, length_scales=[0.8, 1.0, 1.5, 3.0], noise_var=1e-3,
-              forgetting=lam, seed=1)
+              forgetting=lam, seed=1, linear=linear)
     n = m.n_basis
     A, b = 1e-3 * np.eye(n), np.zeros((n, 2))
     chunk = 50_000
@@ -145,15 +145,17 @@ def _assert_matches_batch(m, A, b):
     assert np.abs(m._W[0] - W).max() <= kappa * rel * np.abs(W).max()
 
 
-def test_long_run_matches_batch_solve_short():
-    m, A, b = _long_run(100_000)
+@pytest.mark.parametrize("linear", [False, True])
+def test_long_run_matches_batch_solve_short(linear):
+    m, A, b = _long_run(100_000, linear=linear)
     assert m.n_data == 100_000
     _assert_matches_batch(m, A, b)
 
 
 @pytest.mark.slow
-def test_long_run_matches_batch_solve_1e6():
-    m, A, b = _long_run(1_000_000)
+@pytest.mark.parametrize("linear", [False, True])
+def test_long_run_matches_batch_solve_1e6(linear):
+    m, A, b = _long_run(1_000_000, linear=linear)
     assert m.n_data == 1_000_000
     _assert_matches_batch(m, A, b)
 
@@ -445,3 +447,15 @@ def test_holdout_selection_fixes_the_over_fit_of_the_gp_noise():
         with pytest.raises(ValueError, match=match):
             sel.fit_hyperparameters(X, Y, **bad)
     assert_same_state(before, state_snapshot(sel))
+
+
+def test_sklearn_wrapper_linear_and_holdout():
+    pytest.importorskip("sklearn")
+    from rlwpr import SSGPRRegressor
+
+    X, Y = _trajectories(8, seed=4)
+    est = SSGPRRegressor(n_features=20, linear=True, holdout=0.25, n_subsample=100).fit(X, Y)
+    assert est.model_.n_basis == 2 * 20 + 2 + 1
+    assert "scale" in est.model_.hyperparameter_fit["groups"][0]
+    with pytest.raises(ValueError, match="two blocks"):
+        SSGPRRegressor(n_features=20, holdout=0.25).fit(X[:500], Y[:500])

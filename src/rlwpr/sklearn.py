@@ -306,12 +306,18 @@ class SSGPRRegressor(_RegressorBase):
     and features; ``normalize_y`` centres and scales the targets by the
     (first) training data; ``random_state`` seeds the frequencies and the
     subsample. ``fit`` is one pass over the data in the given order.
+    ``linear``: linear features [x; 1] besides the random ones (SSGPR's
+    ``linear``); ``holdout`` > 0 (with ``optimize``): then choose the
+    length-scale factor and the noise ratio for the finite model on held-out
+    contiguous blocks of 300 rows (``SSGPR.fit_hyperparameters``; needs ≥ 600
+    rows in time order).
     """
 
     def __init__(self, n_features: int = 100, length_scales: Any = "auto",
                  signal_var: float = 1.0, noise_var: float = 0.01, forgetting: float = 1.0,
                  optimize: bool = True, n_subsample: int = 300, per_output: bool = False,
-                 normalize_y: bool = True, random_state: int | None = 0) -> None:
+                 normalize_y: bool = True, random_state: int | None = 0,
+                 linear: bool = False, holdout: float = 0.0) -> None:
         _store_params(self, locals())
 
     def _new_ssgpr(self, X: np.ndarray, Y: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray]:
@@ -340,10 +346,10 @@ class SSGPRRegressor(_RegressorBase):
         seed = 0 if self.random_state is None else int(self.random_state)
         model = SSGPR(X.shape[1], n_out, n_features=self.n_features, length_scales=ell,
                       signal_var=self.signal_var, noise_var=self.noise_var,
-                      forgetting=self.forgetting, seed=seed)
+                      forgetting=self.forgetting, linear=self.linear, seed=seed)
         if self.optimize and X.shape[0] >= 2:
             model.fit_hyperparameters(X, (Y - mean) / scale, n_subsample=self.n_subsample,
-                                      seed=seed)
+                                      seed=seed, holdout=self.holdout)
         model.partial_fit(X, (Y - mean) / scale)
         return model, mean, scale
 
