@@ -459,3 +459,30 @@ def test_sklearn_wrapper_linear_and_holdout():
     assert "scale" in est.model_.hyperparameter_fit["groups"][0]
     with pytest.raises(ValueError, match="two blocks"):
         SSGPRRegressor(n_features=20, holdout=0.25).fit(X[:500], Y[:500])
+
+
+def test_orthogonal_features_are_orthogonal_and_estimate_the_kernel_better():
+    ell = np.array([0.5, 1.0, 2.0, 1.5])
+    m = SSGPR(4, 1, n_features=10, length_scales=ell, orthogonal=True, seed=3)
+    E = m._Om[0] * ell  # back to the unit-length-scale space
+    for k0 in (0, 4):  # blocks of n_in rows: mutually orthogonal, χ(4) norms
+        B = E[k0:k0 + 4]
+        G = B @ B.T
+        assert np.abs(G - np.diag(np.diag(G))).max() < 1e-12
+    assert E.shape == (10, 4) and np.all(np.linalg.norm(E, axis=1) > 0)
+    big = SSGPR(4, 1, n_features=4000, orthogonal=True, seed=0)._Om[0]
+    assert abs(big.var() - 1.0) < 0.05 and abs(big.mean()) < 0.02  # rows still N(0, I)
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(40, 4)) * 0.7
+    K_true = np.exp(-0.5 * ((X[:, None] - X[None]) ** 2).sum(-1))
+    err = {}
+    for orth in (False, True):
+        e = []
+        for sd in range(20):
+            g = SSGPR(4, 1, n_features=8, orthogonal=orth, seed=sd)
+            Z = _Z(g, X)
+            e.append(((Z @ Z.T - K_true) ** 2).mean())
+        err[orth] = np.mean(e)
+    assert err[True] < 0.8 * err[False], err
+    with pytest.raises(ValueError, match="orthogonal"):
+        SSGPR(3, 2, orthogonal="yes")

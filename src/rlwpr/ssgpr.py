@@ -48,6 +48,7 @@ DEFAULTS: dict[str, Any] = {
     "noise_var": 0.01,
     "forgetting": 1.0,
     "linear": False,
+    "orthogonal": False,
     "seed": 0,
 }
 
@@ -79,6 +80,9 @@ class SSGPR:
             (n_in + 1 more basis functions, the same prior): the kernel gains the
             linear term σ_f²(xᵀx' + 1)/D, so functions linear in some inputs (robot
             dynamics are linear in q̈) need no random features to express that.
+        orthogonal: orthogonal random features (blocks of n_in frequencies
+            orthogonal in the ℓ-scaled space, norms χ-distributed; Yu et al.,
+            NeurIPS 2016): the same kernel, a lower-variance estimate of it.
         seed: seed of the frequencies.
 
     Example::
@@ -114,8 +118,9 @@ class SSGPR:
         lam = p["forgetting"]
         if isinstance(lam, bool) or not isinstance(lam, numbers.Real) or not 0.0 < lam <= 1.0:
             raise _bad(f"forgetting must be a number in (0, 1], got {lam!r}")
-        if not isinstance(p["linear"], (bool, np.bool_)):
-            raise _bad(f"linear must be True or False, got {p['linear']!r}")
+        for name in ("linear", "orthogonal"):
+            if not isinstance(p[name], (bool, np.bool_)):
+                raise _bad(f"{name} must be True or False, got {p[name]!r}")
         sd = p["seed"]
         if isinstance(sd, bool) or not isinstance(sd, numbers.Integral) or sd < 0:
             raise _bad(f"seed must be a non-negative integer, got {sd!r}")
@@ -175,11 +180,29 @@ class SSGPR:
         """Number of samples learned."""
         return int(self._st[0])
 
-    def _init_state(self) -> None:
-        G, D, n = self.n_groups, int(self._params["n_features"]), self.n_basis
-        m = self.n_out // G
+    def _draws(self) -> Array:
+        """(n_groups, D, n_in) frequencies for unit length-scales, from ``seed``: i.i.d.
+        N(0, I) rows, or with ``orthogonal`` blocks of n_in rows s_i·q_i, q_i the rows
+        of a Haar-random orthogonal matrix, s_i ~ χ(n_in) (Yu et al. 2016: each row
+        is still N(0, I), rows within a block orthogonal: a kernel estimate of lower
+        variance)."""
+        G, D, d = self.n_groups, int(self._params["n_features"]), self.n_in
         rng = np.random.default_rng(int(self._params["seed"]))
-        self._Om = rng.standard_normal((G, D, self.n_in)) / self._ell[:, None, :]
+        if not self._params["orthogonal"]:
+            return rng.standard_normal((G, D, d))
+        E = np.empty((G, D, d))
+        for g in range(G):
+            for k0 in range(0, D, d):
+                Q, R = np.linalg.qr(rng.standard_normal((d, d)))
+                Q = Q * np.where(np.diag(R) < 0, -1.0, 1.0)  # Haar: fix the signs
+                s = np.sqrt(rng.chisquare(d, d))
+                E[g, k0:k0 + d] = (s[:, None] * Q.T)[:D - k0]
+        return E
+
+    def _init_state(self) -> None:
+        G, n = self.n_groups, self.n_basis
+        m = self.n_out // G
+        self._Om = self._draws() / self._ell[:, None, :]
         self._ratio = (self._sn2 / self._sf2).reshape(G, m)[:, 0].copy()
         self._Rp = np.zeros((G, n * (n + 1) // 2))
         diag = np.array([k * n - (k * (k - 1)) // 2 for k in range(n)])
@@ -389,8 +412,7 @@ class SSGPR:
             info["groups"].append({k: res[k] for k in ("nll", "n_iter", "success")})
         info["gp_seconds"] = time.perf_counter() - t0
         if holdout > 0:
-            E = np.random.default_rng(int(self._params["seed"])).standard_normal(
-                (G, int(self._params["n_features"]), self.n_in))
+            E = self._draws()
             tr, va = _holdout_blocks(Xv.shape[0], block, n_select, holdout,
                                      np.random.default_rng(seed + 1))
             for g in range(G):
