@@ -24,7 +24,8 @@ Rows (``cfg["rows"]``, see ``configs/paper.json``):
 ``ssgpr_ard``          rlwpr SSGPR, ARD fitted on ``ssgpr.n_subsample`` rows (noise
                        floor ``ssgpr.min_noise``), shared
                        features (one Cholesky factor for all joints); with
-                       ``ssgpr.linear`` the features include [x; 1], with
+                       ``ssgpr.linear`` the features include [x; 1]
+                       (``ssgpr.orthogonal``: orthogonal random features), with
                        ``ssgpr.holdout`` the ℓ factor and noise ratio are chosen
                        on held-out blocks (``SSGPR.fit_hyperparameters``)
 ``ssgpr_ard_out``      the same with per-joint length-scales and features
@@ -175,8 +176,9 @@ def _ssgpr(d: Mapping[str, Any], kind: str, cfg: Mapping[str, Any], seed: int) -
         nf = int(c.get("n_features_per_output" if kind == "ssgpr_ard_out" else "n_features",
                        300))
         ell = np.ones((6, 18)) if kind == "ssgpr_ard_out" else 1.0
-        lin = bool(c.get("linear", False))
-        m = SSGPR(18, 6, n_features=nf, length_scales=ell, linear=lin, seed=seed)
+        lin, orth = bool(c.get("linear", False)), bool(c.get("orthogonal", False))
+        m = SSGPR(18, 6, n_features=nf, length_scales=ell, linear=lin, orthogonal=orth,
+                  seed=seed)
         # Xs is in time order (the data set's train rows): contiguous hold-out blocks
         m.fit_hyperparameters(Xs, Ytr, n_subsample=int(c.get("n_subsample", 1000)), seed=seed,
                               min_noise=float(c.get("min_noise", 1e-4)),
@@ -190,7 +192,8 @@ def _ssgpr(d: Mapping[str, Any], kind: str, cfg: Mapping[str, Any], seed: int) -
             sel = (f", hold-out: ℓ×{sc[0]:g}, σ_n²/σ_f² {ra[0]:.0e}" if len(sc) == 1 else
                    f", hold-out: ℓ×{min(sc):g}–{max(sc):g}, σ_n²/σ_f² {min(ra):.0e}–"
                    f"{max(ra):.0e}")
-        note = (f"{nf} features{' + linear' if lin else ''}, hyper-parameters "
+        note = (f"{nf}{' orthogonal' if orth else ''} features{' + linear' if lin else ''}, "
+                f"hyper-parameters "
                 f"{h['seconds']:.1f} s{sel}")
     rng = np.random.default_rng(seed)
     idx = rng.permutation(len(Xs))
