@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/peers.py [--dataset FILE] [--quick] [--rows ridge,ssgpr_ard,...]
-                               [--out results.json]
+                               [--out results.json] [--seed S]
 
 Without ``--dataset`` the E1 data set of ``configs/paper.json`` is generated
 (seeded, ~30 s). The rows and their settings are the ``peers`` section of the
@@ -29,6 +29,9 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--rows", default=None, help="comma-separated rows (default: the config's)")
     ap.add_argument("--out", default="peers.json")
+    ap.add_argument("--seed", type=int, default=None,
+                    help="seed of the learners (features, subsamples, orders); default the "
+                         "configuration's (the data set is given or generated apart)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=JSON",
                     help="override a peers setting, e.g. exact_gp='{\"fit_rows\": 500}'")
     a = ap.parse_args()
@@ -57,7 +60,8 @@ def main() -> None:
             json.dump({"rows": done, "partial": True}, f, indent=1)
 
     t0 = time.perf_counter()
-    res = peers.run_peers(ds, pc, seed=int(cfg["seed"]), progress=print, on_row=save)
+    seed = int(cfg["seed"]) if a.seed is None else a.seed
+    res = peers.run_peers(ds, pc, seed=seed, progress=print, on_row=save)
     res["seconds"] = time.perf_counter() - t0
     with open(a.out, "w", encoding="utf-8") as f:
         json.dump(res, f, indent=1)

@@ -3,6 +3,7 @@ of the model's own features, W = (ΦᵀΦ + r I)⁻¹ΦᵀY (r = σ_n²/σ_f²),
 beside the fitted r, on the project split and the other-toolbox set.
 
     python benchmarks/ssgpr_batch.py --dataset FILE [--features 300,500] [--linear]
+        [--orthogonal]
         [--scale 1.0] [--n-subsample 1000] [--min-noise 1e-8] [--online]
 
 ℓ, σ_f², σ_n² come from ``SSGPR.fit_hyperparameters`` (shared ARD, exact-GP marginal
@@ -28,6 +29,7 @@ def main() -> None:
     ap.add_argument("--dataset", required=True)
     ap.add_argument("--features", default="300,500")
     ap.add_argument("--linear", action="store_true")
+    ap.add_argument("--orthogonal", action="store_true")
     ap.add_argument("--scale", type=float, default=1.0)
     ap.add_argument("--n-subsample", type=int, default=1000)
     ap.add_argument("--min-noise", type=float, default=1e-8)
@@ -48,7 +50,7 @@ def main() -> None:
           f"{r_fit:.3g}, ℓ × {a.scale}")
     print("| features | r | test nMSE | other nMSE | test nMSE per joint |\n|---|---|---|---|---|")
     for D in (int(s) for s in a.features.split(",")):
-        m = SSGPR(18, 6, n_features=D, linear=a.linear,
+        m = SSGPR(18, 6, n_features=D, linear=a.linear, orthogonal=a.orthogonal,
                   length_scales=np.asarray(p["length_scales"]) * a.scale,
                   signal_var=p["signal_var"], noise_var=p["noise_var"])
 
