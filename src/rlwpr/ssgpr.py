@@ -87,7 +87,7 @@ class SSGPR:
 
     Example::
 
-        gp = SSGPR(18, 6, n_features=450, linear=True)
+        gp = SSGPR(18, 6, n_features=450, linear=True, orthogonal=True)
         gp.fit_hyperparameters(X[:20000], Y[:20000], n_subsample=500, holdout=0.2)
         for x, y in stream:
             y_before = gp.update(x, y)
