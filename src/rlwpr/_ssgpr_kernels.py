@@ -45,6 +45,9 @@ import numba
 import numpy as np
 
 _JIT = {"cache": True, "nogil": True, "fastmath": False, "boundscheck": False}
+# the Givens sweeps: fused multiply-adds allowed (no reassociation: every element is
+# still the same rotation, rounded once instead of twice; ~10 % faster at n = 919)
+_JIT_FMA = {**_JIT, "fastmath": {"contract"}}
 
 # ws layout (per call): z | u | g | h  (each n), err (m)
 
@@ -73,7 +76,7 @@ def features(Om, x, z):
         z[2 * D + d] = s
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_JIT_FMA)
 def chol_update(Rp, n, v, scale, k0):
     """R ← chol(scale²·RᵀR + vvᵀ) in place (packed upper R); v is destroyed.
 
@@ -107,7 +110,7 @@ def chol_update(Rp, n, v, scale, k0):
     return True
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_JIT_FMA)
 def chol_update_solve(Rp, n, v, scale, u):
     """chol_update(Rp, n, v, scale, 0) fused with u ← R'⁻ᵀu (the forward solve with
     the *updated* factor): row k of R' is final once rotated, so it is used for the
