@@ -8,15 +8,17 @@ per-output ARD):
     frequencies ω_i (rows), drawn ~ N(0, diag(1/ℓ²)).
 ``Rp[g]`` (n(n+1)/2,)
     the upper-triangular Cholesky factor R of A = r·I + ΦᵀΦ (AᵀA = RᵀR),
-    n = 2D, stored packed by rows: row k holds R[k, k:] at offset
-    ``k·n − k(k−1)/2``. Packing halves the memory the update streams through.
+    n = 2D (2D + n_in + 1 with linear features), stored packed by rows: row k
+    holds R[k, k:] at offset ``k·n − k(k−1)/2``. Packing halves the memory the
+    update streams through.
 ``W[g]`` (n, m)
     the posterior mean weights A⁻¹Φᵀy of the group's m outputs.
 ``B[g]`` (n, m)
     Φᵀy (the right-hand side; kept so the exact solve can be redone).
 
 Feature map (Gijsberts & Metta 2013, eq. 5): z(x) = D^-½ [cos(Ωx); sin(Ωx)],
-so zᵀz' ≈ k(x, x')/σ_f² for the Gaussian kernel k = σ_f² exp(−½ Σ (x_i−x'_i)²/ℓ_i²).
+so zᵀz' ≈ k(x, x')/σ_f² for the Gaussian kernel k = σ_f² exp(−½ Σ (x_i−x'_i)²/ℓ_i²);
+with the ``linear`` option z(x) = D^-½ [cos(Ωx); sin(Ωx); x; 1] (n = 2D + n_in + 1).
 
 One update with (x, y) and forgetting factor λ (A ← λA + zzᵀ, b ← λb + z yᵀ):
 
@@ -43,6 +45,9 @@ import numba
 import numpy as np
 
 _JIT = {"cache": True, "nogil": True, "fastmath": False, "boundscheck": False}
+# the Givens sweeps: fused multiply-adds allowed (no reassociation: every element is
+# still the same rotation, rounded once instead of twice; ~10 % faster at n = 919)
+_JIT_FMA = {**_JIT, "fastmath": {"contract"}}
 
 # ws layout (per call): z | u | g | h  (each n), err (m)
 
@@ -54,7 +59,9 @@ def _row(k, n):
 
 @numba.njit(**_JIT)
 def features(Om, x, z):
-    """z (2D,) ← D^-½ [cos(Ωx); sin(Ωx)] for one group's Om (D, n_in)."""
+    """z ← D^-½ [cos(Ωx); sin(Ωx)] for one group's Om (D, n_in): z (2D,); or, when
+    z is longer (2D + n_in + 1,: the model's ``linear`` option), D^-½ [cos(Ωx);
+    sin(Ωx); x; 1] — a linear term σ_f²(xᵀx' + 1)/D added to the kernel."""
     D, d = Om.shape
     s = 1.0 / math.sqrt(D)
     for i in range(D):
@@ -63,9 +70,13 @@ def features(Om, x, z):
             a += Om[i, j] * x[j]
         z[i] = s * math.cos(a)
         z[D + i] = s * math.sin(a)
+    if z.shape[0] > 2 * D:
+        for j in range(d):
+            z[2 * D + j] = s * x[j]
+        z[2 * D + d] = s
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_JIT_FMA)
 def chol_update(Rp, n, v, scale, k0):
     """R ← chol(scale²·RᵀR + vvᵀ) in place (packed upper R); v is destroyed.
 
@@ -99,7 +110,7 @@ def chol_update(Rp, n, v, scale, k0):
     return True
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_JIT_FMA)
 def chol_update_solve(Rp, n, v, scale, u):
     """chol_update(Rp, n, v, scale, 0) fused with u ← R'⁻ᵀu (the forward solve with
     the *updated* factor): row k of R' is final once rotated, so it is used for the

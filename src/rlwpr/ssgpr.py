@@ -49,8 +49,15 @@ DEFAULTS: dict[str, Any] = {
     "signal_var": 1.0,
     "noise_var": 0.01,
     "forgetting": 1.0,
+    "linear": False,
+    "orthogonal": False,
     "seed": 0,
 }
+
+#: length-scale factors tried by ``fit_hyperparameters(..., holdout=...)``
+SELECT_SCALES = (0.4, 0.5, 0.6, 0.7, 0.85, 1.0)
+#: noise/signal ratios tried by ``fit_hyperparameters(..., holdout=...)`` (besides the GP's)
+SELECT_RATIOS = tuple(float(r) for r in np.logspace(-7, -1, 13))
 
 
 def _bad(msg: str) -> ValueError:
@@ -71,11 +78,19 @@ class SSGPR:
         forgetting: λ in (0, 1]: A ← λA + zzᵀ, b ← λb + zy per update (1: no
             forgetting; 0.9999 ≈ a window of 10⁴ samples). With λ < 1 the prior
             is refilled one coordinate per update so that A stays ≥ ≈ (σ_n²/σ_f²)·I.
+        linear: append the inputs and a constant to the features, D^-½ [x; 1]
+            (n_in + 1 more basis functions, the same prior): the kernel gains the
+            linear term σ_f²(xᵀx' + 1)/D, so functions linear in some inputs (robot
+            dynamics are linear in q̈) need no random features to express that.
+        orthogonal: orthogonal random features (blocks of n_in frequencies
+            orthogonal in the ℓ-scaled space, norms χ-distributed; Yu et al.,
+            NeurIPS 2016): the same kernel, a lower-variance estimate of it.
         seed: seed of the frequencies.
 
     Example::
 
-        gp = SSGPR(18, 6, n_features=300).fit_hyperparameters(X[:2000], Y[:2000])
+        gp = SSGPR(18, 6, n_features=450, linear=True, orthogonal=True)
+        gp.fit_hyperparameters(X[:20000], Y[:20000], n_subsample=500, holdout=0.2)
         for x, y in stream:
             y_before = gp.update(x, y)
         mean, var = gp.predict(X_test, return_var=True)
@@ -105,6 +120,9 @@ class SSGPR:
         lam = p["forgetting"]
         if isinstance(lam, bool) or not isinstance(lam, numbers.Real) or not 0.0 < lam <= 1.0:
             raise _bad(f"forgetting must be a number in (0, 1], got {lam!r}")
+        for name in ("linear", "orthogonal"):
+            if not isinstance(p[name], (bool, np.bool_)):
+                raise _bad(f"{name} must be True or False, got {p[name]!r}")
         sd = p["seed"]
         if isinstance(sd, bool) or not isinstance(sd, numbers.Integral) or sd < 0:
             raise _bad(f"seed must be a non-negative integer, got {sd!r}")
@@ -150,8 +168,9 @@ class SSGPR:
 
     @property
     def n_basis(self) -> int:
-        """Number of basis functions per group, 2·n_features."""
-        return 2 * int(self._params["n_features"])
+        """Number of basis functions per group: 2·n_features (+ n_in + 1 if linear)."""
+        lin = self.n_in + 1 if self._params["linear"] else 0
+        return 2 * int(self._params["n_features"]) + lin
 
     @property
     def length_scales(self) -> Array:
@@ -163,11 +182,29 @@ class SSGPR:
         """Number of samples learned."""
         return int(self._st[0])
 
-    def _init_state(self) -> None:
-        G, D, n = self.n_groups, int(self._params["n_features"]), self.n_basis
-        m = self.n_out // G
+    def _draws(self) -> Array:
+        """(n_groups, D, n_in) frequencies for unit length-scales, from ``seed``: i.i.d.
+        N(0, I) rows, or with ``orthogonal`` blocks of n_in rows s_i·q_i, q_i the rows
+        of a Haar-random orthogonal matrix, s_i ~ χ(n_in) (Yu et al. 2016: each row
+        is still N(0, I), rows within a block orthogonal: a kernel estimate of lower
+        variance)."""
+        G, D, d = self.n_groups, int(self._params["n_features"]), self.n_in
         rng = np.random.default_rng(int(self._params["seed"]))
-        self._Om = rng.standard_normal((G, D, self.n_in)) / self._ell[:, None, :]
+        if not self._params["orthogonal"]:
+            return rng.standard_normal((G, D, d))
+        E = np.empty((G, D, d))
+        for g in range(G):
+            for k0 in range(0, D, d):
+                Q, R = np.linalg.qr(rng.standard_normal((d, d)))
+                Q = Q * np.where(np.diag(R) < 0, -1.0, 1.0)  # Haar: fix the signs
+                s = np.sqrt(rng.chisquare(d, d))
+                E[g, k0:k0 + d] = (s[:, None] * Q.T)[:D - k0]
+        return E
+
+    def _init_state(self) -> None:
+        G, n = self.n_groups, self.n_basis
+        m = self.n_out // G
+        self._Om = self._draws() / self._ell[:, None, :]
         self._ratio = (self._sn2 / self._sf2).reshape(G, m)[:, 0].copy()
         self._Rp = np.zeros((G, n * (n + 1) // 2))
         diag = np.array([k * n - (k * (k - 1)) // 2 for k in range(n)])
@@ -285,7 +322,9 @@ class SSGPR:
     # ------------------------------------------------------------------ hyper-parameters
     def fit_hyperparameters(self, X: ArrayLike, Y: ArrayLike, n_subsample: int = 1000,
                             seed: int = 0, max_iter: int = 200,
-                            isotropic: bool = False, min_noise: float = 1e-4) -> SSGPR:
+                            isotropic: bool = False, min_noise: float = 1e-4,
+                            holdout: float = 0.0, block: int = 300,
+                            n_select: int = 10000, blas_threads: int | None = 1) -> SSGPR:
         """Length-scales, σ_f², σ_n² by maximising an exact GP's marginal likelihood
         on a seeded subsample of (X, Y) (at most ``n_subsample`` rows); see
         :func:`rlwpr.gp_hyper.fit_gp_hyperparameters`.
@@ -294,16 +333,65 @@ class SSGPR:
         output scaled by its RMS (so the noise/signal ratio is common); per-output
         length-scales: one fit per output. ``isotropic``: one length-scale for
         all inputs. ``min_noise``: floor of σ_n² relative to the (scaled) outputs'
-        mean square (see :func:`rlwpr.gp_hyper.fit_gp_hyperparameters`). Then the
-        frequencies are redrawn (same seed) and the learned state is reset to the new
-        prior. Needs scipy.
-        Returns self; ``hyperparameter_fit`` holds the fit's details (time, NLL).
+        mean square (see :func:`rlwpr.gp_hyper.fit_gp_hyperparameters`).
+
+        ``holdout`` > 0: then adapt the GP's values to *this* model's finite set of
+        features. The exact GP's evidence is the wrong criterion for them: its
+        noise is the data's (≈ 0 on simulated torques), but a model of 2D random
+        features also misfits by its kernel approximation, and its
+        long-length-scale directions are nearly collinear features; with the
+        GP's ratio σ_n²/σ_f² (1e-10 on E1) the weights interpolate the training
+        movements and extrapolate badly, more so with more features. So: X, Y
+        (in time order) are cut into contiguous blocks of ``block`` rows (≥ one
+        movement), at most ``n_select`` rows of them are drawn (seeded), a
+        fraction ``holdout`` of those blocks is held out, and the factor c of
+        ℓ ← c·ℓ (in :data:`SELECT_SCALES`) and the ratio r = σ_n²/σ_f² (in
+        :data:`SELECT_RATIOS` or the GP's) with the least held-out nMSE of the
+        closed-form posterior mean of these very features, (ΦᵀΦ + r I)⁻¹Φᵀy,
+        are kept (σ_n² ← r·σ_f²: the *effective* noise of the finite model).
+
+        ``blas_threads``: BLAS threads during the fit (None: leave as is; needs
+        threadpoolctl, else ignored). 1 by default: the matrices are small, and on
+        a busy 2-core machine a multi-threaded BLAS made one NLL evaluation on
+        1000 rows 20–70× slower (4–12 s against 0.15 s).
+
+        Then the frequencies are redrawn (same seed) and the learned state is reset
+        to the new prior. Needs scipy. Returns self; ``hyperparameter_fit`` holds
+        the fit's details (time, NLL, the selection's table).
         """
         Xv = self._batch(X, self.n_in, "X")
         Yv = self._batch(Y, self.n_out, "Y")
         if Xv.shape[0] != Yv.shape[0]:
             raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
                        f"{Yv.shape[0]})")
+        if isinstance(holdout, bool) or not isinstance(holdout, numbers.Real) \
+                or not 0.0 <= holdout < 1.0:
+            raise _bad(f"holdout must be a fraction in [0, 1), got {holdout!r}")
+        for name, v in (("block", block), ("n_select", n_select)):
+            if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1:
+                raise _bad(f"{name} must be a positive integer, got {v!r}")
+        if blas_threads is not None and (isinstance(blas_threads, bool) or not isinstance(
+                blas_threads, numbers.Integral) or blas_threads < 1):
+            raise _bad(f"blas_threads must be None or a positive integer, got {blas_threads!r}")
+        if holdout > 0 and Xv.shape[0] < 2 * block:
+            raise _bad(f"holdout needs at least two blocks of {block} rows; got "
+                       f"{Xv.shape[0]} rows")
+        with _blas_limit(blas_threads):
+            info, ell, sf2, sn2 = self._fit_hyper(Xv, Yv, n_subsample, seed, max_iter,
+                                                  isotropic, min_noise, holdout, block,
+                                                  n_select)
+        new = {**self._params, "length_scales": ell if self.n_groups > 1 else ell[0],
+               "signal_var": sf2, "noise_var": sn2}
+        self._ell, self._sf2, self._sn2 = self._check_params(new)
+        self._params = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                        for k, v in new.items()}
+        self._init_state()
+        self.hyperparameter_fit = info
+        return self
+
+    def _fit_hyper(self, Xv: Array, Yv: Array, n_subsample: int, seed: int, max_iter: int,
+                   isotropic: bool, min_noise: float, holdout: float, block: int,
+                   n_select: int) -> tuple[dict[str, Any], Array, Array, Array]:
         t0 = time.perf_counter()
         rng = np.random.default_rng(seed)
         idx = rng.permutation(Xv.shape[0])[:max(2, int(n_subsample))]
@@ -322,15 +410,23 @@ class SSGPR:
             sf2[cols] = res["signal_var"] * rms ** 2
             sn2[cols] = res["noise_var"] * rms ** 2
             info["groups"].append({k: res[k] for k in ("nll", "n_iter", "success")})
-        new = {**self._params, "length_scales": ell if G > 1 else ell[0],
-               "signal_var": sf2, "noise_var": sn2}
-        self._ell, self._sf2, self._sn2 = self._check_params(new)
-        self._params = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
-                        for k, v in new.items()}
-        self._init_state()
+        info["gp_seconds"] = time.perf_counter() - t0
+        if holdout > 0:
+            E = self._draws()
+            tr, va = _holdout_blocks(Xv.shape[0], block, n_select, holdout,
+                                     np.random.default_rng(seed + 1))
+            for g in range(G):
+                cols = list(range(self.n_out)) if G == 1 else [g]
+                c, r, table = _select_scale_ratio(
+                    Xv, Yv[:, cols], tr, va, E[g], ell[g], sn2[cols[0]] / sf2[cols[0]],
+                    bool(self._params["linear"]))
+                ell[g] *= c
+                sn2[cols] = r * sf2[cols]
+                info["groups"][g].update({"gp_ratio": float(sn2[cols[0]] / sf2[cols[0]]),
+                                          "scale": c, "ratio": r, "holdout_nmse": table})
+            info["select_rows"] = [int(tr.size), int(va.size)]
         info["seconds"] = time.perf_counter() - t0
-        self.hyperparameter_fit = info
-        return self
+        return info, ell, sf2, sn2
 
     # ------------------------------------------------------------------ persistence
     def _arrays(self) -> dict[str, Array]:
@@ -413,3 +509,67 @@ class SSGPR:
     def __repr__(self) -> str:
         return (f"SSGPR(n_in={self.n_in}, n_out={self.n_out}, n_features="
                 f"{self._params['n_features']}, groups={self.n_groups}, n_data={self.n_data})")
+
+
+
+def _blas_limit(n: int | None) -> Any:
+    """A context limiting BLAS to n threads (threadpoolctl), or doing nothing."""
+    import contextlib
+
+    if n is None:
+        return contextlib.nullcontext()
+    try:
+        import scipy.linalg  # noqa: F401  (load scipy's own BLAS first, so it is limited too)
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - optional
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=int(n), user_api="blas")
+
+
+def _holdout_blocks(N: int, block: int, n_select: int, holdout: float,
+                    rng: np.random.Generator) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Row indices (train, held out) of ≤ n_select rows in contiguous blocks of ``block``
+    rows, a fraction ``holdout`` of the drawn blocks (at least one) held out."""
+    nb = -(-N // block)
+    k = int(min(nb, max(2, n_select // block)))
+    chosen = np.sort(rng.choice(nb, size=k, replace=False))
+    n_va = int(min(k - 1, max(1, round(holdout * k))))
+    va_blocks = set(rng.choice(chosen, size=n_va, replace=False).tolist())
+    tr, va = [], []
+    for b in chosen.tolist():
+        (va if b in va_blocks else tr).append(np.arange(b * block, min(N, (b + 1) * block)))
+    return np.concatenate(tr), np.concatenate(va)
+
+
+def _select_scale_ratio(X: Array, Y: Array, tr: NDArray[np.int64], va: NDArray[np.int64],
+                        E: Array, ell: Array, gp_ratio: float, linear: bool
+                        ) -> tuple[float, float, list[list[float]]]:
+    """The (length-scale factor c, ratio r) of the least held-out nMSE of the batch
+    posterior mean W = (ΦᵀΦ + r I)⁻¹ΦᵀY of the features D^-½[cos(Ωx); sin(Ωx)(; x; 1)],
+    Ω = E/(cℓ) (E: the model's standard-normal draws), trained on rows ``tr`` and
+    scored on rows ``va`` (nMSE per output, averaged). Returns (c, r, table of
+    [c, r, nMSE] rows)."""
+    D = E.shape[0]
+    ratios = sorted({*SELECT_RATIOS, float(gp_ratio)})
+    var = Y[va].var(axis=0)
+    var = np.where(var > 1e-12, var, 1.0)
+
+    def phi(Om: Array, Xr: Array) -> Array:
+        A = Xr @ Om.T
+        parts = [np.cos(A), np.sin(A)]
+        if linear:
+            parts += [Xr, np.ones((len(Xr), 1))]
+        return np.hstack(parts) / math.sqrt(D)
+
+    table: list[list[float]] = []
+    for c in SELECT_SCALES:
+        Om = E / (c * ell)
+        Pt, Pv = phi(Om, X[tr]), phi(Om, X[va])
+        ev, V = np.linalg.eigh(Pt.T @ Pt)
+        VB = V.T @ (Pt.T @ Y[tr])
+        PvV = Pv @ V
+        for r in ratios:
+            pred = PvV @ (VB / (np.maximum(ev, 0.0) + r)[:, None])
+            table.append([c, r, float((((pred - Y[va]) ** 2).mean(axis=0) / var).mean())])
+    best = min(table, key=lambda t: t[2])
+    return best[0], best[1], table
