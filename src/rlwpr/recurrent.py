@@ -250,6 +250,25 @@ class RLWPR(SaveAndRules, Network):
         return self.predict_sequence(X, cutoff, return_conf)
 
     # ------------------------------------------------------------------ learning
+    def _check_sequences(self, sequences: Iterable[Any]) -> list[tuple[Array, Array]]:
+        """Validated (X, Y) pairs of equally long float arrays; ValueError naming the
+        first bad sequence, or if there is none."""
+        seqs = []
+        for i, item in enumerate(sequences):
+            try:
+                Xs, Ys = item
+            except (TypeError, ValueError):
+                raise _bad(f"sequence {i} must be a pair (X, Y)") from None
+            Xv = self._batch(Xs, self.n_in, f"X of sequence {i}")
+            Yv = self._batch(Ys, self.n_out, f"Y of sequence {i}")
+            if Xv.shape[0] != Yv.shape[0]:
+                raise _bad(f"sequence {i}: X and Y lengths differ ({Xv.shape[0]} != "
+                           f"{Yv.shape[0]})")
+            seqs.append((Xv, Yv))
+        if not seqs:
+            raise _bad("no sequences given")
+        return seqs
+
     def fit(self, sequences: Iterable[tuple[ArrayLike, ArrayLike]], epochs: int = 1,  # type: ignore[override]
             shuffle: bool = True, seed: int | None = 0, presentation: str = "sequences",
             burn_in: int = 10) -> RLWPR:
@@ -272,20 +291,7 @@ class RLWPR(SaveAndRules, Network):
             so.learn(self._check_epochs(epochs) * so.n_samples)
             self.guard_recurrence(so.sequences)
             return self
-        seqs = []
-        for i, item in enumerate(sequences):
-            try:
-                Xs, Ys = item
-            except (TypeError, ValueError):
-                raise _bad(f"sequence {i} must be a pair (X, Y)") from None
-            Xv = self._batch(Xs, self.n_in, f"X of sequence {i}")
-            Yv = self._batch(Ys, self.n_out, f"Y of sequence {i}")
-            if Xv.shape[0] != Yv.shape[0]:
-                raise _bad(f"sequence {i}: X and Y lengths differ ({Xv.shape[0]} != "
-                           f"{Yv.shape[0]})")
-            seqs.append((Xv, Yv))
-        if not seqs:
-            raise _bad("no sequences given")
+        seqs = self._check_sequences(sequences)
         epochs = self._check_epochs(epochs)
         rng = self._rng(seed)
         with self._writer:
@@ -425,24 +431,11 @@ class SampleOrder:
             raise TypeError("SampleOrder trains an RLWPR")
         if isinstance(burn_in, bool) or not isinstance(burn_in, numbers.Integral) or burn_in < 0:
             raise _bad(f"burn_in must be a non-negative integer, got {burn_in!r}")
-        Xs, Ys, starts = [], [], []
-        n0 = 0
-        for i, item in enumerate(sequences):
-            try:
-                Xi, Yi = item
-            except (TypeError, ValueError):
-                raise _bad(f"sequence {i} must be a pair (X, Y)") from None
-            Xv = model._batch(Xi, model.n_in, f"X of sequence {i}")
-            Yv = model._batch(Yi, model.n_out, f"Y of sequence {i}")
-            if Xv.shape[0] != Yv.shape[0]:
-                raise _bad(f"sequence {i}: X and Y lengths differ ({Xv.shape[0]} != "
-                           f"{Yv.shape[0]})")
-            Xs.append(Xv)
-            Ys.append(Yv)
-            starts.append(np.full(Xv.shape[0], n0, dtype=np.int64))
-            n0 += Xv.shape[0]
-        if not Xs:
-            raise _bad("no sequences given")
+        seqs = model._check_sequences(sequences)
+        Xs, Ys = [x for x, _ in seqs], [y for _, y in seqs]
+        lengths = [len(x) for x in Xs]
+        firsts = np.cumsum([0, *lengths[:-1]])
+        starts = [np.full(n, a, dtype=np.int64) for n, a in zip(lengths, firsts, strict=True)]
         self.model = model
         self.sequences = list(zip(Xs, Ys, strict=True))  # validated, for guard_recurrence
         self.X = np.ascontiguousarray(np.concatenate(Xs))
