@@ -1,0 +1,37 @@
+"""Compiled hot path of LWPR, RFWR and RLWPR: one update, one prediction.
+
+Every kernel is ``numba.njit(cache=True)`` and works on the flat state arrays
+described in :mod:`rlwpr._layout` (``G``, ``F``, ``S``, ``prm``, ``lay``,
+``ws``). No kernel allocates: scratch space is the preallocated workspace
+``ws``. Equation and section numbers refer to ``docs/algorithm/lwpr.md``
+(LWPR/RFWR) and ``docs/algorithm/rlwpr.md`` (recurrence).
+
+One module per concern (``docs/architecture.md`` has the map):
+
+* receptive-field (RF) machinery shared by every local model: activation
+  (:mod:`.activation`, kernels in :mod:`.weights`), neighbour search
+  (:mod:`.neighbours`), creation and deletion (:mod:`.lifecycle`), the
+  distance-metric gradient step and meta-learning (:mod:`.metric`);
+* local models: PLS (LWPR, :mod:`.pls`) and full RLS (RFWR, :mod:`.rls`);
+* the recurrent extension (RLWPR, :mod:`.recurrence`), wrapping whichever
+  local model;
+* the entry points: :mod:`.update`, :mod:`.predict`, :mod:`.slopes`.
+
+This package's namespace is what the Python side calls.
+"""
+
+from ._config import BAD_X, BAD_Y, BIG_X, BIG_Y, M_MAX, OK, RLS_P_MAX, VALUE_MAX
+from .activation import _active_set
+from .lifecycle import _init_rf
+from .neighbours import rebuild_neighbours
+from .predict import predict_batch, predict_batch_parallel, predict_one
+from .recurrence import _rec_rls, reset_recurrence
+from .slopes import jacobian, local_slopes
+from .update import update, update_batch
+
+__all__ = [
+    "BAD_X", "BAD_Y", "BIG_X", "BIG_Y", "M_MAX", "OK", "RLS_P_MAX", "VALUE_MAX",
+    "_active_set", "_init_rf", "_rec_rls", "jacobian", "local_slopes", "predict_batch",
+    "predict_batch_parallel", "predict_one", "rebuild_neighbours", "reset_recurrence", "update",
+    "update_batch",
+]

@@ -1,0 +1,292 @@
+"""The PLS local model of LWPR (lwpr.md §4a-4d, §5, §6 terms, §7 collapse)."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .._layout import (
+    F_BETA0,
+    F_NREG,
+    F_SSP,
+    F_SUM_E2,
+    F_TRUST,
+    L_BETA,
+    L_H,
+    L_LAMBDA,
+    L_MEAN_X,
+    L_N,
+    L_N_DATA,
+    L_P,
+    L_R,
+    L_SSS2,
+    L_SSX,
+    L_SSYRES,
+    L_SUM_ECV2,
+    L_SUM_W,
+    L_SXY,
+    L_U,
+    L_VAR_X,
+    P_ADD_PROJ,
+    P_ADD_THRESHOLD,
+    P_INIT_LAMBDA,
+    P_INIT_S2,
+    W_EV,
+    W_SNEW,
+    W_SOLD,
+    W_TAU,
+    W_V1,
+    W_V2,
+    W_ZR,
+)
+from ._config import _HOT, _JIT
+
+
+@njit(**_HOT)
+def _pls_project(row, lay, z, n, R, zres, s, mask_last):
+    """Projection recursion (§4b): s_i = u_iᵀ z_i, z_{i+1} = z_i - p_i s_i.
+
+    Keeps every residual input z_i in zres (rows). If mask_last, s_R = 0 while
+    the newest projection has too little data (n_data[R] <= 2n), as in §4d/§7.
+    """
+    ou, op = lay[L_U], lay[L_P]
+    for a in range(n):
+        zres[a] = z[a]
+    for i in range(R):
+        acc = 0.0
+        base = i * n
+        for a in range(n):
+            acc += row[ou + base + a] * zres[base + a]
+        s[i] = acc
+        for a in range(n):
+            zres[base + n + a] = zres[base + a] - row[op + base + a] * acc
+    if mask_last and row[lay[L_N_DATA] + R - 1] <= 2.0 * n:
+        s[R - 1] = 0.0
+
+
+@njit(**_HOT)
+def _pls_fit(row, lay, prm, x, y, w, n, ws):
+    """Steps 4a-4d of §4 for one PLS local model. Returns (yfit, e_cv, e_fit).
+
+    e_cv is the leave-one-out error of the projections that predict (§4d, the
+    metric update's).
+
+    x, y normalised; y is the target this local model learns (for RLWPR too: its
+    recurrent part learns separately, on the residualised history). Also discounts sum_w of the R
+    existing projections (§4h: before §5 and §6 see it). Leaves in the
+    workspace: s_new (projections with the new parameters, all R of them:
+    only the prediction leaves out an immature newest one) and the vector of
+    cumulative leave-one-out errors. The arithmetic follows the reference C
+    library operation by operation, so that both round alike.
+    """
+    zr, s_old, s_new, ev, tau, v1 = (
+        lay[W_ZR], lay[W_SOLD], lay[W_SNEW], lay[W_EV], lay[W_TAU], lay[W_V1])
+    R = int(row[F_NREG])
+    olam, osw, omx, ovx = lay[L_LAMBDA], lay[L_SUM_W], lay[L_MEAN_X], lay[L_VAR_X]
+    lam0 = row[olam]
+    wl = row[osw] * lam0
+    inv = 1.0 / (wl + w)
+    # 4a. means
+    for a in range(n):
+        mx = (wl * row[omx + a] + w * x[a]) * inv
+        row[omx + a] = mx
+        d = x[a] - mx
+        row[ovx + a] = (wl * row[ovx + a] + w * d * d) * inv
+    beta0 = (wl * row[F_BETA0] + w * y) * inv
+    row[F_BETA0] = beta0
+    t = y - beta0
+    z = ws[v1:v1 + n]
+    for a in range(n):
+        z[a] = x[a] - row[omx + a]
+    # 4b. projections with the old parameters, leave-one-out errors
+    zres = ws[zr:zr + (n + 1) * n]
+    s = ws[s_old:s_old + n]
+    _pls_project(row, lay, z, n, R, zres, s, False)
+    obeta = lay[L_BETA]
+    e = ws[ev:ev + n]
+    tv = ws[tau:tau + n]
+    yres = 0.0
+    for i in range(R):
+        tv[i] = t if i == 0 else e[i - 1]
+        yres = row[obeta + i] * s[i] + yres
+        e[i] = t - yres
+    # 4h, first part: sum_w of the projections that existed
+    for i in range(R):
+        row[osw + i] = row[osw + i] * row[olam + i] + w
+    # 4c. PLS statistics
+    osxy, ossx, osss2, ossy = lay[L_SXY], lay[L_SSX], lay[L_SSS2], lay[L_SSYRES]
+    ou, op = lay[L_U], lay[L_P]
+    ws2_sss2 = 0.0
+    for i in range(R):
+        lam = row[olam + i]
+        lam_slow = 0.9 + 0.1 * lam
+        wyt = w * tv[i]
+        nrm = 0.0
+        base = i * n
+        for a in range(n):
+            v = row[osxy + base + a] * lam_slow + wyt * zres[base + a]
+            row[osxy + base + a] = v
+            nrm += v * v
+        if nrm > 1e-24:  # each direction is renormalised on its own (C library)
+            nrm = 1.0 / math.sqrt(nrm)
+            for a in range(n):
+                row[ou + base + a] = nrm * row[osxy + base + a]
+        wsi = w * s[i]
+        ss2 = lam * row[osss2 + i] + s[i] * wsi
+        row[osss2 + i] = ss2
+        ssy = lam * row[ossy + i] + tv[i] * wsi
+        row[ossy + i] = ssy
+        inv2 = 1.0 / ss2
+        row[obeta + i] = ssy * inv2
+        for a in range(n):
+            v = lam * row[ossx + base + a] + wsi * zres[base + a]
+            row[ossx + base + a] = v
+            row[op + base + a] = inv2 * v
+        ws2_sss2 += wsi * wsi * inv2
+    row[F_SSP] = row[olam + R - 1] * row[F_SSP] + ws2_sss2
+    # 4d. fitted prediction with the new parameters; an immature newest
+    # projection (n_data[R] <= 2n) takes no part, and e_cv is the error of the
+    # projections that do
+    sn = ws[s_new:s_new + n]
+    _pls_project(row, lay, z, n, R, zres, sn, False)
+    ond, oe2 = lay[L_N_DATA], lay[L_SUM_ECV2]
+    ru = R if row[ond + R - 1] > 2.0 * n else R - 1
+    fit = 0.0
+    for i in range(ru):
+        fit += row[obeta + i] * sn[i]
+    e_fit = t - fit
+    if row[ond] * (1.0 - lam0) > 0.1:
+        row[F_SUM_E2] = row[F_SUM_E2] * row[olam + R - 1] + w * e_fit * e_fit
+        for i in range(R):
+            row[oe2 + i] = row[oe2 + i] * row[olam + i] + w * e[i] * e[i]
+    if row[ond] > 2.0 * n:
+        row[F_TRUST] = 1.0
+    return fit + beta0, e[max(ru, 1) - 1], e_fit
+
+
+@njit(**_HOT)
+def _enough_data(row, lay, i):
+    """ok_i of §6: n_data[i]·(1 − lambda[0]) > 0.1 (lambda[0] for every i, as in C)."""
+    return row[lay[L_N_DATA] + i] * (1.0 - row[lay[L_LAMBDA]]) > 0.1
+
+
+@njit(**_HOT)
+def _pls_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
+    """Quantities of §6 that depend on the local model (PLS form).
+
+    Returns (ok, h, W, E, dJ1/dw, d²J1/dw²), computed in the C library's order
+    of operations. Uses s_new of every projection (none masked).
+    """
+    s_new, v2 = lay[W_SNEW], lay[W_V2]
+    n = lay[L_N]
+    R = int(row[F_NREG])
+    ond, osss2, oh, orr, oe2 = lay[L_N_DATA], lay[L_SSS2], lay[L_H], lay[L_R], lay[L_SUM_ECV2]
+    if not _enough_data(row, lay, 0):
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0
+    s = ws[s_new:s_new + n]
+    ps = ws[v2:v2 + n]
+    h = 0.0
+    for i in range(R):
+        if _enough_data(row, lay, i):
+            h += s[i] * s[i] / row[osss2 + i]
+    h *= w
+    W = row[lay[L_SUM_W]]  # already discounted in _pls_fit
+    if R == 1 or row[ond + R - 1] > 2.0 * n:
+        E = row[oe2 + R - 1]
+    else:
+        E = row[oe2 + R - 2]
+    e_cv2 = e_cv * e_cv
+    dj1 = -E / W + e_cv2
+    spse = 0.0
+    for i in range(R):
+        if _enough_data(row, lay, i):
+            p = s[i] / row[osss2 + i]
+            pse = e_fit * p
+            dj1 -= 2.0 * pse * row[oh + i] + 2.0 * p * p * row[orr + i]
+        else:
+            p = 0.0
+            pse = 0.0
+        ps[i] = p
+        spse += s[i] * pse
+    dj1 /= W
+    d2j1 = 0.0
+    if want_second:
+        d2j1 = 2.0 * (e_fit * e_fit * h / w - e_cv2 / W) + E / (W * W)
+        for i in range(R):
+            d2j1 += 4.0 * (e_fit * ps[i] / W + ps[i] * spse) * row[oh + i]
+        d2j1 /= W
+    return True, h, W, E, dj1, d2j1
+
+
+@njit(**_HOT)
+def _pls_traces(row, lay, w, e_cv, h, T, ws):
+    """Memory traces H, r of the leave-one-out gradient (§6, last bullet).
+
+    No clamp on 1 − h: with forgetting, h can exceed 1, and the C library
+    uses the (then negative) factor as it is.
+    """
+    s = ws[lay[W_SNEW]:]
+    R = int(row[F_NREG])
+    olam, oh, orr = lay[L_LAMBDA], lay[L_H], lay[L_R]
+    c1 = w / (1.0 - h)
+    c2 = w * w * (e_cv * e_cv) / (1.0 - h)
+    for i in range(R):
+        if _enough_data(row, lay, i):
+            lam = row[olam + i]
+            row[oh + i] = lam * row[oh + i] + c1 * s[i] * e_cv * T
+            row[orr + i] = lam * row[orr + i] + c2 * s[i] * s[i] * T
+
+
+@njit(**_HOT)
+def _pls_add_projection(row, lay, prm, n):
+    """§5: append projection R+1 when the last one paid off enough."""
+    R = int(row[F_NREG])
+    if R >= n or R < 2 or prm[P_ADD_PROJ] == 0.0:
+        return
+    oe2, osw, ond, olam = lay[L_SUM_ECV2], lay[L_SUM_W], lay[L_N_DATA], lay[L_LAMBDA]
+    mse_r = row[oe2 + R - 1] / row[osw + R - 1] + 1e-10
+    mse_p = row[oe2 + R - 2] / row[osw + R - 2] + 1e-10
+    if (mse_r < prm[P_ADD_THRESHOLD] * mse_p and row[ond + R - 1] > 0.99 * row[ond]
+            and row[ond + R - 1] * (1.0 - row[olam + R - 1]) > 0.5):
+        i = R
+        base = i * n
+        for a in range(n):
+            row[lay[L_U] + base + a] = 0.0
+            row[lay[L_P] + base + a] = 0.0
+            row[lay[L_SXY] + base + a] = 0.0
+            row[lay[L_SSX] + base + a] = 0.0
+        row[lay[L_U] + base + i] = 1.0
+        row[lay[L_P] + base + i] = 1.0
+        row[lay[L_BETA] + i] = 0.0
+        row[lay[L_SSYRES] + i] = 0.0
+        row[lay[L_H] + i] = 0.0
+        row[lay[L_R] + i] = 0.0
+        row[oe2 + i] = 0.0
+        row[ond + i] = 0.0
+        row[lay[L_SSS2] + i] = prm[P_INIT_S2]
+        row[osw + i] = 1e-10
+        row[olam + i] = prm[P_INIT_LAMBDA]
+        row[F_SSP] = 0.0
+        row[F_NREG] = R + 1
+
+
+@njit(**_JIT)
+def _pls_collapse(row, lay, n, oc, cs, slope):
+    """Slope in (centred) input space of Σ_i c_i s_i(z), c_i = row[oc + i·cs]:
+    reverse accumulation through the projection recursion s = T z, so the
+    slope is Tᵀc (the newest projection counts once it has enough data, as in
+    prediction)."""
+    R = min(max(int(row[F_NREG]), 1), n)  # bounded: a state is never trusted blindly
+    ou, op = lay[L_U], lay[L_P]
+    masked = row[lay[L_N_DATA] + R - 1] <= 2.0 * n
+    for a in range(n):
+        slope[a] = 0.0
+    for i in range(R - 1, -1, -1):  # the adjoint of z_{R+1} is 0
+        bi = 0.0 if (masked and i == R - 1) else row[oc + i * cs]
+        pa = 0.0
+        for a in range(n):
+            pa += row[op + i * n + a] * slope[a]
+        adj_s = bi - pa
+        for a in range(n):
+            slope[a] += row[ou + i * n + a] * adj_s

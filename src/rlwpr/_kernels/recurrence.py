@@ -1,0 +1,332 @@
+"""The recurrent extension of RLWPR (rlwpr.md §1-3, docs/rlwpr-e1.md)."""
+
+from __future__ import annotations
+
+from numba import njit
+
+from .._layout import (
+    F_BETA0,
+    F_GATE,
+    F_LAST,
+    F_NREG,
+    F_REGI,
+    F_SSE_FF,
+    F_SSE_REC,
+    F_SW,
+    F_TR,
+    L_BETA,
+    L_BF,
+    L_BREC,
+    L_GRHO,
+    L_LAMBDA,
+    L_M,
+    L_MEAN_X,
+    L_MRHO,
+    L_PREC,
+    L_RHO,
+    L_SRHO,
+    L_SSS2,
+    L_SUM_W,
+    LM_PLS,
+    P_ALPHA_REG,
+    P_LAMBDA_REC,
+    P_PREC_MAX,
+    P_REC_GAIN_MAX,
+    P_REC_GATE,
+    P_REC_MODE,
+    P_REC_NONNEG,
+    P_REG_SCHEDULE,
+    P_W_OWN,
+    S_HIST,
+    S_N_HIST,
+    S_STEP,
+    W_PX,
+    W_RHO,
+    W_V4,
+    W_V5,
+    W_XT,
+    W_ZR,
+)
+from ._config import _HOT, _JIT, OK
+from .linalg import _bound_diagonal, _rank_one_virtual, _symmetrise
+from .pls import _pls_project
+
+
+# The recurrent term of RF k (rlwpr.md §1-3 as changed by docs/rlwpr-e1.md):
+#
+#     ŷ_k = f_k(x) + g_k·β_recᵀ ρ̃_k,   ρ̃_k = ρ_k − μ_ρ,k − Γ_k s_k(x),
+#
+# f_k the LWPR local model (learns the target y itself), ρ_k the raw previous
+# outputs, μ_ρ their weighted mean and Γ_k s_k(x) their regression on the RF's
+# own PLS projections s_k (the same projections f_k uses). ρ̃ is the part of the
+# history that the local input cannot explain, so the joint least-squares fit of
+# y on [s, ρ] splits (Frisch-Waugh-Lovell) into f_k (on y) and β_rec (RLS of the
+# residual y − f_k on ρ̃): the recurrent term cannot cancel the local model. The
+# gate g_k is 1 only while the recurrent term lowers the RF's (forgetting-
+# discounted) error below that of f_k alone; otherwise the RF is plain LWPR.
+# The recurrent term of RF k (rlwpr.md §1-3 as changed by docs/rlwpr-e1.md):
+#
+#     ŷ_k = f_k(x) + g_k·β_recᵀ ρ̃_k,   ρ̃_k = ρ_k − μ_ρ,k − Γ_k s_k(x),
+#
+# f_k the LWPR local model (learns the target y itself), ρ_k the raw previous
+# outputs, μ_ρ their weighted mean and Γ_k s_k(x) their regression on the RF's
+# own PLS projections s_k (the same projections f_k uses). ρ̃ is the part of the
+# history that the local input cannot explain, so the joint least-squares fit of
+# y on [s, ρ] splits (Frisch-Waugh-Lovell) into f_k (on y) and β_rec (RLS of the
+# residual y − f_k on ρ̃): the recurrent term cannot cancel the local model. The
+# gate g_k is 1 only while the recurrent term lowers the RF's (forgetting-
+# discounted) error below that of f_k alone; otherwise the RF is plain LWPR.
+@njit(**_HOT)
+def _rec_state(row, S, lay, prm, j, m, step, teacher):
+    """Resolve the recurrent input rho (raw outputs) of one RF for this step (rlwpr.md §1).
+
+    local: the RF's own last m outputs; an RF not evaluated at the previous
+    step takes the network's previous outputs instead. global: always the
+    network's outputs. teacher forcing: the previous targets. Entries of the
+    history not yet seen since reset are 0.
+    """
+    orho = lay[L_RHO]
+    nh = int(S[j, S_N_HIST])
+    if teacher or prm[P_REC_MODE] != 0.0 or row[F_LAST] != step - 1.0:
+        off = S_HIST + (m if teacher else 0)
+        for i in range(m):
+            row[orho + i] = S[j, off + i] if i < nh else 0.0
+
+
+@njit(**_HOT)
+def _rec_resolve(row, S, lay, prm, j, m, step, buf, bo):
+    """rho as _rec_state would resolve it (prediction without advancing), into buf[bo:]."""
+    orho = lay[L_RHO]
+    if prm[P_REC_MODE] != 0.0 or row[F_LAST] != step - 1.0:
+        nh = int(S[j, S_N_HIST])
+        for i in range(m):
+            buf[bo + i] = S[j, S_HIST + i] if i < nh else 0.0
+    else:
+        for i in range(m):
+            buf[bo + i] = row[orho + i]
+
+
+@njit(**_HOT)
+def _rec_resid(row, lay, m, R, s, rho, ro, out, oo):
+    """ρ̃ = ρ − μ_ρ − Γ s (the history's part not explained by the local input), into out[oo:].
+
+    R: number of projections in s (0 for the RLS local model: centring only).
+    """
+    omr, og = lay[L_MRHO], lay[L_GRHO]
+    for i in range(m):
+        v = rho[ro + i] - row[omr + i]
+        for r in range(R):
+            v -= row[og + r * m + i] * s[r]
+        out[oo + i] = v
+
+
+@njit(**_HOT)
+def _rec_term(row, lay, m, R, s, rho, ro):
+    """g·β_recᵀρ̃ of one RF (0 while the gate is closed)."""
+    if row[F_GATE] == 0.0:
+        return 0.0
+    ob, omr, og = lay[L_BREC], lay[L_MRHO], lay[L_GRHO]
+    acc = 0.0
+    for i in range(m):
+        v = rho[ro + i] - row[omr + i]
+        for r in range(R):
+            v -= row[og + r * m + i] * s[r]
+        acc += row[ob + i] * v
+    return acc
+
+
+@njit(**_HOT)
+def _rec_stats(row, lay, m, R, w, s):
+    """Update μ_ρ and Γ (the regression of ρ on the projections s, PLS-style:
+    one univariate regression per projection on the residual of the previous
+    ones, with the local model's own forgetting, sums and SSs2). Call after
+    _pls_fit (which updated SSs2 with these s) and before the §4h bookkeeping."""
+    olam, osw, omr, og, osr, oss2 = (lay[L_LAMBDA], lay[L_SUM_W], lay[L_MRHO], lay[L_GRHO],
+                                     lay[L_SRHO], lay[L_SSS2])
+    lam0 = row[olam]
+    wl = row[osw] * lam0
+    inv = 1.0 / (wl + w)
+    orho = lay[L_RHO]
+    for i in range(m):
+        mu = (wl * row[omr + i] + w * row[orho + i]) * inv
+        row[omr + i] = mu
+        res = row[orho + i] - mu
+        for r in range(R):
+            v = row[olam + r] * row[osr + r * m + i] + w * s[r] * res
+            row[osr + r * m + i] = v
+            gam = v / row[oss2 + r]
+            row[og + r * m + i] = gam
+            res -= gam * s[r]
+
+
+@njit(**_HOT)
+def _rec_stats_rls(row, lay, m, n, w, ws):
+    """RLS local model: Γ_i, the regression of ρ_i on x̃ = [x − c; 1], takes the same
+    RLS step as the local model's coefficients (the new P x̃ that _rls_fit left in
+    the workspace), so that ρ̃ is orthogonal to x̃ in the RF's weighted statistics."""
+    og, orho = lay[L_GRHO], lay[L_RHO]
+    n1 = n + 1
+    xt = ws[lay[W_XT]:lay[W_XT] + n1]
+    px = ws[lay[W_PX]:lay[W_PX] + n1]
+    for i in range(m):
+        e = row[orho + i]
+        for a in range(n1):
+            e -= row[og + a * m + i] * xt[a]
+        for a in range(n1):
+            row[og + a * m + i] += w * px[a] * e
+
+
+@njit(**_HOT)
+def _rec_learn(row, lay, prm, w, e_ff, m, R, s, ws):
+    """Recurrent part of one RF update (before the local model learns y).
+
+    e_ff = y − f_old(x): the feed-forward part's error with its old parameters.
+    Residualises ρ with the old μ_ρ, Γ (ρ̃ into the scratch), learns β_rec by
+    the paper's RLS with forgetting and regularisation on (ρ̃, e_ff), and updates
+    the gate's error sums.
+    """
+    ot = lay[W_RHO]
+    _rec_resid(row, lay, m, R, s, row, lay[L_RHO], ws, ot + m)
+    ob = lay[L_BREC]
+    pred = 0.0
+    for i in range(m):
+        pred += row[ob + i] * ws[ot + m + i]
+    e_rec = e_ff - pred
+    lam = prm[P_LAMBDA_REC]
+    row[F_SSE_FF] = lam * row[F_SSE_FF] + w * e_ff * e_ff
+    row[F_SSE_REC] = lam * row[F_SSE_REC] + w * e_rec * e_rec
+    _rec_rls(row, lay, prm, w, e_rec, m, ws, ws, ot + m)
+    gm = prm[P_REC_GATE]
+    row[F_GATE] = 1.0 if (gm < 0.0 or row[F_SSE_REC] < (1.0 - gm) * row[F_SSE_FF]) else 0.0
+
+
+@njit(**_HOT)
+def _rec_prefit(row, g, lay, prm, x, y, w, n, m, lm, ws):
+    """Before the local model's update: its prediction f_old(x) with the old
+    parameters, then the recurrent part's learning step (_rec_learn). Returns
+    the number of regressors the residualisation uses (RLS: the n + 1 of x̃)."""
+    if lm == LM_PLS:
+        R = int(row[F_NREG])
+        omx = lay[L_MEAN_X]
+        z = ws[lay[W_V4]:lay[W_V4] + n]
+        sp = ws[lay[W_V5]:lay[W_V5] + n]
+        for a in range(n):
+            z[a] = x[a] - row[omx + a]
+        zres = ws[lay[W_ZR]:lay[W_ZR] + (n + 1) * n]
+        _pls_project(row, lay, z, n, R, zres, sp, True)
+        f = row[F_BETA0]
+        ob = lay[L_BETA]
+        for i in range(R):
+            f += row[ob + i] * sp[i]
+    else:  # RLS: the residualisation regresses rho on x̃ = [x − c; 1] with the same P
+        R = n + 1
+        sp = ws[lay[W_XT]:lay[W_XT] + n + 1]
+        obf = lay[L_BF]
+        f = row[obf + n]
+        for a in range(n):
+            sp[a] = x[a] - g[a]
+            f += row[obf + a] * sp[a]
+        sp[n] = 1.0
+    _rec_learn(row, lay, prm, w, y - f, m, R, sp, ws)
+    return R
+
+
+@njit(**_HOT)
+def _rec_rls(row, lay, prm, w, e_cv, m, ws, phi, po):
+    """RLS with forgetting on the recurrent weights, regressor phi[po:po+m], then
+    the regulariser (rlwpr.md §2-3)."""
+    ot = lay[W_RHO]
+    ob, op = lay[L_BREC], lay[L_PREC]
+    lam = prm[P_LAMBDA_REC]
+    pr = ws[ot:ot + m]
+    rpr = 0.0
+    rr = 0.0
+    for a in range(m):
+        acc = 0.0
+        for b in range(m):
+            acc += row[op + a * m + b] * phi[po + b]
+        pr[a] = acc
+        rpr += acc * phi[po + a]
+        rr += phi[po + a] * phi[po + a]
+    den = lam / w + rpr
+    for a in range(m):
+        k = pr[a] / den
+        row[ob + a] += k * e_cv
+    il = 1.0 / lam
+    for a in range(m):
+        ka = pr[a] / den
+        for b in range(m):
+            row[op + a * m + b] = (row[op + a * m + b] - ka * pr[b]) * il
+    # regulariser: virtual data gamma_i = sqrt(alpha) * Delta * e_i (eqs. 13-16)
+    alpha = prm[P_ALPHA_REG]
+    row[F_TR] = lam * row[F_TR] + w * rr
+    row[F_SW] = lam * row[F_SW] + w
+    if alpha > 0.0 and row[F_SW] > 0.0:
+        d2 = row[F_TR] / (m * row[F_SW])
+        g2 = alpha * d2
+        if prm[P_REG_SCHEDULE] == 0.0:
+            for i in range(m):
+                _rank_one_virtual(row, op, m, i, lam * w * g2, pr)
+        else:
+            i = int(row[F_REGI]) % m
+            _rank_one_virtual(row, op, m, i, lam * w * g2 * m, pr)
+            row[F_REGI] = (i + 1) % m
+    _symmetrise(row, op, m)
+    # numerical guard (not the regulariser): keep the largest diagonal element bounded
+    _bound_diagonal(row, op, m, prm[P_PREC_MAX])
+    if prm[P_REC_NONNEG] != 0.0:  # optional: no sign-alternating (oscillating) recurrence
+        for a in range(m):
+            if row[ob + a] < 0.0:
+                row[ob + a] = 0.0
+    # stability guard: sum |beta_rec| < gain_max keeps the local recurrence stable
+    gmax = prm[P_REC_GAIN_MAX]
+    if gmax > 0.0:
+        sa = 0.0
+        for a in range(m):
+            sa += abs(row[ob + a])
+        if sa > gmax:
+            f = gmax / sa
+            for a in range(m):
+                row[ob + a] *= f
+
+
+@njit(**_HOT)
+def _rec_advance(row, lay, prm, m, y_local, step, w):
+    """Shift the RF's own (raw) output into its recurrent state.
+
+    An RF whose activation w is below w_own_history keeps the output, but is
+    marked as not evaluated, so that next step it takes the network's output
+    as its history (its own output far from its centre is an extrapolation).
+    """
+    orho = lay[L_RHO]
+    for i in range(m - 1, 0, -1):
+        row[orho + i] = row[orho + i - 1]
+    row[orho] = y_local
+    row[F_LAST] = step if w >= prm[P_W_OWN] else -10.0
+
+
+@njit(**_JIT)
+def _hist_push(S, j, m, yhat, target):
+    """Push the network output (and target) into the sub-model's history."""
+    for i in range(m - 1, 0, -1):
+        S[j, S_HIST + i] = S[j, S_HIST + i - 1]
+        S[j, S_HIST + m + i] = S[j, S_HIST + m + i - 1]
+    S[j, S_HIST] = yhat
+    S[j, S_HIST + m] = target
+    if S[j, S_N_HIST] < m:
+        S[j, S_N_HIST] += 1.0
+
+
+@njit(**_JIT)
+def reset_recurrence(S, lay, y0):
+    """Start of a new trajectory: the network's previous m outputs (and
+    targets) are y0 (n_out, m; normalised, most recent first), and no RF was
+    evaluated at 'the previous step', so every RF takes this history."""
+    m = lay[L_M]
+    for j in range(S.shape[0]):
+        S[j, S_STEP] += 2.0
+        S[j, S_N_HIST] = m
+        for i in range(m):
+            S[j, S_HIST + i] = y0[j, i]
+            S[j, S_HIST + m + i] = y0[j, i]
+    return OK
