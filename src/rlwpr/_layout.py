@@ -26,6 +26,9 @@ Python, between kernel calls. Offsets and sizes are computed here only.
 
 from __future__ import annotations
 
+from collections import namedtuple
+from typing import Any
+
 import numpy as np
 
 # ---- scalar fields at the start of every F row (fixed offsets) ---------------------------
@@ -165,55 +168,228 @@ LM_PLS = 0
 LM_RLS = 1
 
 
+# ---- the declarative table ---------------------------------------------------------------
+# Every slot of `lay`, in slot order (that order is part of the model file format): its name
+# inside the kernels (``L.<name>``, see `Layout`), the region it is allocated in and its size
+# as a function of (n inputs, m recurrence order, nb max_neighbours).
+#   "meta": a value, not an offset (set by make_layout)
+#   "F", "F:pls", "F:rls": a field of an F row (all local models / PLS only / RLS only),
+#       allocated after the N_SCALARS fixed scalars in table order
+#   "G": a neighbour field of a G row, allocated after the 2n hot fields (centre, diag D)
+#   "W": a scratch vector of the workspace ws, allocated from 0 in table order
+
+
+def _n(n: int, m: int, nb: int) -> int:
+    return n
+
+
+def _nn(n: int, m: int, nb: int) -> int:
+    return n * n
+
+
+def _n1(n: int, m: int, nb: int) -> int:
+    return n + 1
+
+
+def _n1n1(n: int, m: int, nb: int) -> int:
+    return (n + 1) * (n + 1)
+
+
+def _n1n(n: int, m: int, nb: int) -> int:
+    return (n + 1) * n
+
+
+def _m(n: int, m: int, nb: int) -> int:
+    return m
+
+
+def _mm(n: int, m: int, nb: int) -> int:
+    return m * m
+
+
+def _n1m(n: int, m: int, nb: int) -> int:
+    return (n + 1) * m
+
+
+def _nm(n: int, m: int, nb: int) -> int:
+    return n * m
+
+
+def _one(n: int, m: int, nb: int) -> int:
+    return 1
+
+
+def _nb(n: int, m: int, nb: int) -> int:
+    return nb
+
+
+def _m2(n: int, m: int, nb: int) -> int:
+    return 2 * m + 1
+
+
+META, F_ALL, F_PLS, F_RLS, G_NB, WS = "meta", "F", "F:pls", "F:rls", "G", "W"
+
+LAYOUT_TABLE: tuple[tuple[int, str, str, Any], ...] = (
+    (L_N, "n", META, None),
+    (L_NOUT, "n_out", META, None),
+    (L_M, "m", META, None),
+    (L_LM, "lm", META, None),
+    (L_STRIDE, "stride", META, None),
+    (L_MEAN_X, "mean_x", F_ALL, _n),
+    (L_VAR_X, "var_x", F_ALL, _n),
+    (L_BETA, "beta", F_ALL, _n),
+    (L_SSS2, "ss_s2", F_ALL, _n),
+    (L_SSYRES, "ss_yres", F_ALL, _n),
+    (L_H, "h", F_ALL, _n),
+    (L_R, "r", F_ALL, _n),
+    (L_SUM_W, "sum_w", F_ALL, _n),
+    (L_N_DATA, "n_data", F_ALL, _n),
+    (L_LAMBDA, "lam", F_ALL, _n),
+    (L_SUM_ECV2, "sum_ecv2", F_ALL, _n),
+    (L_MM, "M", F_ALL, _nn),
+    (L_DD, "D", F_ALL, _nn),
+    (L_ALPHA, "alpha", F_ALL, _nn),
+    (L_B, "b", F_ALL, _nn),
+    (L_HM, "h_meta", F_ALL, _nn),
+    (L_U, "u", F_PLS, _nn),
+    (L_P, "p", F_PLS, _nn),
+    (L_SXY, "sxy", F_PLS, _nn),
+    (L_SSX, "ssx", F_PLS, _nn),
+    (L_PF, "P_rls", F_RLS, _n1n1),
+    (L_BF, "b_rls", F_RLS, _n1),
+    (L_HF, "h_rls", F_RLS, _n1),
+    (L_RF, "r_rls", F_RLS, _n1n1),
+    (L_BREC, "b_rec", F_ALL, _m),
+    (L_PREC, "P_rec", F_ALL, _mm),
+    (L_RHO, "rho", F_ALL, _m),
+    (L_GW, "g_width", META, None),
+    (L_G_VISIT, "g_visit", G_NB, _one),
+    (L_G_NNB, "g_nnb", G_NB, _one),
+    (L_NB, "g_nb", G_NB, _nb),
+    (L_NBW, "g_nbw", G_NB, _nb),
+    (L_NB_MAX, "nb_max", META, None),
+    (L_S_NS, "s_size", META, None),
+    (L_WS, "ws_size", META, None),
+    (W_ZR, "w_zr", WS, _n1n),
+    (W_SOLD, "w_s_old", WS, _n),
+    (W_SNEW, "w_s_new", WS, _n),
+    (W_EV, "w_ev", WS, _n),
+    (W_TAU, "w_tau", WS, _n),
+    (W_XN, "w_xn", WS, _n),
+    (W_DX, "w_dx", WS, _n),
+    (W_MDX, "w_mdx", WS, _n),
+    (W_V1, "w_v1", WS, _n),
+    (W_V2, "w_v2", WS, _n),
+    (W_V3, "w_v3", WS, _n),
+    (W_V4, "w_v4", WS, _n),
+    (W_V5, "w_v5", WS, _n),
+    (W_DJ, "w_dj", WS, _nn),
+    (W_DW, "w_dw", WS, _nn),
+    (W_D2, "w_d2", WS, _nn),
+    (W_XT, "w_xt", WS, _n1),
+    (W_PX, "w_px", WS, _n1),
+    (W_RHO, "w_rho", WS, _m2),
+    (L_MRHO, "mu_rho", F_ALL, _m),
+    (L_GRHO, "gamma_rho", F_ALL, _n1m),
+    (L_SRHO, "s_rho", F_ALL, _nm),
+)
+
+# the tail of `prm` after the N_PARAMS scalars: (name, size as (c_nn, c_n, c_out), i.e.
+# c_nn·n² + c_n·n + c_out·n_out)
+PRM_TAIL: tuple[tuple[str, tuple[int, int, int]], ...] = (
+    ("init_d", (1, 0, 0)),  # initial D (n×n, normalised units)
+    ("init_m", (1, 0, 0)),  # its Cholesky factor M
+    ("init_alpha", (1, 0, 0)),  # initial learning rates of M
+    ("norm_in", (0, 1, 0)),  # input normalisation (n)
+    ("norm_out", (0, 0, 1)),  # output normalisation (n_out)
+)
+
+# offsets the kernels need besides the table's: the diagonal of D in a G row (after the
+# centre), the target history in an S row (after the output history), the size of prm
+_DERIVED: tuple[tuple[str, str], ...] = (
+    ("g_diag", "n"),
+    ("s_hist", str(S_HIST)),
+    ("s_targets", f"{S_HIST} + m"),
+)
+
+assert tuple(r[0] for r in LAYOUT_TABLE) == tuple(range(N_LAYOUT)), "table out of slot order"
+
+
+def _tail_offsets(n: int, n_out: int) -> dict[str, int]:
+    off, out = N_PARAMS, {}
+    for name, (a, b, c) in PRM_TAIL:
+        out[name] = off
+        off += a * n * n + b * n + c * n_out
+    out["prm_size"] = off
+    return out
+
+
+def prm_size(n: int, n_out: int) -> int:
+    """Length of the parameter vector of a network with n inputs and n_out outputs."""
+    return _tail_offsets(n, n_out)["prm_size"]
+
+
+def prm_slice(name: str, n: int, n_out: int) -> slice:
+    """Where the tail field ``name`` (see PRM_TAIL) lies in ``prm``."""
+    off = _tail_offsets(n, n_out)
+    sizes = {k: a * n * n + b * n + c * n_out for k, (a, b, c) in PRM_TAIL}
+    if name not in sizes:
+        raise KeyError(f"no prm tail field {name!r}; there are {sorted(sizes)}")
+    return slice(off[name], off[name] + sizes[name])
+
+
 def make_layout(n: int, n_out: int, m: int, lm: int, nb_max: int = 0) -> np.ndarray:
-    """Offsets of every field of an F row and of a G row, and the S row / workspace sizes.
+    """Offsets of every field of an F row and of a G row, and the S row / workspace sizes,
+    allocated from LAYOUT_TABLE.
 
     nb_max > 0 (neighbour search) widens every G row by the neighbour fields:
     they are read for many RFs per step, so they live with the other hot data
     (an F row is kilobytes long: one access per RF would be a cache miss).
     """
     lay = np.zeros(N_LAYOUT, dtype=np.int64)
-    lay[L_NB_MAX] = nb_max
-    lay[L_G_VISIT] = 2 * n
-    lay[L_G_NNB] = 2 * n + 1
-    lay[L_NB] = 2 * n + 2
-    lay[L_NBW] = 2 * n + 2 + nb_max
-    lay[L_GW] = 2 * n + (2 + 2 * nb_max if nb_max > 0 else 0)
-    lay[L_N], lay[L_NOUT], lay[L_M], lay[L_LM] = n, n_out, m, lm
-    off = N_SCALARS
-
-    def take(slot: int, size: int) -> None:
-        nonlocal off
-        lay[slot] = off
-        off += size
-
-    for slot in (L_MEAN_X, L_VAR_X, L_BETA, L_SSS2, L_SSYRES, L_H, L_R, L_SUM_W, L_N_DATA,
-                 L_LAMBDA, L_SUM_ECV2):
-        take(slot, n)
-    for slot in (L_MM, L_DD, L_ALPHA, L_B, L_HM):
-        take(slot, n * n)
-    if lm == LM_PLS:
-        for slot in (L_U, L_P, L_SXY, L_SSX):
-            take(slot, n * n)
-    else:
-        n1 = n + 1
-        take(L_PF, n1 * n1)
-        take(L_BF, n1)
-        take(L_HF, n1)
-        take(L_RF, n1 * n1)
-    take(L_BREC, m)
-    take(L_PREC, m * m)
-    take(L_RHO, m)
-    take(L_MRHO, m)
-    take(L_GRHO, (n + 1) * m)
-    take(L_SRHO, n * m)
-    lay[L_STRIDE] = off
+    lay[L_N], lay[L_NOUT], lay[L_M], lay[L_LM], lay[L_NB_MAX] = n, n_out, m, lm, nb_max
+    skip = F_RLS if lm == LM_PLS else F_PLS
+    nxt = {F_ALL: N_SCALARS, G_NB: 2 * n, WS: 0}
+    for slot, _, region, size in LAYOUT_TABLE:
+        if region in (META, skip):
+            continue
+        key = F_ALL if region in (F_PLS, F_RLS) else region
+        lay[slot] = nxt[key]
+        nxt[key] += size(n, m, nb_max)
+    lay[L_STRIDE] = nxt[F_ALL]
+    lay[L_GW] = nxt[G_NB] if nb_max > 0 else 2 * n
     lay[L_S_NS] = S_HIST + 2 * m
-    off = 0
-    sizes = {W_ZR: (n + 1) * n, W_DJ: n * n, W_DW: n * n, W_D2: n * n, W_XT: n + 1,
-             W_PX: n + 1, W_RHO: 2 * m + 1}
-    for slot in range(W_ZR, W_RHO + 1):
-        lay[slot] = off
-        off += sizes.get(slot, n)
-    lay[L_WS] = off + 8
+    lay[L_WS] = nxt[WS] + 8
     return lay
+
+
+# ---- the layout inside the kernels -------------------------------------------------------
+# `lay` crosses the Python/numba boundary as an int64 array (a large tuple argument costs
+# microseconds per call); every jitted entry point turns it into this NamedTuple once
+# (`as_layout`), and helpers read named offsets: row[L.n_data + i].
+LAYOUT_FIELDS: tuple[str, ...] = (tuple(r[1] for r in LAYOUT_TABLE)
+                                  + tuple(name for name, _ in PRM_TAIL) + ("prm_size",)
+                                  + tuple(name for name, _ in _DERIVED))
+Layout = namedtuple("Layout", LAYOUT_FIELDS)  # type: ignore[misc]
+
+
+def _layout_source() -> str:
+    """Source of `layout_of`: generated from the tables, so that it cannot disagree."""
+    args = [f"lay[{slot}]" for slot, *_ in LAYOUT_TABLE]
+    c_nn = c_n = c_out = 0
+    for _, (a, b, c) in PRM_TAIL:
+        args.append(f"{N_PARAMS} + {c_nn} * n * n + {c_n} * n + {c_out} * n_out")
+        c_nn, c_n, c_out = c_nn + a, c_n + b, c_out + c
+    args.append(f"{N_PARAMS} + {c_nn} * n * n + {c_n} * n + {c_out} * n_out")
+    args += [expr for _, expr in _DERIVED]
+    body = ",\n        ".join(args)
+    return (f"def layout_of(lay):\n    n = lay[{L_N}]\n    n_out = lay[{L_NOUT}]\n"
+            f"    m = lay[{L_M}]\n    return Layout(\n        {body})\n")
+
+
+LAYOUT_SOURCE = _layout_source()
+_ns: dict[str, Any] = {"Layout": Layout}
+exec(compile(LAYOUT_SOURCE, "<rlwpr._layout.layout_of>", "exec"), _ns)
+layout_of = _ns["layout_of"]
+layout_of.__doc__ = """The Layout of the int64 array ``lay`` (plain Python; the kernels use their
+jitted copy via ``rlwpr._kernels._config.as_layout``)."""

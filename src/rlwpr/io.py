@@ -239,7 +239,7 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
             raise ValueError(f"{where}: header field 'norm_auto' must be two booleans")
         lay = _expected_layout(cls, n_in, n_out, params, where)
         stride, gw, ns = int(lay[L.L_STRIDE]), int(lay[L.L_GW]), int(lay[L.L_S_NS])
-        nprm = L.N_PARAMS + 3 * n_in * n_in + n_in + n_out
+        nprm = L.prm_size(n_in, n_out)
         # what the file holds (version 1: fewer parameter slots and F scalars)
         f_stride = stride - (L.N_SCALARS - _V1_N_SCALARS) if ver == 1 else stride
         f_nprm = nprm - (L.N_PARAMS - _V1_N_PARAMS) if ver == 1 else nprm
@@ -324,7 +324,7 @@ def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -
     for name, a in (("F", F), ("G", G), ("S", S), ("prm", prm)):
         if not np.isfinite(a).all():
             raise ValueError(f"state array {name} in {where} has NaN or inf")
-    o = L.N_PARAMS + 3 * n * n
+    o = L.prm_slice("norm_in", n, model.n_out).start  # the parameters before the normalisation
     if not np.allclose(prm[:o], model._prm[:o], rtol=1e-12, atol=0.0):
         bad = int(np.argmax(~np.isclose(prm[:o], model._prm[:o], rtol=1e-12, atol=0.0)))
         raise ValueError(f"the parameter vector in {where} differs from the header's "

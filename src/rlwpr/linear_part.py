@@ -139,8 +139,7 @@ class LinearPart:
             self._LW = self._LP = None
 
     def _nin(self) -> np.ndarray:
-        o = L.N_PARAMS + 3 * self.n_in ** 2  # type: ignore[attr-defined]
-        return self._prm[o:o + self.n_in]  # type: ignore[attr-defined]
+        return self._prm[L.prm_slice("norm_in", self.n_in, self.n_out)]  # type: ignore[attr-defined]
 
     # -------------------------------------------------------------- hooks
     def update(self, x: Any, y: Any, out: Any = None) -> np.ndarray:

@@ -679,8 +679,7 @@ def to_lwpr(cm: CModel) -> Any:
         model = LWPR(n, n_out, **params)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"LWPR C model has parameters rlwpr does not accept: {exc}") from None
-    o = L.N_PARAMS
-    model._prm[o + n * n:o + 2 * n * n] = f["init_M"].ravel()  # the file's bits, not ours
+    model._prm[L.prm_slice("init_m", n, n_out)] = f["init_M"].ravel()  # the file's bits, not ours
     lay = model._lay
     counts = [len(s.rfs) for s in cm.subs]
     model._ensure_capacity(max(counts))
@@ -761,7 +760,6 @@ def from_lwpr(model: Any) -> CModel:
         raise ValueError("cannot save in an LWPR C library format: " + "; ".join(bad))
     n, n_out = model.n_in, model.n_out
     prm, lay = model._prm, model._lay
-    o = L.N_PARAMS
     info = getattr(model, "_c_file_info", None)
     fresh = info is not None and info["key"] == _info_key(model)
     p = model._params
@@ -771,10 +769,10 @@ def from_lwpr(model: Any) -> CModel:
         "diag_only": int(bool(p["diag_only"])), "update_D": int(bool(p["update_D"])),
         "meta": int(bool(p["meta"])), "meta_rate": prm[L.P_META_RATE],
         "penalty": prm[L.P_PENALTY],
-        "init_alpha": prm[o + 2 * n * n:o + 3 * n * n].reshape(n, n),
+        "init_alpha": prm[L.prm_slice("init_alpha", n, n_out)].reshape(n, n),
         "norm_in": model.norm_in, "norm_out": model.norm_out,
-        "init_D": prm[o:o + n * n].reshape(n, n),
-        "init_M": prm[o + n * n:o + 2 * n * n].reshape(n, n),
+        "init_D": prm[L.prm_slice("init_d", n, n_out)].reshape(n, n),
+        "init_M": prm[L.prm_slice("init_m", n, n_out)].reshape(n, n),
         "w_gen": prm[L.P_W_GEN], "w_prune": prm[L.P_W_PRUNE],
         "init_lambda": prm[L.P_INIT_LAMBDA], "final_lambda": prm[L.P_FINAL_LAMBDA],
         "tau_lambda": prm[L.P_TAU_LAMBDA], "init_S2": prm[L.P_INIT_S2],

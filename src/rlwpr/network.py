@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _kernels as K
 from . import _layout as L
+from ._kernels.weights import KERNEL_IDS
 
 Array = NDArray[np.float64]
 
@@ -54,7 +55,7 @@ BASE_DEFAULTS: dict[str, Any] = {
     "robust": None,
 }
 
-_KERNELS = {"gaussian": 0, "bisquare": 1}
+_KERNELS = KERNEL_IDS  # the kernel registry's name↔id map
 _PRUNE_RULES = {"narrower": 0, "wider": 1}
 _LOOKUPS = {"full": 0, "neighbours": 1}
 
@@ -246,7 +247,7 @@ class Network:
     def _build_prm(self, p: Mapping[str, Any]) -> Array:
         """Validate the parameters and pack them for the kernels."""
         n, n_out = self.n_in, self.n_out
-        prm = np.zeros(L.N_PARAMS + 3 * n * n + n + n_out)
+        prm = np.zeros(L.prm_size(n, n_out))
 
         def num(name: str, lo: float | None = None, hi: float | None = None,
                 lo_open: bool = False, hi_open: bool = False) -> float:
@@ -308,12 +309,11 @@ class Network:
             raise _bad("init_D must be diagonal when diag_only=True")
         M = np.linalg.cholesky(D).T  # upper triangular, D = MᵀM
         alpha = _square_param(p["init_alpha"], n, "init_alpha", False)
-        o = L.N_PARAMS
-        prm[o:o + n * n] = D.ravel()
-        prm[o + n * n:o + 2 * n * n] = M.ravel()
-        prm[o + 2 * n * n:o + 3 * n * n] = alpha.ravel()
-        prm[o + 3 * n * n:o + 3 * n * n + n] = self._norm(p["norm_in"], n, "norm_in")
-        prm[o + 3 * n * n + n:] = self._norm(p["norm_out"], n_out, "norm_out")
+        prm[L.prm_slice("init_d", n, n_out)] = D.ravel()
+        prm[L.prm_slice("init_m", n, n_out)] = M.ravel()
+        prm[L.prm_slice("init_alpha", n, n_out)] = alpha.ravel()
+        prm[L.prm_slice("norm_in", n, n_out)] = self._norm(p["norm_in"], n, "norm_in")
+        prm[L.prm_slice("norm_out", n, n_out)] = self._norm(p["norm_out"], n_out, "norm_out")
         self._extra_prm(prm, p)
         return prm
 
@@ -342,14 +342,12 @@ class Network:
     @property
     def norm_in(self) -> Array:
         """Input normalisation (n_in,): inputs are divided by it before learning."""
-        o = L.N_PARAMS + 3 * self.n_in ** 2
-        return self._prm[o:o + self.n_in].copy()
+        return self._prm[L.prm_slice("norm_in", self.n_in, self.n_out)].copy()
 
     @property
     def norm_out(self) -> Array:
         """Output normalisation (n_out,)."""
-        o = L.N_PARAMS + 3 * self.n_in ** 2 + self.n_in
-        return self._prm[o:o + self.n_out].copy()
+        return self._prm[L.prm_slice("norm_out", self.n_in, self.n_out)].copy()
 
     def set_normalisation(self, norm_in: ArrayLike | None = None,
                           norm_out: ArrayLike | None = None) -> None:
@@ -361,13 +359,12 @@ class Network:
             if self.n_data > 0 or any(self.num_rfs):
                 raise _bad("normalisation can only be changed before the first update "
                            "(or RF seeded from rules)")
-            o = L.N_PARAMS + 3 * self.n_in ** 2
             if ni is not None:
-                self._prm[o:o + self.n_in] = ni
+                self._prm[L.prm_slice("norm_in", self.n_in, self.n_out)] = ni
                 self._params["norm_in"] = ni.tolist()
                 self._norm_auto = (False, self._norm_auto[1])
             if no is not None:
-                self._prm[o + self.n_in:] = no
+                self._prm[L.prm_slice("norm_out", self.n_in, self.n_out)] = no
                 self._params["norm_out"] = no.tolist()
                 self._norm_auto = (self._norm_auto[0], False)
 
@@ -527,9 +524,8 @@ class Network:
                                    "1e154 or more): scale the data or give norm_in/norm_out")
             self._check_range(X, Y, ni, no)
             if fresh:
-                o = L.N_PARAMS + 3 * self.n_in ** 2
-                self._prm[o:o + self.n_in] = ni
-                self._prm[o + self.n_in:] = no
+                self._prm[L.prm_slice("norm_in", self.n_in, self.n_out)] = ni
+                self._prm[L.prm_slice("norm_out", self.n_in, self.n_out)] = no
 
     @staticmethod
     def _spread(A: Array) -> Array:

@@ -1,50 +1,66 @@
-"""Compile options, status codes and overflow guards shared by every kernel module."""
+"""Compile options, the layout inside the kernels, status codes and overflow guards.
+
+Every kernel module decorates with :data:`jit` (``numba.njit`` with the
+package-keyed cache of :mod:`._cache`) and one of the option sets below.
+"""
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from numba import types
+from numba.extending import overload
+
+from .. import _layout
+from ._cache import package_jit
+
+# the cache of every kernel is valid while no file of this package and no layout changed
+_SOURCES = [*sorted(Path(__file__).parent.glob("*.py")), Path(_layout.__file__)]
+jit = package_jit(_SOURCES)
+
 _JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
-
-
 # per-RF helpers are inlined into their callers: a call that passes arrays costs
 # reference counting on each of them, which dominated the cost of an RF update
 _HOT = {**_JIT, "inline": "always"}
-
-
 # the activation scan may reassociate its sums (vectorised squared distances):
 # no nnan/ninf, so comparisons with NaN/inf keep their meaning
 _SCAN = {**_JIT, "fastmath": {"reassoc", "contract"}}
 
+# the Layout NamedTuple of an int64 `lay`, generated from rlwpr._layout's table
+_layout_of = jit(inline="always")(_layout.layout_of)
+
+
+def as_layout(lay):  # type: ignore[no-untyped-def]
+    """The kernels' named layout ``L`` (rlwpr._layout.Layout) of ``lay``: built from the
+    int64 array at an entry point, passed through when it already is one. Jitted code
+    only (the overload below); Python uses ``rlwpr._layout.layout_of``."""
+    return _layout.layout_of(lay)
+
+
+@overload(as_layout, inline="always")
+def _as_layout(lay):  # type: ignore[no-untyped-def]
+    if isinstance(lay, types.Array):
+        return lambda lay: _layout_of(lay)
+    return lambda lay: lay
+
 
 # status codes returned to Python
 OK = 0
-
-
 BAD_X = -1
-
-
 BAD_Y = -2
-
-
 BIG_X = -3
-
-
 BIG_Y = -4
-
 
 # Overflow guards (documented in docs/robustness.md). A sample whose normalised
 # input or target exceeds VALUE_MAX in magnitude is refused (BIG_X / BIG_Y,
 # nothing changed): the learning statistics hold products of up to about eight
 # such values, which stay finite below 1e300 only for values below ~1e20.
 VALUE_MAX = 1e20
-
-
 # Every element of an RF's distance-metric factor M is kept within ±M_MAX
 # (D = MᵀM ≤ M_MAX² on normalised inputs: an RF at least 1e-10 normalised units
 # wide); the gradient step of §6 otherwise grows M without bound on data that
 # an RF can fit ever more narrowly (many epochs on a small data set).
 M_MAX = 1e10
-
-
 # The inverse covariance P of an RFWR local model grows by 1/λ per update along
 # directions the data do not excite; it is rescaled when its largest diagonal
 # element exceeds RLS_P_MAX (far above any value learning produces; an overflow

@@ -4,16 +4,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
 from .._layout import (
-    L_G_NNB,
-    L_GW,
-    L_MM,
-    L_N,
-    L_NB,
-    L_NB_MAX,
-    L_WS,
     P_DIAG,
     P_KERNEL,
     P_LOOKUP,
@@ -21,11 +12,11 @@ from .._layout import (
     S_NUM_RFS,
     S_PREV_WIN,
 )
-from ._config import _HOT, _JIT, _SCAN
-from .weights import _kernel_w, _q_cut
+from ._config import _HOT, _JIT, _SCAN, as_layout, jit
+from .weights import _kernel_w, _q_cut, kernel_reach_start
 
 
-@njit(**_HOT)
+@jit(**_HOT)
 def _n_rfs(F, G, S, j):
     """The RF count of output j, bounded by the arrays' capacity: a reader that
     overlaps an update (other thread) may see a count of the grown arrays with
@@ -38,14 +29,15 @@ def _n_rfs(F, G, S, j):
     return nrf if nrf > 0 else 0
 
 
-@njit(**_HOT)
-def _rf_q(F, G, j, k, x, n, diag, om):
+@jit(**_HOT)
+def _rf_q(F, G, L, j, k, x, diag):
     """Squared distance q = (x − c)ᵀD(x − c) of RF k of output j."""
+    n, om, od = L.n, L.M, L.g_diag
     q = 0.0
     if diag:
         for i in range(n):
             d = x[i] - G[j, k, i]
-            q += G[j, k, n + i] * d * d
+            q += G[j, k, od + i] * d * d
     else:
         for i in range(n):
             acc = 0.0
@@ -55,7 +47,7 @@ def _rf_q(F, G, j, k, x, n, diag, om):
     return q
 
 
-@njit(**_HOT)
+@jit(**_HOT)
 def _track(q, k, qmin, imax, qsec, isec):
     """Keep the two smallest squared distances (the two most active RFs)."""
     if q < qsec:
@@ -65,7 +57,7 @@ def _track(q, k, qmin, imax, qsec, isec):
     return qmin, imax, qsec, isec
 
 
-@njit(**_SCAN)
+@jit(**_SCAN)
 def _active_set(F, G, S, prm, lay, ws, j, x, cut):
     """Activations of every RF of output j; the RFs with w > cut go to a list.
 
@@ -76,10 +68,10 @@ def _active_set(F, G, S, prm, lay, ws, j, x, cut):
     for the active RFs only, and it is a tight loop with no calls: per-RF
     work happens in a second pass over the short active list.
     """
-    n = lay[L_N]
+    L = as_layout(lay)
     kernel = int(prm[P_KERNEL])
     nrf = _n_rfs(F, G, S, j)
-    ia = lay[L_WS]
+    ia = L.ws_size
     iw = ia + F.shape[1]
     qc = _q_cut(cut, kernel)
     qmin = math.inf
@@ -88,9 +80,8 @@ def _active_set(F, G, S, prm, lay, ws, j, x, cut):
     isec = -1
     na = 0
     diag = prm[P_DIAG] != 0.0
-    om = lay[L_MM]
     for k in range(nrf):
-        q = _rf_q(F, G, j, k, x, n, diag, om)
+        q = _rf_q(F, G, L, j, k, x, diag)
         if q < qsec:
             qmin, imax, qsec, isec = _track(q, k, qmin, imax, qsec, isec)
         if q < qc:
@@ -104,8 +95,8 @@ def _active_set(F, G, S, prm, lay, ws, j, x, cut):
     return na, wmax, imax, wsec, isec
 
 
-@njit(**_JIT)
-def _active_set_nv(F, G, S, prm, lay, ws, j, x, cut):
+@jit(**_JIT)
+def _active_set_nv(F, G, S, prm, L, ws, j, x, cut):
     """Neighbour search (rlwpr.md §4): the same result as _active_set, looking
     at the RFs near the previous step's winner only.
 
@@ -120,26 +111,24 @@ def _active_set_nv(F, G, S, prm, lay, ws, j, x, cut):
     nrf = _n_rfs(F, G, S, j)
     seed = int(S[j, S_PREV_WIN])
     if seed < 0 or seed >= nrf:
-        return _active_set(F, G, S, prm, lay, ws, j, x, cut)
-    n = lay[L_N]
+        return _active_set(F, G, S, prm, L, ws, j, x, cut)
     kernel = int(prm[P_KERNEL])
     diag = prm[P_DIAG] != 0.0
-    om = lay[L_MM]
-    onb = lay[L_NB]
-    ia = lay[L_WS]
+    onb = L.g_nb
+    ia = L.ws_size
     iw = ia + F.shape[1]
     iq = iw + F.shape[1]
     iv = iq + F.shape[1]  # visit stamps: in the caller's scratch, so a search writes no state
-    nbmax = lay[L_NB_MAX]
+    nbmax = L.nb_max
     qc = _q_cut(cut, kernel)
-    qx = min(2.0 * qc, 1400.0) if kernel == 0 else 4.0
+    qx = kernel_reach_start(qc, kernel)
     qe = qc + prm[P_NB_MARGIN] * (qx - qc)  # widen from RFs with q < qe
     search = ws[ia - 1] + 1.0  # search counter: the last slot of the fixed scratch
     ws[ia - 1] = search
     ws[iv + seed] = search
-    q = _rf_q(F, G, j, seed, x, n, diag, om)
+    q = _rf_q(F, G, L, j, seed, x, diag)
     if not q < qx:
-        return _active_set(F, G, S, prm, lay, ws, j, x, cut)
+        return _active_set(F, G, S, prm, L, ws, j, x, cut)
     qmin, imax, qsec, isec = q, seed, math.inf, -1
     na = 0
     if q < qc:
@@ -152,12 +141,12 @@ def _active_set_nv(F, G, S, prm, lay, ws, j, x, cut):
     while head < nq:
         k = int(ws[iq + head])
         head += 1
-        for t in range(min(int(G[j, k, lay[L_G_NNB]]), nbmax)):
+        for t in range(min(int(G[j, k, L.g_nnb]), nbmax)):
             nb = int(G[j, k, onb + t])
             if nb < 0 or nb >= nrf or ws[iv + nb] == search:
                 continue
             ws[iv + nb] = search
-            q = _rf_q(F, G, j, nb, x, n, diag, om)
+            q = _rf_q(F, G, L, j, nb, x, diag)
             qmin, imax, qsec, isec = _track(q, nb, qmin, imax, qsec, isec)
             if q < qc:
                 ws[ia + na] = nb
@@ -167,7 +156,7 @@ def _active_set_nv(F, G, S, prm, lay, ws, j, x, cut):
                 ws[iq + nq] = nb
                 nq += 1
     if na == 0:  # nothing active near the start: look everywhere
-        return _active_set(F, G, S, prm, lay, ws, j, x, cut)
+        return _active_set(F, G, S, prm, L, ws, j, x, cut)
     for a in range(na):
         ws[iw + a] = _kernel_w(ws[iw + a], kernel)
     wmax = _kernel_w(qmin, kernel)
@@ -175,13 +164,13 @@ def _active_set_nv(F, G, S, prm, lay, ws, j, x, cut):
     return na, wmax, imax, wsec, isec
 
 
-@njit(**_JIT)
-def _find_active(F, G, S, prm, lay, ws, j, x, cut, nv):
+@jit(**_JIT)
+def _find_active(F, G, S, prm, L, ws, j, x, cut, nv):
     """The active RFs of output j: neighbour search if enabled (and nv), else full scan.
 
     The search also needs G rows wide enough for the layout's neighbour fields: a
     reader overlapping ``set_lookup`` (another thread) may see the new lookup
     flag with the old arrays, and then scans."""
-    if nv and prm[P_LOOKUP] != 0.0 and lay[L_NB_MAX] > 0 and G.shape[2] >= lay[L_GW]:
-        return _active_set_nv(F, G, S, prm, lay, ws, j, x, cut)
-    return _active_set(F, G, S, prm, lay, ws, j, x, cut)
+    if nv and prm[P_LOOKUP] != 0.0 and L.nb_max > 0 and G.shape[2] >= L.g_width:
+        return _active_set_nv(F, G, S, prm, L, ws, j, x, cut)
+    return _active_set(F, G, S, prm, L, ws, j, x, cut)

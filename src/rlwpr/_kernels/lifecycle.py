@@ -4,28 +4,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
 from .._layout import (
     F_BETA0,
     F_LAST,
     F_NREG,
-    L_ALPHA,
-    L_B,
-    L_BF,
-    L_DD,
-    L_LAMBDA,
-    L_LM,
-    L_M,
-    L_MM,
-    L_N,
-    L_N_DATA,
-    L_P,
-    L_PF,
-    L_PREC,
-    L_SSS2,
-    L_SUM_W,
-    L_U,
     LM_PLS,
     P_INIT_LAMBDA,
     P_INIT_S2,
@@ -37,16 +19,26 @@ from .._layout import (
     S_NUM_RFS,
     S_PREV_WIN,
 )
-from ._config import _JIT
+from ._config import _JIT, OK, as_layout, jit
 from .neighbours import _nb_forget
-from .params import _prm_off_init_d
 
 
-@njit(**_JIT)
-def _init_rf(F, G, S, lay, prm, j, k, x, y, tmpl):
-    """Create RF k of output j at x (§4 after the loop; template tmpl >= 0 or -1)."""
-    n = lay[L_N]
-    m = lay[L_M]
+@jit(**_JIT)
+def new_rf(F, G, S, lay, prm, j, k, centre, beta0, M, D, alpha, R):
+    """The one receptive-field constructor: RF k of output j, a fresh row.
+
+    centre (n), the value beta0 of the local model at it, the distance metric M, D = MᵀM
+    and its learning rates alpha (n·n each, row-major), R PLS projections (ignored by the
+    RLS local model). Everything else starts as for a new RF of the update rule (§4
+    after the loop): b = log(alpha + 1e-10) on the upper triangle (C library), unit
+    projections, SSs2 = init_S2, sum_w = n_data = 1e-10, lambda = init_lambda, the RLS
+    matrices p0·I, the recurrent P_rec = p0_rec·I, not evaluated at the previous step.
+    Used by the update (_init_rf) and by seeding from rules (rlwpr.fuzzy.from_rules),
+    which then writes the rules' statistics over the learned fields.
+    """
+    L = as_layout(lay)
+    n = L.n
+    m = L.m
     row = F[j, k]
     g = G[j, k]
     for a in range(row.shape[0]):
@@ -54,67 +46,70 @@ def _init_rf(F, G, S, lay, prm, j, k, x, y, tmpl):
     for a in range(g.shape[0]):
         g[a] = 0.0
     for a in range(n):
-        g[a] = x[a]
-    om, od, oal, ob = lay[L_MM], lay[L_DD], lay[L_ALPHA], lay[L_B]
-    if tmpl >= 0:
-        src = F[j, tmpl]
-        for a in range(n * n):
-            row[om + a] = src[om + a]
-            row[od + a] = src[od + a]
-            row[oal + a] = src[oal + a]
-        row[F_BETA0] = src[F_BETA0]
-    else:
-        o = _prm_off_init_d(n)
-        for a in range(n * n):
-            row[od + a] = prm[o + a]
-            row[om + a] = prm[o + n * n + a]
-            row[oal + a] = prm[o + 2 * n * n + a]
-        row[F_BETA0] = y
+        g[a] = centre[a]
+    for a in range(n * n):
+        row[L.M + a] = M[a]
+        row[L.D + a] = D[a]
+        row[L.alpha + a] = alpha[a]
+    row[F_BETA0] = beta0
     for a in range(n):  # b = log(alpha + 1e-10) on the upper triangle (C library)
         for b in range(a, n):
-            row[ob + a * n + b] = math.log(row[oal + a * n + b] + 1e-10)
+            row[L.b + a * n + b] = math.log(row[L.alpha + a * n + b] + 1e-10)
     for a in range(n):
-        g[n + a] = row[od + a * n + a]
-    if lay[L_LM] == LM_PLS:
-        # the template's number of projections (C library; template_projections),
-        # else 2 (1 if n = 1)
-        if tmpl >= 0 and prm[P_TMPL_NREG] != 0.0:
-            R = int(F[j, tmpl, F_NREG])
-        else:
-            R = 2 if n > 1 else 1
+        g[L.g_diag + a] = row[L.D + a * n + a]
+    if L.lm == LM_PLS:
         row[F_NREG] = R
-        ou, op = lay[L_U], lay[L_P]
         for i in range(R):
-            row[ou + i * n + i] = 1.0
-            row[op + i * n + i] = 1.0
+            row[L.u + i * n + i] = 1.0
+            row[L.p + i * n + i] = 1.0
         nproj = n
     else:
         row[F_NREG] = 1.0
         n1 = n + 1
         p0 = prm[P_RLS_P0]
         for a in range(n1):
-            row[lay[L_PF] + a * n1 + a] = p0
-        row[lay[L_BF] + n] = row[F_BETA0]
+            row[L.P_rls + a * n1 + a] = p0
+        row[L.b_rls + n] = beta0
         nproj = 1
     for i in range(nproj):
-        row[lay[L_SSS2] + i] = prm[P_INIT_S2]
-        row[lay[L_SUM_W] + i] = 1e-10
-        row[lay[L_N_DATA] + i] = 1e-10
-        row[lay[L_LAMBDA] + i] = prm[P_INIT_LAMBDA]
+        row[L.ss_s2 + i] = prm[P_INIT_S2]
+        row[L.sum_w + i] = 1e-10
+        row[L.n_data + i] = 1e-10
+        row[L.lam + i] = prm[P_INIT_LAMBDA]
     if m > 0:
         p0r = prm[P_P0_REC]
         for a in range(m):
-            row[lay[L_PREC] + a * m + a] = p0r
+            row[L.P_rec + a * m + a] = p0r
     row[F_LAST] = -10.0
     S[j, S_NUM_RFS] += 1.0
+    return OK
 
 
-@njit(**_JIT)
-def _delete_rf(F, G, S, lay, prm, j, k):
+@jit(**_JIT)
+def _init_rf(F, G, S, lay, prm, j, k, x, y, tmpl):
+    """Create RF k of output j at x (§4 after the loop): with the metric of the template
+    RF tmpl >= 0 (and its beta0; its number of projections with template_projections),
+    else (tmpl = -1) with the initial metric of the parameters and beta0 = y."""
+    L = as_layout(lay)
+    nn = L.n * L.n
+    if tmpl >= 0:
+        src = F[j, tmpl]
+        # the template's number of projections (C library; template_projections)
+        R = int(src[F_NREG]) if prm[P_TMPL_NREG] != 0.0 else (2 if L.n > 1 else 1)
+        new_rf(F, G, S, L, prm, j, k, x, src[F_BETA0], src[L.M:L.M + nn], src[L.D:L.D + nn],
+               src[L.alpha:L.alpha + nn], R)
+    else:
+        new_rf(F, G, S, L, prm, j, k, x, y, prm[L.init_m:L.init_m + nn],
+               prm[L.init_d:L.init_d + nn], prm[L.init_alpha:L.init_alpha + nn],
+               2 if L.n > 1 else 1)
+
+
+@jit(**_JIT)
+def _delete_rf(F, G, S, L, prm, j, k):
     """Remove RF k of output j (the last RF takes its slot)."""
     last = int(S[j, S_NUM_RFS]) - 1
     if prm[P_LOOKUP] != 0.0:
-        _nb_forget(G, S, lay, j, k, last)
+        _nb_forget(G, S, L, j, k, last)
     pw = int(S[j, S_PREV_WIN])
     if pw == k:
         S[j, S_PREV_WIN] = -1.0
@@ -127,9 +122,9 @@ def _delete_rf(F, G, S, lay, prm, j, k):
     S[j, S_N_PRUNED] += 1.0
 
 
-@njit(**_JIT)
-def _trace_d(row, lay, n):
-    od = lay[L_DD]
+@jit(**_JIT)
+def _trace_d(row, L, n):
+    od = L.D
     acc = 0.0
     for a in range(n):
         acc += row[od + a * n + a]

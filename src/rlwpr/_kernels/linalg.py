@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-from numba import njit
-
-from ._config import _HOT
+from ._config import _HOT, jit
 
 
-@njit(**_HOT)
+@jit(**_HOT)
 def _bound_diagonal(row, off, k, bound):
     """Scale the k×k matrix row[off:off + k²] so that its largest diagonal element
     is at most ``bound`` (a numerical guard on an RLS inverse covariance)."""
@@ -22,7 +20,7 @@ def _bound_diagonal(row, off, k, bound):
             row[off + a] *= f
 
 
-@njit(**_HOT)
+@jit(**_HOT)
 def _symmetrise(row, op, m):
     """Average P with its transpose: RLS updates lose symmetry to rounding, and
     with forgetting (1/λ per step) the antisymmetric part grows without bound."""
@@ -33,7 +31,7 @@ def _symmetrise(row, op, m):
             row[op + b * m + a] = v
 
 
-@njit(**_HOT)
+@jit(**_HOT)
 def _rank_one_virtual(row, op, m, i, c, tmp):
     """P ← P − c·P e_i e_iᵀ P / (1 + c·P_ii): one virtual sample along e_i, O(m²)."""
     if c <= 0.0:

@@ -4,42 +4,30 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
 from .._layout import (
     F_SUM_E2,
-    L_ALPHA,
-    L_B,
-    L_DD,
-    L_HM,
-    L_MM,
-    L_N,
     P_DIAG,
     P_KERNEL,
     P_META,
     P_META_RATE,
     P_PENALTY,
-    W_D2,
-    W_DJ,
-    W_DW,
-    W_DX,
-    W_MDX,
 )
-from ._config import _HOT, M_MAX
+from ._config import _HOT, M_MAX, jit
+from .weights import kernel_d2w_dq2, kernel_dw_dq
 
 
-@njit(**_HOT)
-def _dm_update(row, g, lay, prm, x, w, h, W, E, dj1, d2j1, ws):
+@jit(**_HOT)
+def _dm_update(row, g, L, prm, x, w, h, W, E, dj1, d2j1, ws):
     """Gradient step on M (§6) shared by every local-model type; returns T.
 
     dj1, d2j1: first and second derivative of the local model's leave-one-out
     cost J1 with respect to w. The penalty J2 = γ Σ D_ij², γ = penalty/n.
     """
-    odx, omdx, odj, odw, od2 = lay[W_DX], lay[W_MDX], lay[W_DJ], lay[W_DW], lay[W_D2]
-    n = lay[L_N]
+    odx, omdx, odj, odw, od2 = L.w_dx, L.w_mdx, L.w_dj, L.w_dw, L.w_d2
+    n = L.n
     diag = prm[P_DIAG] != 0.0
     meta = prm[P_META] != 0.0
-    om, od, oal, ob, ohm = lay[L_MM], lay[L_DD], lay[L_ALPHA], lay[L_B], lay[L_HM]
+    om, od, oal, ob, ohm = L.M, L.D, L.alpha, L.b, L.h_meta
     gam = prm[P_PENALTY] / n
     kernel = int(prm[P_KERNEL])
     T = row[F_SUM_E2] / (E + 1e-10)
@@ -47,12 +35,8 @@ def _dm_update(row, g, lay, prm, x, w, h, W, E, dj1, d2j1, ws):
     T = T * T
     if T > 1.0:
         T = 1.0
-    if kernel == 0:
-        dwdq = -0.5 * w
-        d2wdq2 = 0.25 * w
-    else:
-        dwdq = -0.5 * math.sqrt(w)
-        d2wdq2 = 0.125
+    dwdq = kernel_dw_dq(w, kernel)
+    d2wdq2 = kernel_d2w_dq2(w, kernel)
     dx = ws[odx:odx + n]
     mdx = ws[omdx:omdx + n]
     for a in range(n):
@@ -142,19 +126,19 @@ def _dm_update(row, g, lay, prm, x, w, h, W, E, dj1, d2j1, ws):
             elif v < -M_MAX:
                 v = -M_MAX
             row[om + idx] = v
-    _metric_from_m(row, g, lay, n, diag)
+    _metric_from_m(row, g, L, n, diag)
     return T
 
 
-@njit(**_HOT)
-def _metric_from_m(row, g, lay, n, diag):
+@jit(**_HOT)
+def _metric_from_m(row, g, L, n, diag):
     """D = MᵀM, and the diagonal of D into the RF's hot row."""
-    om, od = lay[L_MM], lay[L_DD]
+    om, od = L.M, L.D
     if diag:
         for a in range(n):
             v = row[om + a * n + a]
             row[od + a * n + a] = v * v
-            g[n + a] = v * v
+            g[L.g_diag + a] = v * v
     else:
         for a in range(n):
             for b in range(a, n):
@@ -163,4 +147,4 @@ def _metric_from_m(row, g, lay, n, diag):
                     acc += row[om + c * n + a] * row[om + c * n + b]
                 row[od + a * n + b] = acc
                 row[od + b * n + a] = acc
-            g[n + a] = row[od + a * n + a]
+            g[L.g_diag + a] = row[od + a * n + a]

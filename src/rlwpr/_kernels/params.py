@@ -1,34 +1,18 @@
-"""The parameter vector ``prm``: offsets of its tail (init_D, init_M, init_alpha, norm_in,
-norm_out) and input normalisation.
-"""
+"""Input normalisation with the ``norm_in`` tail of the parameter vector ``prm``."""
 
 from __future__ import annotations
 
 import math
 
-from numba import njit
-
-from .._layout import N_PARAMS
-from ._config import _JIT
+from ._config import _HOT, jit
 
 
-@njit(**_JIT)
-def _prm_off_init_d(n):
-    return N_PARAMS
-
-
-@njit(**_JIT)
-def _prm_off_norm_in(n):
-    return N_PARAMS + 3 * n * n
-
-
-@njit(**_JIT)
-def _normalise_x(x, prm, n, out):
+@jit(**_HOT)
+def _normalise_x(x, prm, L, out):
     """out = x / norm_in; returns False if x has a NaN or inf (out then undefined)."""
-    o = _prm_off_norm_in(n)
-    for i in range(n):
+    for i in range(L.n):
         v = x[i]
         if not math.isfinite(v):
             return False
-        out[i] = v / prm[o + i]
+        out[i] = v / prm[L.norm_in + i]
     return True

@@ -4,53 +4,28 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
 from .._layout import (
     F_BETA0,
     F_NREG,
     F_SSP,
     F_SUM_E2,
     F_TRUST,
-    L_BETA,
-    L_H,
-    L_LAMBDA,
-    L_MEAN_X,
-    L_N,
-    L_N_DATA,
-    L_P,
-    L_R,
-    L_SSS2,
-    L_SSX,
-    L_SSYRES,
-    L_SUM_ECV2,
-    L_SUM_W,
-    L_SXY,
-    L_U,
-    L_VAR_X,
     P_ADD_PROJ,
     P_ADD_THRESHOLD,
     P_INIT_LAMBDA,
     P_INIT_S2,
-    W_EV,
-    W_SNEW,
-    W_SOLD,
-    W_TAU,
-    W_V1,
-    W_V2,
-    W_ZR,
 )
-from ._config import _HOT, _JIT
+from ._config import _HOT, _JIT, jit
 
 
-@njit(**_HOT)
-def _pls_project(row, lay, z, n, R, zres, s, mask_last):
+@jit(**_HOT)
+def _pls_project(row, L, z, n, R, zres, s, mask_last):
     """Projection recursion (§4b): s_i = u_iᵀ z_i, z_{i+1} = z_i - p_i s_i.
 
     Keeps every residual input z_i in zres (rows). If mask_last, s_R = 0 while
     the newest projection has too little data (n_data[R] <= 2n), as in §4d/§7.
     """
-    ou, op = lay[L_U], lay[L_P]
+    ou, op = L.u, L.p
     for a in range(n):
         zres[a] = z[a]
     for i in range(R):
@@ -61,12 +36,12 @@ def _pls_project(row, lay, z, n, R, zres, s, mask_last):
         s[i] = acc
         for a in range(n):
             zres[base + n + a] = zres[base + a] - row[op + base + a] * acc
-    if mask_last and row[lay[L_N_DATA] + R - 1] <= 2.0 * n:
+    if mask_last and row[L.n_data + R - 1] <= 2.0 * n:
         s[R - 1] = 0.0
 
 
-@njit(**_HOT)
-def _pls_fit(row, lay, prm, x, y, w, n, ws):
+@jit(**_HOT)
+def _pls_fit(row, L, prm, x, y, w, n, ws):
     """Steps 4a-4d of §4 for one PLS local model. Returns (yfit, e_cv, e_fit).
 
     e_cv is the leave-one-out error of the projections that predict (§4d, the
@@ -81,9 +56,9 @@ def _pls_fit(row, lay, prm, x, y, w, n, ws):
     library operation by operation, so that both round alike.
     """
     zr, s_old, s_new, ev, tau, v1 = (
-        lay[W_ZR], lay[W_SOLD], lay[W_SNEW], lay[W_EV], lay[W_TAU], lay[W_V1])
+        L.w_zr, L.w_s_old, L.w_s_new, L.w_ev, L.w_tau, L.w_v1)
     R = int(row[F_NREG])
-    olam, osw, omx, ovx = lay[L_LAMBDA], lay[L_SUM_W], lay[L_MEAN_X], lay[L_VAR_X]
+    olam, osw, omx, ovx = L.lam, L.sum_w, L.mean_x, L.var_x
     lam0 = row[olam]
     wl = row[osw] * lam0
     inv = 1.0 / (wl + w)
@@ -102,8 +77,8 @@ def _pls_fit(row, lay, prm, x, y, w, n, ws):
     # 4b. projections with the old parameters, leave-one-out errors
     zres = ws[zr:zr + (n + 1) * n]
     s = ws[s_old:s_old + n]
-    _pls_project(row, lay, z, n, R, zres, s, False)
-    obeta = lay[L_BETA]
+    _pls_project(row, L, z, n, R, zres, s, False)
+    obeta = L.beta
     e = ws[ev:ev + n]
     tv = ws[tau:tau + n]
     yres = 0.0
@@ -115,8 +90,8 @@ def _pls_fit(row, lay, prm, x, y, w, n, ws):
     for i in range(R):
         row[osw + i] = row[osw + i] * row[olam + i] + w
     # 4c. PLS statistics
-    osxy, ossx, osss2, ossy = lay[L_SXY], lay[L_SSX], lay[L_SSS2], lay[L_SSYRES]
-    ou, op = lay[L_U], lay[L_P]
+    osxy, ossx, osss2, ossy = L.sxy, L.ssx, L.ss_s2, L.ss_yres
+    ou, op = L.u, L.p
     ws2_sss2 = 0.0
     for i in range(R):
         lam = row[olam + i]
@@ -149,8 +124,8 @@ def _pls_fit(row, lay, prm, x, y, w, n, ws):
     # projection (n_data[R] <= 2n) takes no part, and e_cv is the error of the
     # projections that do
     sn = ws[s_new:s_new + n]
-    _pls_project(row, lay, z, n, R, zres, sn, False)
-    ond, oe2 = lay[L_N_DATA], lay[L_SUM_ECV2]
+    _pls_project(row, L, z, n, R, zres, sn, False)
+    ond, oe2 = L.n_data, L.sum_ecv2
     ru = R if row[ond + R - 1] > 2.0 * n else R - 1
     fit = 0.0
     for i in range(ru):
@@ -165,33 +140,33 @@ def _pls_fit(row, lay, prm, x, y, w, n, ws):
     return fit + beta0, e[max(ru, 1) - 1], e_fit
 
 
-@njit(**_HOT)
-def _enough_data(row, lay, i):
+@jit(**_HOT)
+def _enough_data(row, L, i):
     """ok_i of §6: n_data[i]·(1 − lambda[0]) > 0.1 (lambda[0] for every i, as in C)."""
-    return row[lay[L_N_DATA] + i] * (1.0 - row[lay[L_LAMBDA]]) > 0.1
+    return row[L.n_data + i] * (1.0 - row[L.lam]) > 0.1
 
 
-@njit(**_HOT)
-def _pls_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
+@jit(**_HOT)
+def _pls_dm_terms(row, L, w, e_cv, e_fit, want_second, ws):
     """Quantities of §6 that depend on the local model (PLS form).
 
     Returns (ok, h, W, E, dJ1/dw, d²J1/dw²), computed in the C library's order
     of operations. Uses s_new of every projection (none masked).
     """
-    s_new, v2 = lay[W_SNEW], lay[W_V2]
-    n = lay[L_N]
+    s_new, v2 = L.w_s_new, L.w_v2
+    n = L.n
     R = int(row[F_NREG])
-    ond, osss2, oh, orr, oe2 = lay[L_N_DATA], lay[L_SSS2], lay[L_H], lay[L_R], lay[L_SUM_ECV2]
-    if not _enough_data(row, lay, 0):
+    ond, osss2, oh, orr, oe2 = L.n_data, L.ss_s2, L.h, L.r, L.sum_ecv2
+    if not _enough_data(row, L, 0):
         return False, 0.0, 0.0, 0.0, 0.0, 0.0
     s = ws[s_new:s_new + n]
     ps = ws[v2:v2 + n]
     h = 0.0
     for i in range(R):
-        if _enough_data(row, lay, i):
+        if _enough_data(row, L, i):
             h += s[i] * s[i] / row[osss2 + i]
     h *= w
-    W = row[lay[L_SUM_W]]  # already discounted in _pls_fit
+    W = row[L.sum_w]  # already discounted in _pls_fit
     if R == 1 or row[ond + R - 1] > 2.0 * n:
         E = row[oe2 + R - 1]
     else:
@@ -200,7 +175,7 @@ def _pls_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
     dj1 = -E / W + e_cv2
     spse = 0.0
     for i in range(R):
-        if _enough_data(row, lay, i):
+        if _enough_data(row, L, i):
             p = s[i] / row[osss2 + i]
             pse = e_fit * p
             dj1 -= 2.0 * pse * row[oh + i] + 2.0 * p * p * row[orr + i]
@@ -219,32 +194,32 @@ def _pls_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
     return True, h, W, E, dj1, d2j1
 
 
-@njit(**_HOT)
-def _pls_traces(row, lay, w, e_cv, h, T, ws):
+@jit(**_HOT)
+def _pls_traces(row, L, w, e_cv, h, T, ws):
     """Memory traces H, r of the leave-one-out gradient (§6, last bullet).
 
     No clamp on 1 − h: with forgetting, h can exceed 1, and the C library
     uses the (then negative) factor as it is.
     """
-    s = ws[lay[W_SNEW]:]
+    s = ws[L.w_s_new:]
     R = int(row[F_NREG])
-    olam, oh, orr = lay[L_LAMBDA], lay[L_H], lay[L_R]
+    olam, oh, orr = L.lam, L.h, L.r
     c1 = w / (1.0 - h)
     c2 = w * w * (e_cv * e_cv) / (1.0 - h)
     for i in range(R):
-        if _enough_data(row, lay, i):
+        if _enough_data(row, L, i):
             lam = row[olam + i]
             row[oh + i] = lam * row[oh + i] + c1 * s[i] * e_cv * T
             row[orr + i] = lam * row[orr + i] + c2 * s[i] * s[i] * T
 
 
-@njit(**_HOT)
-def _pls_add_projection(row, lay, prm, n):
+@jit(**_HOT)
+def _pls_add_projection(row, L, prm, n):
     """§5: append projection R+1 when the last one paid off enough."""
     R = int(row[F_NREG])
     if R >= n or R < 2 or prm[P_ADD_PROJ] == 0.0:
         return
-    oe2, osw, ond, olam = lay[L_SUM_ECV2], lay[L_SUM_W], lay[L_N_DATA], lay[L_LAMBDA]
+    oe2, osw, ond, olam = L.sum_ecv2, L.sum_w, L.n_data, L.lam
     mse_r = row[oe2 + R - 1] / row[osw + R - 1] + 1e-10
     mse_p = row[oe2 + R - 2] / row[osw + R - 2] + 1e-10
     if (mse_r < prm[P_ADD_THRESHOLD] * mse_p and row[ond + R - 1] > 0.99 * row[ond]
@@ -252,34 +227,34 @@ def _pls_add_projection(row, lay, prm, n):
         i = R
         base = i * n
         for a in range(n):
-            row[lay[L_U] + base + a] = 0.0
-            row[lay[L_P] + base + a] = 0.0
-            row[lay[L_SXY] + base + a] = 0.0
-            row[lay[L_SSX] + base + a] = 0.0
-        row[lay[L_U] + base + i] = 1.0
-        row[lay[L_P] + base + i] = 1.0
-        row[lay[L_BETA] + i] = 0.0
-        row[lay[L_SSYRES] + i] = 0.0
-        row[lay[L_H] + i] = 0.0
-        row[lay[L_R] + i] = 0.0
+            row[L.u + base + a] = 0.0
+            row[L.p + base + a] = 0.0
+            row[L.sxy + base + a] = 0.0
+            row[L.ssx + base + a] = 0.0
+        row[L.u + base + i] = 1.0
+        row[L.p + base + i] = 1.0
+        row[L.beta + i] = 0.0
+        row[L.ss_yres + i] = 0.0
+        row[L.h + i] = 0.0
+        row[L.r + i] = 0.0
         row[oe2 + i] = 0.0
         row[ond + i] = 0.0
-        row[lay[L_SSS2] + i] = prm[P_INIT_S2]
+        row[L.ss_s2 + i] = prm[P_INIT_S2]
         row[osw + i] = 1e-10
         row[olam + i] = prm[P_INIT_LAMBDA]
         row[F_SSP] = 0.0
         row[F_NREG] = R + 1
 
 
-@njit(**_JIT)
-def _pls_collapse(row, lay, n, oc, cs, slope):
+@jit(**_JIT)
+def _pls_collapse(row, L, n, oc, cs, slope):
     """Slope in (centred) input space of Σ_i c_i s_i(z), c_i = row[oc + i·cs]:
     reverse accumulation through the projection recursion s = T z, so the
     slope is Tᵀc (the newest projection counts once it has enough data, as in
     prediction)."""
     R = min(max(int(row[F_NREG]), 1), n)  # bounded: a state is never trusted blindly
-    ou, op = lay[L_U], lay[L_P]
-    masked = row[lay[L_N_DATA] + R - 1] <= 2.0 * n
+    ou, op = L.u, L.p
+    masked = row[L.n_data + R - 1] <= 2.0 * n
     for a in range(n):
         slope[a] = 0.0
     for i in range(R - 1, -1, -1):  # the adjoint of z_{R+1} is 0

@@ -4,54 +4,32 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import prange
 
 from .._layout import (
     F_BETA0,
     F_NREG,
     F_SSP,
     F_TRUST,
-    L_BETA,
-    L_BF,
-    L_LM,
-    L_M,
-    L_MEAN_X,
-    L_N,
-    L_N_DATA,
-    L_NOUT,
-    L_PF,
-    L_RHO,
-    L_SSS2,
-    L_SUM_ECV2,
-    L_SUM_W,
-    L_WS,
     LM_PLS,
     P_LOOKUP,
-    S_HIST,
     S_PREV_WIN,
     S_STEP,
-    W_RHO,
-    W_SNEW,
-    W_V1,
-    W_XN,
-    W_XT,
-    W_ZR,
 )
-from ._config import _JIT, BAD_X, OK
+from ._config import _JIT, BAD_X, OK, as_layout, jit
 from .activation import _find_active
-from .params import _normalise_x, _prm_off_norm_in
+from .params import _normalise_x
 from .pls import _pls_project
 from .recurrence import (
     _hist_push,
     _rec_advance,
-    _rec_resolve,
-    _rec_state,
+    _rec_input,
     _rec_term,
 )
 
 
-@njit(**_JIT)
-def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv):
+@jit(**_JIT)
+def _predict_output(F, G, S, prm, L, ws, j, x, cutoff, advance, want_conf, nv):
     """Prediction of sub-model j at normalised x (§7). Returns (yhat, conf, sum_w).
 
     advance (recurrent models): resolve and advance every evaluated RF's
@@ -60,22 +38,22 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
     nv: the neighbour search may be used (it records the winner for the next
     step); False for read-only callers (parallel batches).
     """
-    n = lay[L_N]
-    m = lay[L_M]
-    lm = lay[L_LM]
+    n = L.n
+    m = L.m
+    lm = L.lm
     step = S[j, S_STEP]
-    osss2 = lay[L_SSS2]
-    zres = ws[lay[W_ZR]:lay[W_ZR] + (n + 1) * n]
-    s = ws[lay[W_SNEW]:lay[W_SNEW] + n]
-    z = ws[lay[W_V1]:lay[W_V1] + n]
+    osss2 = L.ss_s2
+    zres = ws[L.w_zr:L.w_zr + (n + 1) * n]
+    s = ws[L.w_s_new:L.w_s_new + n]
+    z = ws[L.w_v1:L.w_v1 + n]
     sw = 0.0
     swy = 0.0
     swy2 = 0.0
     sws2 = 0.0
-    na, wmax, imax, _, _ = _find_active(F, G, S, prm, lay, ws, j, x, cutoff, nv)
+    na, wmax, imax, _, _ = _find_active(F, G, S, prm, L, ws, j, x, cutoff, nv)
     if advance and nv and prm[P_LOOKUP] != 0.0:  # a read-only prediction writes nothing
         S[j, S_PREV_WIN] = imax if wmax > cutoff else -1.0
-    ia = lay[L_WS]
+    ia = L.ws_size
     iw = ia + F.shape[1]
     for q in range(na):
         k = int(ws[ia + q])
@@ -92,20 +70,20 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
             R = 1
         ssum = 0.0
         if lm == LM_PLS:
-            omx = lay[L_MEAN_X]
+            omx = L.mean_x
             for a in range(n):
                 z[a] = x[a] - row[omx + a]
-            _pls_project(row, lay, z, n, R, zres, s, True)
+            _pls_project(row, L, z, n, R, zres, s, True)
             yk = row[F_BETA0]
-            ob = lay[L_BETA]
+            ob = L.beta
             for i in range(R):
                 yk += row[ob + i] * s[i]
                 ssum += s[i] * s[i] / row[osss2 + i]
         else:
             n1 = n + 1
-            obf, opf = lay[L_BF], lay[L_PF]
+            obf, opf = L.b_rls, L.P_rls
             yk = row[obf + n]
-            xt = ws[lay[W_XT]:lay[W_XT] + n1]
+            xt = ws[L.w_xt:L.w_xt + n1]
             for a in range(n):
                 xt[a] = x[a] - g[a]
                 yk += row[obf + a] * xt[a]
@@ -121,15 +99,15 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
             sr = s
             if lm != LM_PLS:
                 Rr = n + 1
-                sr = ws[lay[W_XT]:lay[W_XT] + n + 1]
+                sr = ws[L.w_xt:L.w_xt + n + 1]
             if advance:
-                _rec_state(row, S, lay, prm, j, m, step, False)
-                yk += _rec_term(row, lay, m, Rr, sr, row, lay[L_RHO])
-                _rec_advance(row, lay, prm, m, yk, step, w)
+                _rec_input(row, S, L, prm, j, step, False, row, L.rho)
+                yk += _rec_term(row, L, m, Rr, sr, row, L.rho)
+                _rec_advance(row, L, prm, m, yk, step, w)
             else:
-                ob = lay[W_RHO]
-                _rec_resolve(row, S, lay, prm, j, m, step, ws, ob)
-                yk += _rec_term(row, lay, m, Rr, sr, ws, ob)
+                ob = L.w_rho
+                _rec_input(row, S, L, prm, j, step, False, ws, ob)
+                yk += _rec_term(row, L, m, Rr, sr, ws, ob)
         if not trust:
             continue
         sw += w
@@ -137,9 +115,9 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
         if want_conf:
             # the statistics of the last projection taking part (C library)
             R1 = R - 1
-            if lm == LM_PLS and R1 > 0 and row[lay[L_N_DATA] + R1] <= 2.0 * n:
+            if lm == LM_PLS and R1 > 0 and row[L.n_data + R1] <= 2.0 * n:
                 R1 -= 1
-            s2 = row[lay[L_SUM_ECV2] + R1] / (row[lay[L_SUM_W] + R1] - row[F_SSP]) * (
+            s2 = row[L.sum_ecv2 + R1] / (row[L.sum_w + R1] - row[F_SSP]) * (
                 1.0 + w * ssum)
             sws2 += w * s2
             swy2 += w * yk * yk
@@ -148,50 +126,53 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
     if want_conf and sw > 0.0:
         conf = math.sqrt(abs(sws2 + swy2 - sw * yhat * yhat)) / sw
     if advance and m > 0:
-        _hist_push(S, j, m, yhat, S[j, S_HIST + m])
+        _hist_push(S, L, j, yhat, S[j, L.s_targets])
         S[j, S_STEP] = step + 1.0
     return yhat, conf, sw
 
 
-@njit(**_JIT)
+@jit(**_JIT)
 def predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf):
     """Predict every output at one input (user units); BAD_X on NaN/inf."""
-    return _predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf, True)
+    L = as_layout(lay)
+    return _predict_one(F, G, S, prm, L, ws, x, cutoff, advance, want_conf, out, conf, True)
 
 
-@njit(**_JIT)
-def _predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf, nv):
-    n = lay[L_N]
-    nout = lay[L_NOUT]
-    xn = ws[lay[W_XN]:lay[W_XN] + n]
-    if not _normalise_x(x, prm, n, xn):
+@jit(**_JIT)
+def _predict_one(F, G, S, prm, L, ws, x, cutoff, advance, want_conf, out, conf, nv):
+    n = L.n
+    nout = L.n_out
+    xn = ws[L.w_xn:L.w_xn + n]
+    if not _normalise_x(x, prm, L, xn):
         return BAD_X
-    ono = _prm_off_norm_in(n) + n
+    ono = L.norm_out
     for j in range(nout):
         no = prm[ono + j]
-        yh, cf, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, advance, want_conf,
+        yh, cf, _ = _predict_output(F, G, S, prm, L, ws, j, xn, cutoff, advance, want_conf,
                                     nv)
         out[j] = no * yh
         conf[j] = no * cf
     return OK
 
 
-@njit(**_JIT)
+@jit(**_JIT)
 def predict_batch(F, G, S, prm, lay, ws, X, cutoff, advance, want_conf, out, conf):
     """Predict every row of X (validated by the caller), in order."""
+    L = as_layout(lay)
     for i in range(X.shape[0]):
-        predict_one(F, G, S, prm, lay, ws, X[i], cutoff, advance, want_conf, out[i], conf[i])
+        predict_one(F, G, S, prm, L, ws, X[i], cutoff, advance, want_conf, out[i], conf[i])
     return OK
 
 
-@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+@jit(cache=True, nogil=True, error_model="numpy", parallel=True)
 def predict_batch_parallel(F, G, S, prm, lay, ws, X, cutoff, want_conf, out, conf, n_chunks):
     """predict_batch for feed-forward models, rows split over threads (each with
     its own copy of the workspace); the state is only read."""
+    L = as_layout(lay)
     N = X.shape[0]
     for c in prange(n_chunks):
         wsc = ws.copy()
         for i in range(c * N // n_chunks, (c + 1) * N // n_chunks):
-            _predict_one(F, G, S, prm, lay, wsc, X[i], cutoff, False, want_conf, out[i], conf[i],
+            _predict_one(F, G, S, prm, L, wsc, X[i], cutoff, False, want_conf, out[i], conf[i],
                          False)
     return OK

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from numba import njit
-
 from .._layout import (
     F_BETA0,
     F_GATE,
@@ -14,19 +12,6 @@ from .._layout import (
     F_SSE_REC,
     F_SW,
     F_TR,
-    L_BETA,
-    L_BF,
-    L_BREC,
-    L_GRHO,
-    L_LAMBDA,
-    L_M,
-    L_MEAN_X,
-    L_MRHO,
-    L_PREC,
-    L_RHO,
-    L_SRHO,
-    L_SSS2,
-    L_SUM_W,
     LM_PLS,
     P_ALPHA_REG,
     P_LAMBDA_REC,
@@ -37,17 +22,10 @@ from .._layout import (
     P_REC_NONNEG,
     P_REG_SCHEDULE,
     P_W_OWN,
-    S_HIST,
     S_N_HIST,
     S_STEP,
-    W_PX,
-    W_RHO,
-    W_V4,
-    W_V5,
-    W_XT,
-    W_ZR,
 )
-from ._config import _HOT, _JIT, OK
+from ._config import _HOT, _JIT, OK, as_layout, jit
 from .linalg import _bound_diagonal, _rank_one_virtual, _symmetrise
 from .pls import _pls_project
 
@@ -76,43 +54,35 @@ from .pls import _pls_project
 # residual y − f_k on ρ̃): the recurrent term cannot cancel the local model. The
 # gate g_k is 1 only while the recurrent term lowers the RF's (forgetting-
 # discounted) error below that of f_k alone; otherwise the RF is plain LWPR.
-@njit(**_HOT)
-def _rec_state(row, S, lay, prm, j, m, step, teacher):
-    """Resolve the recurrent input rho (raw outputs) of one RF for this step (rlwpr.md §1).
+@jit(**_HOT)
+def _rec_input(row, S, L, prm, j, step, teacher, buf, bo):
+    """The recurrent input rho (raw outputs) of one RF at this step, into buf[bo:bo + m]
+    (rlwpr.md §1): the one resolver of learning (buf = the RF's own rho, which it then
+    advances), prediction and the Jacobian (a scratch buffer: nothing is stored).
 
     local: the RF's own last m outputs; an RF not evaluated at the previous
     step takes the network's previous outputs instead. global: always the
     network's outputs. teacher forcing: the previous targets. Entries of the
     history not yet seen since reset are 0.
     """
-    orho = lay[L_RHO]
-    nh = int(S[j, S_N_HIST])
+    m = L.m
     if teacher or prm[P_REC_MODE] != 0.0 or row[F_LAST] != step - 1.0:
-        off = S_HIST + (m if teacher else 0)
-        for i in range(m):
-            row[orho + i] = S[j, off + i] if i < nh else 0.0
-
-
-@njit(**_HOT)
-def _rec_resolve(row, S, lay, prm, j, m, step, buf, bo):
-    """rho as _rec_state would resolve it (prediction without advancing), into buf[bo:]."""
-    orho = lay[L_RHO]
-    if prm[P_REC_MODE] != 0.0 or row[F_LAST] != step - 1.0:
+        off = L.s_targets if teacher else L.s_hist
         nh = int(S[j, S_N_HIST])
         for i in range(m):
-            buf[bo + i] = S[j, S_HIST + i] if i < nh else 0.0
-    else:
+            buf[bo + i] = S[j, off + i] if i < nh else 0.0
+    else:  # the RF's own history (a copy onto itself when buf is the RF's rho)
         for i in range(m):
-            buf[bo + i] = row[orho + i]
+            buf[bo + i] = row[L.rho + i]
 
 
-@njit(**_HOT)
-def _rec_resid(row, lay, m, R, s, rho, ro, out, oo):
+@jit(**_HOT)
+def _rec_resid(row, L, m, R, s, rho, ro, out, oo):
     """ρ̃ = ρ − μ_ρ − Γ s (the history's part not explained by the local input), into out[oo:].
 
     R: number of projections in s (0 for the RLS local model: centring only).
     """
-    omr, og = lay[L_MRHO], lay[L_GRHO]
+    omr, og = L.mu_rho, L.gamma_rho
     for i in range(m):
         v = rho[ro + i] - row[omr + i]
         for r in range(R):
@@ -120,12 +90,12 @@ def _rec_resid(row, lay, m, R, s, rho, ro, out, oo):
         out[oo + i] = v
 
 
-@njit(**_HOT)
-def _rec_term(row, lay, m, R, s, rho, ro):
+@jit(**_HOT)
+def _rec_term(row, L, m, R, s, rho, ro):
     """g·β_recᵀρ̃ of one RF (0 while the gate is closed)."""
     if row[F_GATE] == 0.0:
         return 0.0
-    ob, omr, og = lay[L_BREC], lay[L_MRHO], lay[L_GRHO]
+    ob, omr, og = L.b_rec, L.mu_rho, L.gamma_rho
     acc = 0.0
     for i in range(m):
         v = rho[ro + i] - row[omr + i]
@@ -135,18 +105,18 @@ def _rec_term(row, lay, m, R, s, rho, ro):
     return acc
 
 
-@njit(**_HOT)
-def _rec_stats(row, lay, m, R, w, s):
+@jit(**_HOT)
+def _rec_stats(row, L, m, R, w, s):
     """Update μ_ρ and Γ (the regression of ρ on the projections s, PLS-style:
     one univariate regression per projection on the residual of the previous
     ones, with the local model's own forgetting, sums and SSs2). Call after
     _pls_fit (which updated SSs2 with these s) and before the §4h bookkeeping."""
-    olam, osw, omr, og, osr, oss2 = (lay[L_LAMBDA], lay[L_SUM_W], lay[L_MRHO], lay[L_GRHO],
-                                     lay[L_SRHO], lay[L_SSS2])
+    olam, osw, omr, og, osr, oss2 = (L.lam, L.sum_w, L.mu_rho, L.gamma_rho,
+                                     L.s_rho, L.ss_s2)
     lam0 = row[olam]
     wl = row[osw] * lam0
     inv = 1.0 / (wl + w)
-    orho = lay[L_RHO]
+    orho = L.rho
     for i in range(m):
         mu = (wl * row[omr + i] + w * row[orho + i]) * inv
         row[omr + i] = mu
@@ -159,15 +129,15 @@ def _rec_stats(row, lay, m, R, w, s):
             res -= gam * s[r]
 
 
-@njit(**_HOT)
-def _rec_stats_rls(row, lay, m, n, w, ws):
+@jit(**_HOT)
+def _rec_stats_rls(row, L, m, n, w, ws):
     """RLS local model: Γ_i, the regression of ρ_i on x̃ = [x − c; 1], takes the same
     RLS step as the local model's coefficients (the new P x̃ that _rls_fit left in
     the workspace), so that ρ̃ is orthogonal to x̃ in the RF's weighted statistics."""
-    og, orho = lay[L_GRHO], lay[L_RHO]
+    og, orho = L.gamma_rho, L.rho
     n1 = n + 1
-    xt = ws[lay[W_XT]:lay[W_XT] + n1]
-    px = ws[lay[W_PX]:lay[W_PX] + n1]
+    xt = ws[L.w_xt:L.w_xt + n1]
+    px = ws[L.w_px:L.w_px + n1]
     for i in range(m):
         e = row[orho + i]
         for a in range(n1):
@@ -176,8 +146,8 @@ def _rec_stats_rls(row, lay, m, n, w, ws):
             row[og + a * m + i] += w * px[a] * e
 
 
-@njit(**_HOT)
-def _rec_learn(row, lay, prm, w, e_ff, m, R, s, ws):
+@jit(**_HOT)
+def _rec_learn(row, L, prm, w, e_ff, m, R, s, ws):
     """Recurrent part of one RF update (before the local model learns y).
 
     e_ff = y − f_old(x): the feed-forward part's error with its old parameters.
@@ -185,9 +155,9 @@ def _rec_learn(row, lay, prm, w, e_ff, m, R, s, ws):
     the paper's RLS with forgetting and regularisation on (ρ̃, e_ff), and updates
     the gate's error sums.
     """
-    ot = lay[W_RHO]
-    _rec_resid(row, lay, m, R, s, row, lay[L_RHO], ws, ot + m)
-    ob = lay[L_BREC]
+    ot = L.w_rho
+    _rec_resid(row, L, m, R, s, row, L.rho, ws, ot + m)
+    ob = L.b_rec
     pred = 0.0
     for i in range(m):
         pred += row[ob + i] * ws[ot + m + i]
@@ -195,48 +165,49 @@ def _rec_learn(row, lay, prm, w, e_ff, m, R, s, ws):
     lam = prm[P_LAMBDA_REC]
     row[F_SSE_FF] = lam * row[F_SSE_FF] + w * e_ff * e_ff
     row[F_SSE_REC] = lam * row[F_SSE_REC] + w * e_rec * e_rec
-    _rec_rls(row, lay, prm, w, e_rec, m, ws, ws, ot + m)
+    _rec_rls(row, L, prm, w, e_rec, m, ws, ws, ot + m)
     gm = prm[P_REC_GATE]
     row[F_GATE] = 1.0 if (gm < 0.0 or row[F_SSE_REC] < (1.0 - gm) * row[F_SSE_FF]) else 0.0
 
 
-@njit(**_HOT)
-def _rec_prefit(row, g, lay, prm, x, y, w, n, m, lm, ws):
+@jit(**_HOT)
+def _rec_prefit(row, g, L, prm, x, y, w, n, m, lm, ws):
     """Before the local model's update: its prediction f_old(x) with the old
     parameters, then the recurrent part's learning step (_rec_learn). Returns
     the number of regressors the residualisation uses (RLS: the n + 1 of x̃)."""
     if lm == LM_PLS:
         R = int(row[F_NREG])
-        omx = lay[L_MEAN_X]
-        z = ws[lay[W_V4]:lay[W_V4] + n]
-        sp = ws[lay[W_V5]:lay[W_V5] + n]
+        omx = L.mean_x
+        z = ws[L.w_v4:L.w_v4 + n]
+        sp = ws[L.w_v5:L.w_v5 + n]
         for a in range(n):
             z[a] = x[a] - row[omx + a]
-        zres = ws[lay[W_ZR]:lay[W_ZR] + (n + 1) * n]
-        _pls_project(row, lay, z, n, R, zres, sp, True)
+        zres = ws[L.w_zr:L.w_zr + (n + 1) * n]
+        _pls_project(row, L, z, n, R, zres, sp, True)
         f = row[F_BETA0]
-        ob = lay[L_BETA]
+        ob = L.beta
         for i in range(R):
             f += row[ob + i] * sp[i]
     else:  # RLS: the residualisation regresses rho on x̃ = [x − c; 1] with the same P
         R = n + 1
-        sp = ws[lay[W_XT]:lay[W_XT] + n + 1]
-        obf = lay[L_BF]
+        sp = ws[L.w_xt:L.w_xt + n + 1]
+        obf = L.b_rls
         f = row[obf + n]
         for a in range(n):
             sp[a] = x[a] - g[a]
             f += row[obf + a] * sp[a]
         sp[n] = 1.0
-    _rec_learn(row, lay, prm, w, y - f, m, R, sp, ws)
+    _rec_learn(row, L, prm, w, y - f, m, R, sp, ws)
     return R
 
 
-@njit(**_HOT)
+@jit(**_HOT)
 def _rec_rls(row, lay, prm, w, e_cv, m, ws, phi, po):
     """RLS with forgetting on the recurrent weights, regressor phi[po:po+m], then
     the regulariser (rlwpr.md §2-3)."""
-    ot = lay[W_RHO]
-    ob, op = lay[L_BREC], lay[L_PREC]
+    L = as_layout(lay)
+    ot = L.w_rho
+    ob, op = L.b_rec, L.P_rec
     lam = prm[P_LAMBDA_REC]
     pr = ws[ot:ot + m]
     rpr = 0.0
@@ -290,43 +261,45 @@ def _rec_rls(row, lay, prm, w, e_cv, m, ws, phi, po):
                 row[ob + a] *= f
 
 
-@njit(**_HOT)
-def _rec_advance(row, lay, prm, m, y_local, step, w):
+@jit(**_HOT)
+def _rec_advance(row, L, prm, m, y_local, step, w):
     """Shift the RF's own (raw) output into its recurrent state.
 
     An RF whose activation w is below w_own_history keeps the output, but is
     marked as not evaluated, so that next step it takes the network's output
     as its history (its own output far from its centre is an extrapolation).
     """
-    orho = lay[L_RHO]
+    orho = L.rho
     for i in range(m - 1, 0, -1):
         row[orho + i] = row[orho + i - 1]
     row[orho] = y_local
     row[F_LAST] = step if w >= prm[P_W_OWN] else -10.0
 
 
-@njit(**_JIT)
-def _hist_push(S, j, m, yhat, target):
+@jit(**_JIT)
+def _hist_push(S, L, j, yhat, target):
     """Push the network output (and target) into the sub-model's history."""
+    m, oy, ot = L.m, L.s_hist, L.s_targets
     for i in range(m - 1, 0, -1):
-        S[j, S_HIST + i] = S[j, S_HIST + i - 1]
-        S[j, S_HIST + m + i] = S[j, S_HIST + m + i - 1]
-    S[j, S_HIST] = yhat
-    S[j, S_HIST + m] = target
+        S[j, oy + i] = S[j, oy + i - 1]
+        S[j, ot + i] = S[j, ot + i - 1]
+    S[j, oy] = yhat
+    S[j, ot] = target
     if S[j, S_N_HIST] < m:
         S[j, S_N_HIST] += 1.0
 
 
-@njit(**_JIT)
+@jit(**_JIT)
 def reset_recurrence(S, lay, y0):
     """Start of a new trajectory: the network's previous m outputs (and
     targets) are y0 (n_out, m; normalised, most recent first), and no RF was
     evaluated at 'the previous step', so every RF takes this history."""
-    m = lay[L_M]
+    L = as_layout(lay)
+    m = L.m
     for j in range(S.shape[0]):
         S[j, S_STEP] += 2.0
         S[j, S_N_HIST] = m
         for i in range(m):
-            S[j, S_HIST + i] = y0[j, i]
-            S[j, S_HIST + m + i] = y0[j, i]
+            S[j, L.s_hist + i] = y0[j, i]
+            S[j, L.s_targets + i] = y0[j, i]
     return OK

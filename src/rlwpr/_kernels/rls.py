@@ -2,42 +2,29 @@
 
 from __future__ import annotations
 
-from numba import njit
-
 from .._layout import (
     F_BETA0,
     F_SSP,
     F_SUM_E2,
     F_TRUST,
-    L_BF,
-    L_HF,
-    L_LAMBDA,
-    L_N,
-    L_N_DATA,
-    L_PF,
-    L_RF,
-    L_SUM_ECV2,
-    L_SUM_W,
-    W_PX,
-    W_XT,
 )
-from ._config import _HOT, RLS_P_MAX
+from ._config import _HOT, RLS_P_MAX, jit
 from .linalg import _bound_diagonal, _symmetrise
 from .pls import _enough_data
 
 
-@njit(**_HOT)
-def _rls_fit(row, g, lay, x, y, w, n, ws):
+@jit(**_HOT)
+def _rls_fit(row, g, L, x, y, w, n, ws):
     """RFWR local model (§8): weighted RLS on x̃ = [x - c; 1]. Returns (yfit, e_cv, e_fit).
 
     Leaves x̃ in ws[xt] and P x̃ (new P) in ws[px]. Discounts sum_w first
     (§4h, as the PLS model does, so that §6 sees the updated value).
     """
-    oxt, opx = lay[W_XT], lay[W_PX]
+    oxt, opx = L.w_xt, L.w_px
     n1 = n + 1
-    opf, obf = lay[L_PF], lay[L_BF]
-    lam = row[lay[L_LAMBDA]]
-    row[lay[L_SUM_W]] = row[lay[L_SUM_W]] * lam + w
+    opf, obf = L.P_rls, L.b_rls
+    lam = row[L.lam]
+    row[L.sum_w] = row[L.sum_w] * lam + w
     xt = ws[oxt:oxt + n1]
     px = ws[opx:opx + n1]
     for a in range(n):
@@ -77,7 +64,7 @@ def _rls_fit(row, g, lay, x, y, w, n, ws):
     e_fit = y - fit
     row[F_BETA0] = row[obf + n]
     row[F_SSP] = lam * row[F_SSP] + w * w * xpx
-    ond, oe2 = lay[L_N_DATA], lay[L_SUM_ECV2]
+    ond, oe2 = L.n_data, L.sum_ecv2
     if row[ond] * (1.0 - lam) > 0.1:
         row[oe2] = lam * row[oe2] + w * e_cv * e_cv
         row[F_SUM_E2] = lam * row[F_SUM_E2] + w * e_fit * e_fit
@@ -86,13 +73,13 @@ def _rls_fit(row, g, lay, x, y, w, n, ws):
     return fit, e_cv, e_fit
 
 
-@njit(**_HOT)
-def _rls_bound(row, lay, n):
+@jit(**_HOT)
+def _rls_bound(row, L, n):
     """Overflow guard on P (see RLS_P_MAX)."""
-    _bound_diagonal(row, lay[L_PF], n + 1, RLS_P_MAX)
+    _bound_diagonal(row, L.P_rls, n + 1, RLS_P_MAX)
 
 
-@njit(**_HOT)
+@jit(**_HOT)
 def _dj1_dw(E, W, e_cv, e_fit, h, w, sh, sr, acc, want_second):
     """dJ1/dw and d²J1/dw² of §6 from the local model's sums: sh = ΣPse⊙H,
     sr = ΣPs²⊙r, acc = Σ(−Pse/W − 2Ps(sᵀPse))⊙H (RLS: Ps = P x̃)."""
@@ -104,17 +91,17 @@ def _dj1_dw(E, W, e_cv, e_fit, h, w, sh, sr, acc, want_second):
     return dj1, d2j1
 
 
-@njit(**_HOT)
-def _rls_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
+@jit(**_HOT)
+def _rls_dm_terms(row, L, w, e_cv, e_fit, want_second, ws):
     """§6 quantities for the RLS local model: P x̃ plays the part of Ps."""
-    oxt, opx = lay[W_XT], lay[W_PX]
-    n = lay[L_N]
+    oxt, opx = L.w_xt, L.w_px
+    n = L.n
     n1 = n + 1
-    if not _enough_data(row, lay, 0):
+    if not _enough_data(row, L, 0):
         return False, 0.0, 0.0, 0.0, 0.0, 0.0
     xt = ws[oxt:oxt + n1]
     px = ws[opx:opx + n1]
-    ohf, orf = lay[L_HF], lay[L_RF]
+    ohf, orf = L.h_rls, L.r_rls
     xpx = 0.0
     sh = 0.0
     sr = 0.0
@@ -124,8 +111,8 @@ def _rls_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
         for b in range(n1):
             sr += px[a] * px[b] * row[orf + a * n1 + b]
     h = w * xpx
-    W = row[lay[L_SUM_W]]  # already discounted in _rls_fit
-    E = row[lay[L_SUM_ECV2]]
+    W = row[L.sum_w]  # already discounted in _rls_fit
+    E = row[L.sum_ecv2]
     acc = 0.0
     if want_second:
         spse = xpx * e_fit
@@ -135,13 +122,13 @@ def _rls_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
     return True, h, W, E, dj1, d2j1
 
 
-@njit(**_HOT)
-def _rls_traces(row, lay, w, e_cv, h, T, ws):
+@jit(**_HOT)
+def _rls_traces(row, L, w, e_cv, h, T, ws):
     """Memory traces H, r of the RLS local model (§6, §8); no clamp on 1 − h (as PLS)."""
-    oxt = lay[W_XT]
-    n1 = lay[L_N] + 1
-    lam = row[lay[L_LAMBDA]]
-    ohf, orf = lay[L_HF], lay[L_RF]
+    oxt = L.w_xt
+    n1 = L.n + 1
+    lam = row[L.lam]
+    ohf, orf = L.h_rls, L.r_rls
     c1 = w / (1.0 - h) * e_cv * T
     c2 = w * w * (e_cv * e_cv) / (1.0 - h) * T
     for a in range(n1):

@@ -2,47 +2,26 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numba import njit
 
 from .._layout import (
     F_BETA0,
     F_GATE,
     F_TRUST,
-    L_BETA,
-    L_BF,
-    L_BREC,
-    L_DD,
-    L_GRHO,
-    L_LM,
-    L_M,
-    L_MEAN_X,
-    L_MRHO,
-    L_N,
-    L_NOUT,
-    L_WS,
     LM_PLS,
     P_KERNEL,
     S_STEP,
-    W_RHO,
-    W_SOLD,
-    W_V2,
-    W_V3,
-    W_V4,
-    W_V5,
-    W_XN,
 )
-from ._config import _JIT, BAD_X, OK
+from ._config import _JIT, BAD_X, OK, as_layout, jit
 from .activation import _active_set
-from .params import _normalise_x, _prm_off_norm_in
+from .params import _normalise_x
 from .pls import _pls_collapse
 from .predict import _predict_output
-from .recurrence import _rec_resolve
+from .recurrence import _rec_input
+from .weights import kernel_dw_dq
 
 
-@njit(**_JIT)
+@jit(**_JIT)
 def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
     """∂ŷ/∂x (n_out × n, user units) of the static part of the network at x.
 
@@ -50,29 +29,30 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
     with b_k the slope of local model k (PLS: collapsed to input space by
     reverse accumulation through the projections, lwpr.md §7).
     """
-    n = lay[L_N]
-    nout = lay[L_NOUT]
-    lm = lay[L_LM]
-    xn = ws[lay[W_XN]:lay[W_XN] + n]
-    if not _normalise_x(x, prm, n, xn):
+    L = as_layout(lay)
+    n = L.n
+    nout = L.n_out
+    lm = L.lm
+    xn = ws[L.w_xn:L.w_xn + n]
+    if not _normalise_x(x, prm, L, xn):
         return BAD_X
     kernel = int(prm[P_KERNEL])
-    od = lay[L_DD]
-    oni = _prm_off_norm_in(n)
-    slope = ws[lay[W_V2]:lay[W_V2] + n]
-    dwx = ws[lay[W_V3]:lay[W_V3] + n]
-    acc_b = ws[lay[W_V4]:lay[W_V4] + n]
-    acc_d = ws[lay[W_V5]:lay[W_V5] + n]
-    acc_r = ws[lay[W_SOLD]:lay[W_SOLD] + n]
+    od = L.D
+    oni = L.norm_in
+    slope = ws[L.w_v2:L.w_v2 + n]
+    dwx = ws[L.w_v3:L.w_v3 + n]
+    acc_b = ws[L.w_v4:L.w_v4 + n]
+    acc_d = ws[L.w_v5:L.w_v5 + n]
+    acc_r = ws[L.w_s_old:L.w_s_old + n]
     for j in range(nout):
         no = prm[oni + n + j]
-        yh, _, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, False, False, False)
+        yh, _, _ = _predict_output(F, G, S, prm, L, ws, j, xn, cutoff, False, False, False)
         sw = 0.0
         for a in range(n):
             acc_b[a] = 0.0
             acc_d[a] = 0.0
-        na = _active_set(F, G, S, prm, lay, ws, j, xn, cutoff)[0]
-        ia = lay[L_WS]
+        na = _active_set(F, G, S, prm, L, ws, j, xn, cutoff)[0]
+        ia = L.ws_size
         iw = ia + F.shape[1]
         for q in range(na):
             k = int(ws[ia + q])
@@ -81,19 +61,19 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
                 continue
             row = F[j, k]
             g = G[j, k]
-            yk = _slope_intercept(row, g, lay, n, lm, slope)
-            m = lay[L_M]
+            yk = _slope_intercept(row, g, L, n, lm, slope)
+            m = L.m
             if m > 0:
-                yk += _rec_collapse(row, g, lay, n, m, lm, slope, acc_r)
+                yk += _rec_collapse(row, g, L, n, m, lm, slope, acc_r)
                 if row[F_GATE] != 0.0:
-                    orb = lay[W_RHO]
-                    _rec_resolve(row, S, lay, prm, j, m, S[j, S_STEP], ws, orb)
+                    orb = L.w_rho
+                    _rec_input(row, S, L, prm, j, S[j, S_STEP], False, ws, orb)
                     for i in range(m):
-                        yk += row[lay[L_BREC] + i] * ws[orb + i]
+                        yk += row[L.b_rec + i] * ws[orb + i]
             for a in range(n):
                 yk += slope[a] * xn[a]
             # ∂w/∂x = dw/dq · 2 D (x − c)
-            dwdq = -0.5 * w if kernel == 0 else -0.5 * math.sqrt(w)
+            dwdq = kernel_dw_dq(w, kernel)
             for a in range(n):
                 acc = 0.0
                 for b in range(n):
@@ -108,8 +88,8 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
     return OK
 
 
-@njit(**_JIT)
-def _slope_intercept(row, g, lay, n, lm, slope):
+@jit(**_JIT)
+def _slope_intercept(row, g, L, n, lm, slope):
     """The local model as ŷ_k(x) = a0 + aᵀx in normalised input space (lwpr.md §7).
 
     Writes the slope a to ``slope`` and returns the intercept a0. PLS: the
@@ -118,35 +98,35 @@ def _slope_intercept(row, g, lay, n, lm, slope):
     once it has enough data, as in prediction); RFWR: the coefficients on [x − c; 1].
     """
     if lm != LM_PLS:
-        obf = lay[L_BF]
+        obf = L.b_rls
         icpt = row[obf + n]
         for a in range(n):
             slope[a] = row[obf + a]
             icpt -= row[obf + a] * g[a]
         return icpt
-    _pls_collapse(row, lay, n, lay[L_BETA], 1, slope)
+    _pls_collapse(row, L, n, L.beta, 1, slope)
     icpt = row[F_BETA0]
-    omx = lay[L_MEAN_X]
+    omx = L.mean_x
     for a in range(n):
         icpt -= slope[a] * row[omx + a]
     return icpt
 
 
-@njit(**_JIT)
-def _rec_collapse(row, g, lay, n, m, lm, slope, tmp):
+@jit(**_JIT)
+def _rec_collapse(row, g, L, n, m, lm, slope, tmp):
     """Fold the recurrent term's input dependence into the local model's
     collapsed form: with the gate open, ŷ_k = a0 + aᵀx + β_recᵀρ_raw where
     a −= Σ_i β_i Γ_i-slope and a0 −= Σ_i β_i (μ_ρ,i − Γ_i-slope·mean_x).
     Subtracts from ``slope`` and returns the change of the intercept."""
     if row[F_GATE] == 0.0:
         return 0.0
-    ob, omr, og, omx = lay[L_BREC], lay[L_MRHO], lay[L_GRHO], lay[L_MEAN_X]
+    ob, omr, og, omx = L.b_rec, L.mu_rho, L.gamma_rho, L.mean_x
     d0 = 0.0
     for i in range(m):
         b = row[ob + i]
         gi = row[omr + i]
         if lm == LM_PLS:
-            _pls_collapse(row, lay, n, og + i, m, tmp)
+            _pls_collapse(row, L, n, og + i, m, tmp)
             for a in range(n):
                 slope[a] -= b * tmp[a]
                 gi -= tmp[a] * row[omx + a]
@@ -160,18 +140,19 @@ def _rec_collapse(row, g, lay, n, m, lm, slope, tmp):
     return d0
 
 
-@njit(**_JIT)
+@jit(**_JIT)
 def local_slopes(F, G, lay, j, out_slope, out_icpt):
     """Input-space slope a_k and intercept a_k0 of every local model of output j
     (normalised units): ŷ_k(x) = a_k0 + a_kᵀ x (tsk.md, lwpr.md §7); for RLWPR
     the consequent without its recurrent input, ŷ_k = a_k0 + a_kᵀx + β_recᵀρ
     (raw ρ; β_rec counted only while the RF's recurrence gate is open)."""
-    n = lay[L_N]
-    lm = lay[L_LM]
-    m = lay[L_M]
+    L = as_layout(lay)
+    n = L.n
+    lm = L.lm
+    m = L.m
     tmp = np.empty(n)
     for k in range(out_slope.shape[0]):
-        out_icpt[k] = _slope_intercept(F[j, k], G[j, k], lay, n, lm, out_slope[k])
+        out_icpt[k] = _slope_intercept(F[j, k], G[j, k], L, n, lm, out_slope[k])
         if m > 0:
-            out_icpt[k] += _rec_collapse(F[j, k], G[j, k], lay, n, m, lm, out_slope[k], tmp)
+            out_icpt[k] += _rec_collapse(F[j, k], G[j, k], L, n, m, lm, out_slope[k], tmp)
     return OK

@@ -4,21 +4,11 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
 from .._layout import (
     F_NREG,
     F_NSEEN,
     F_TRUST,
     F_W,
-    L_LAMBDA,
-    L_LM,
-    L_M,
-    L_N,
-    L_N_DATA,
-    L_NOUT,
-    L_RHO,
-    L_WS,
     LM_PLS,
     P_FINAL_LAMBDA,
     P_LOOKUP,
@@ -35,24 +25,13 @@ from .._layout import (
     S_NUM_RFS,
     S_PREV_WIN,
     S_STEP,
-    W_SNEW,
-    W_SOLD,
-    W_XN,
-    W_XT,
 )
-from ._config import (
-    _JIT,
-    BAD_X,
-    BAD_Y,
-    BIG_X,
-    BIG_Y,
-    VALUE_MAX,
-)
+from ._config import _JIT, BAD_X, BAD_Y, BIG_X, BIG_Y, VALUE_MAX, as_layout, jit
 from .activation import _active_set, _find_active
 from .lifecycle import _delete_rf, _init_rf, _trace_d
 from .metric import _dm_update
 from .neighbours import _link_active, _link_new
-from .params import _normalise_x, _prm_off_norm_in
+from .params import _normalise_x
 from .pls import (
     _pls_add_projection,
     _pls_dm_terms,
@@ -62,8 +41,8 @@ from .pls import (
 from .recurrence import (
     _hist_push,
     _rec_advance,
+    _rec_input,
     _rec_prefit,
-    _rec_state,
     _rec_stats,
     _rec_stats_rls,
     _rec_term,
@@ -76,13 +55,13 @@ from .rls import (
 )
 
 
-@njit(**_JIT)
-def _update_output(F, G, S, prm, lay, ws, j, x, y):
+@jit(**_JIT)
+def _update_output(F, G, S, prm, L, ws, j, x, y):
     """One update of sub-model j with normalised (x, y) (§4). Returns the
     prediction made while learning (normalised; 0 where no RF is trustworthy)."""
-    n = lay[L_N]
-    m = lay[L_M]
-    lm = lay[L_LM]
+    n = L.n
+    m = L.m
+    lm = L.lm
     cut = prm[P_W_CUTOFF]
     upd_d = prm[P_UPDATE_D] != 0.0
     want2 = prm[P_META] != 0.0
@@ -95,19 +74,19 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
     isec = -1
     sw = 0.0
     swy = 0.0
-    olam, ond = lay[L_LAMBDA], lay[L_N_DATA]
+    olam, ond = L.lam, L.n_data
     tau = prm[P_TAU_LAMBDA]
     fin = prm[P_FINAL_LAMBDA] * (1.0 - tau)
     nv = prm[P_LOOKUP] != 0.0
     wgen = prm[P_W_GEN]
-    na, wmax, imax, wsec, isec = _find_active(F, G, S, prm, lay, ws, j, x, cut, True)
+    na, wmax, imax, wsec, isec = _find_active(F, G, S, prm, L, ws, j, x, cut, True)
     cap = prm[P_MAX_RFS]
     can_create = cap <= 0.0 or S[j, S_NUM_RFS] < cap
     if nv and wmax <= wgen and can_create:  # creating an RF needs the global w_max: confirm
-        na, wmax, imax, wsec, isec = _active_set(F, G, S, prm, lay, ws, j, x, cut)
+        na, wmax, imax, wsec, isec = _active_set(F, G, S, prm, L, ws, j, x, cut)
     if nv and imax >= 0 and wmax > cut:
-        _link_active(G, lay, ws, j, imax, na)
-    ia = lay[L_WS]
+        _link_active(G, L, ws, j, imax, na)
+    ia = L.ws_size
     iw = ia + F.shape[1]
     for q in range(na):
         k = int(ws[ia + q])
@@ -117,39 +96,39 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
         row[F_W] = w
         Rr = 0
         if m > 0:
-            _rec_state(row, S, lay, prm, j, m, step, teacher)
-            Rr = _rec_prefit(row, g, lay, prm, x, y, w, n, m, lm, ws)
+            _rec_input(row, S, L, prm, j, step, teacher, row, L.rho)
+            Rr = _rec_prefit(row, g, L, prm, x, y, w, n, m, lm, ws)
         if lm == LM_PLS:
-            yfit, e_cv, e_fit = _pls_fit(row, lay, prm, x, y, w, n, ws)
+            yfit, e_cv, e_fit = _pls_fit(row, L, prm, x, y, w, n, ws)
         else:
-            yfit, e_cv, e_fit = _rls_fit(row, g, lay, x, y, w, n, ws)
-            _rls_bound(row, lay, n)
+            yfit, e_cv, e_fit = _rls_fit(row, g, L, x, y, w, n, ws)
+            _rls_bound(row, L, n)
         if m > 0:
             if lm == LM_PLS:
-                so = lay[W_SOLD]
-                _rec_stats(row, lay, m, Rr, w, ws[so:so + n])
-                sn = lay[W_SNEW]
+                so = L.w_s_old
+                _rec_stats(row, L, m, Rr, w, ws[so:so + n])
+                sn = L.w_s_new
                 # s_new holds every projection (the metric update needs them all); as in
                 # prediction, an immature newest projection takes no part (s_R = 0)
-                Rm = Rr - 1 if row[lay[L_N_DATA] + Rr - 1] <= 2.0 * n else Rr
-                yfit += _rec_term(row, lay, m, Rm, ws[sn:sn + n], row, lay[L_RHO])
+                Rm = Rr - 1 if row[L.n_data + Rr - 1] <= 2.0 * n else Rr
+                yfit += _rec_term(row, L, m, Rm, ws[sn:sn + n], row, L.rho)
             else:
-                _rec_stats_rls(row, lay, m, n, w, ws)
-                xo = lay[W_XT]
-                yfit += _rec_term(row, lay, m, Rr, ws[xo:xo + n + 1], row, lay[L_RHO])
+                _rec_stats_rls(row, L, m, n, w, ws)
+                xo = L.w_xt
+                yfit += _rec_term(row, L, m, Rr, ws[xo:xo + n + 1], row, L.rho)
         if upd_d:
             if lm == LM_PLS:
-                ok, h, W, E, dj1, d2j1 = _pls_dm_terms(row, lay, w, e_cv, e_fit, want2, ws)
+                ok, h, W, E, dj1, d2j1 = _pls_dm_terms(row, L, w, e_cv, e_fit, want2, ws)
             else:
-                ok, h, W, E, dj1, d2j1 = _rls_dm_terms(row, lay, w, e_cv, e_fit, want2, ws)
+                ok, h, W, E, dj1, d2j1 = _rls_dm_terms(row, L, w, e_cv, e_fit, want2, ws)
             if ok:
-                T = _dm_update(row, g, lay, prm, x, w, h, W, E, dj1, d2j1, ws)
+                T = _dm_update(row, g, L, prm, x, w, h, W, E, dj1, d2j1, ws)
                 if lm == LM_PLS:
-                    _pls_traces(row, lay, w, e_cv, h, T, ws)
+                    _pls_traces(row, L, w, e_cv, h, T, ws)
                 else:
-                    _rls_traces(row, lay, w, e_cv, h, T, ws)
+                    _rls_traces(row, L, w, e_cv, h, T, ws)
         if lm == LM_PLS:
-            _pls_add_projection(row, lay, prm, n)
+            _pls_add_projection(row, L, prm, n)
         # 4h. forgetting bookkeeping (sum_w was discounted in the fit already),
         # for every projection, including one just added
         R = int(row[F_NREG])
@@ -159,7 +138,7 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
             row[olam + i] = tau * lam + fin
         row[F_NSEEN] += 1.0
         if m > 0:
-            _rec_advance(row, lay, prm, m, yfit, step, w)
+            _rec_advance(row, L, prm, m, yfit, step, w)
         if row[F_TRUST] != 0.0:
             sw += w
             swy += w * yfit
@@ -170,27 +149,27 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
             tmpl = -1
             if imax >= 0 and wmax > 0.1 * wgen and F[j, imax, F_TRUST] != 0.0:
                 tmpl = imax
-            _init_rf(F, G, S, lay, prm, j, nrf, x, y, tmpl)
+            _init_rf(F, G, S, L, prm, j, nrf, x, y, tmpl)
             if nv:
-                _link_new(F, G, S, prm, lay, j, nrf, x)
+                _link_new(F, G, S, prm, L, j, nrf, x)
             S[j, S_PREV_WIN] = nrf
     elif wsec > prm[P_W_PRUNE]:
-        ta = _trace_d(F[j, imax], lay, n)
-        tb = _trace_d(F[j, isec], lay, n)
+        ta = _trace_d(F[j, imax], L, n)
+        tb = _trace_d(F[j, isec], L, n)
         if prm[P_PRUNE_MODE] == 0.0:  # "narrower" (papers): the larger trace(D) goes
             victim = imax if ta > tb else isec
         else:  # "wider" (C library): the most active RF only if strictly wider
             victim = imax if ta < tb else isec
-        _delete_rf(F, G, S, lay, prm, j, victim)
+        _delete_rf(F, G, S, L, prm, j, victim)
     yhat = swy / sw if sw > 0.0 else 0.0
     S[j, S_N_UPDATES] += 1.0
     if m > 0:
-        _hist_push(S, j, m, yhat, y)
+        _hist_push(S, L, j, yhat, y)
         S[j, S_STEP] = step + 1.0
     return yhat
 
 
-@njit(**_JIT)
+@jit(**_JIT)
 def update(F, G, S, prm, lay, ws, x, y, out):
     """One update of every output with one sample (x: n, y: n_out; user units).
 
@@ -198,15 +177,16 @@ def update(F, G, S, prm, lay, ws, x, y, out):
     Otherwise writes the predictions made while learning (user units) to out
     and returns the largest RF count over outputs (the caller grows capacity).
     """
-    n = lay[L_N]
-    nout = lay[L_NOUT]
-    xn = ws[lay[W_XN]:lay[W_XN] + n]
-    if not _normalise_x(x, prm, n, xn):
+    L = as_layout(lay)
+    n = L.n
+    nout = L.n_out
+    xn = ws[L.w_xn:L.w_xn + n]
+    if not _normalise_x(x, prm, L, xn):
         return BAD_X
     for i in range(n):
         if not abs(xn[i]) <= VALUE_MAX:
             return BIG_X
-    ono = _prm_off_norm_in(n) + n
+    ono = L.norm_out
     for j in range(nout):
         if not math.isfinite(y[j]):
             return BAD_Y
@@ -215,24 +195,25 @@ def update(F, G, S, prm, lay, ws, x, y, out):
     biggest = 0
     for j in range(nout):
         no = prm[ono + j]
-        out[j] = no * _update_output(F, G, S, prm, lay, ws, j, xn, y[j] / no)
+        out[j] = no * _update_output(F, G, S, prm, L, ws, j, xn, y[j] / no)
         c = int(S[j, S_NUM_RFS])
         if c > biggest:
             biggest = c
     return biggest
 
 
-@njit(**_JIT)
+@jit(**_JIT)
 def update_batch(F, G, S, prm, lay, ws, X, Y, start, out, cap):
     """Update with rows start.. of (X, Y) in order, until done or a sub-model
     reaches the capacity cap (the caller then grows and calls again).
 
     Input must have been validated by the caller. Returns the next row index.
     """
+    L = as_layout(lay)
     N = X.shape[0]
     i = start
     while i < N:
-        r = update(F, G, S, prm, lay, ws, X[i], Y[i], out[i])
+        r = update(F, G, S, prm, L, ws, X[i], Y[i], out[i])
         i += 1
         if r >= cap:
             break

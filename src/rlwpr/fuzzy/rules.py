@@ -53,6 +53,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _layout as L
+from .._kernels.weights import KERNEL_IDS
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..network import Network
@@ -60,7 +61,7 @@ if TYPE_CHECKING:  # pragma: no cover
 Array = NDArray[np.float64]
 
 KINDS = ("LWPR", "RFWR", "RLWPR")
-KERNELS = ("gaussian", "bisquare")
+KERNELS = tuple(KERNEL_IDS)  # the kernel registry's names
 RECURRENCES = ("local", "global")
 
 
@@ -400,7 +401,7 @@ def extract_rules(model: Network, output: int = 0, *,
                 "this model has a full distance metric (diag_only=False): its receptive "
                 "fields are not a product of one membership per input, so they are not "
                 "TSK rules on the inputs; train with diag_only=True for a rule view")
-    kernel = "bisquare" if model._prm[L.P_KERNEL] == 1.0 else "gaussian"
+    kernel = model.params["kernel"]
     beta_rec = rfs.get("beta_rec")
     recurrence = None
     w_own = 0.001

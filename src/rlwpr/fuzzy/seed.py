@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _kernels as K
 from .. import _layout as L
 from .._kernels import M_MAX, VALUE_MAX
 from ..network import Network
@@ -256,7 +257,7 @@ def _write_rules(model: Network, j: int, rb: RuleBase, strength: float, replace:
     n, lay, prm = model.n_in, model._lay, model._prm
     m = int(lay[L.L_M])
     lm = int(lay[L.L_LM])
-    kernel = "bisquare" if prm[L.P_KERNEL] == 1.0 else "gaussian"
+    kernel = model.params["kernel"]
     if rb.kernel != kernel:
         raise ValueError(f"the rules use the {rb.kernel} kernel, the model the {kernel} kernel")
     assert rb.beta_rec is not None
@@ -292,8 +293,7 @@ def _write_rules(model: Network, j: int, rb: RuleBase, strength: float, replace:
     if not np.all(np.abs(rb.centre / ni) <= VALUE_MAX):
         raise ValueError(f"a rule centre is beyond {VALUE_MAX:g} normalised units")
     icpt_raw = rb.intercept_raw  # once: the property computes the whole array
-    o_prm = L.N_PARAMS
-    alpha = prm[o_prm + 2 * n * n:o_prm + 3 * n * n]
+    alpha = prm[L.prm_slice("init_alpha", n, model.n_out)]
     tau, lam0, lamf = prm[L.P_TAU_LAMBDA], prm[L.P_INIT_LAMBDA], prm[L.P_FINAL_LAMBDA]
     lam = lamf - (lamf - lam0) * tau ** strength
     S = strength
@@ -318,20 +318,14 @@ def _write_rules(model: Network, j: int, rb: RuleBase, strength: float, replace:
         beta0_n = (float(icpt_raw[r]) + ac) / no
         mse_n = float(rb.mse[r]) / no ** 2
         k = start + r
+        R = 2 if n > 1 else 1
+        # the one RF constructor of the update rule: centre, metric, initial statistics;
+        # then the rule's pseudo-sample statistics over the learned fields
+        K.new_rf(model._F, model._G, model._S, lay, prm, j, k, c_n, beta0_n,
+                 np.diag(np.sqrt(d_n)).ravel(), np.diag(d_n).ravel(), alpha, R)
         row = model._F[j, k]
-        g = model._G[j, k]
-        row[:] = 0.0
-        g[:n] = c_n
-        g[n:] = d_n
-        put(row, L.L_MM, np.diag(np.sqrt(d_n)))
-        put(row, L.L_DD, np.diag(d_n))
-        put(row, L.L_ALPHA, alpha)
-        put(row, L.L_B, np.where(alpha > 0, np.log(np.where(alpha > 0, alpha, 1.0)), 0.0))
-        row[L.F_BETA0] = beta0_n
         row[L.F_TRUST] = 1.0
-        row[L.F_LAST] = -10.0
         if lm == L.LM_PLS:
-            R = 2 if n > 1 else 1
             na = float(np.linalg.norm(a_n))
             U = np.zeros((n, n))
             U[0] = a_n / na if na > 0 else np.eye(n)[0]
@@ -362,20 +356,15 @@ def _write_rules(model: Network, j: int, rb: RuleBase, strength: float, replace:
             put(row, L.L_N_DATA, sw)
             put(row, L.L_LAMBDA, lamv)
             put(row, L.L_SUM_ECV2, ecv)
-            row[L.F_NREG] = R
             row[L.F_SSP] = R
         else:
             p0 = prm[L.P_RLS_P0]
             put(row, L.L_PF, np.diag(1.0 / (1.0 / p0 + S * np.append(s_n ** 2, 1.0))))
             put(row, L.L_BF, np.append(a_n, beta0_n))
-            ss2 = np.zeros(n)
-            ss2[0] = prm[L.P_INIT_S2]
-            put(row, L.L_SSS2, ss2)
             row[off[L.L_SUM_W]] = S
             row[off[L.L_N_DATA]] = S
             row[off[L.L_LAMBDA]] = lam
             row[off[L.L_SUM_ECV2]] = mse_n * S
-            row[L.F_NREG] = 1.0
             row[L.F_SSP] = n + 1.0
         row[L.F_SUM_E2] = mse_n * S
         if m:
