@@ -314,6 +314,9 @@ _DERIVED: tuple[tuple[str, str], ...] = (
 
 assert tuple(r[0] for r in LAYOUT_TABLE) == tuple(range(N_LAYOUT)), "table out of slot order"
 
+#: the F region of each local model's own fields
+LM_REGIONS: dict[int, str] = {LM_PLS: F_PLS, LM_RLS: F_RLS}
+
 
 def _tail_offsets(n: int, n_out: int) -> dict[str, int]:
     off, out = N_PARAMS, {}
@@ -348,10 +351,12 @@ def make_layout(n: int, n_out: int, m: int, lm: int, nb_max: int = 0) -> np.ndar
     """
     lay = np.zeros(N_LAYOUT, dtype=np.int64)
     lay[L_N], lay[L_NOUT], lay[L_M], lay[L_LM], lay[L_NB_MAX] = n, n_out, m, lm, nb_max
-    skip = F_RLS if lm == LM_PLS else F_PLS
+    if lm not in LM_REGIONS:
+        raise ValueError(f"unknown local-model id {lm}")
+    own = LM_REGIONS[lm]
     nxt = {F_ALL: N_SCALARS, G_NB: 2 * n, WS: 0}
     for slot, _, region, size in LAYOUT_TABLE:
-        if region in (META, skip):
+        if region == META or (region.startswith("F:") and region != own):
             continue
         key = F_ALL if region in (F_PLS, F_RLS) else region
         lay[slot] = nxt[key]

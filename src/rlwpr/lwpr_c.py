@@ -748,6 +748,8 @@ def c_format_problems(model: Any) -> list[str]:
         bad.append("add_projections=False (the C library always may add projections)")
     if p["lookup"] != "full":
         bad.append(f"lookup={p['lookup']!r} (the C library always scans every RF)")
+    if p["kernel"] not in _KERNEL_NAMES.values():
+        bad.append(f"kernel={p['kernel']!r} (the C library has {sorted(_KERNEL_NAMES.values())})")
     if not _INT32[0] <= model.n_data <= _INT32[1] or max(model.n_pruned) > _INT32[1]:
         bad.append("counts beyond the C library's 32-bit integers")
     return bad

@@ -8,18 +8,17 @@ from .._layout import (
     F_BETA0,
     F_LAST,
     F_NREG,
-    LM_PLS,
     P_INIT_LAMBDA,
     P_INIT_S2,
     P_LOOKUP,
     P_P0_REC,
-    P_RLS_P0,
     P_TMPL_NREG,
     S_N_PRUNED,
     S_NUM_RFS,
     S_PREV_WIN,
 )
 from ._config import _JIT, OK, as_layout, jit
+from .local_models import lm_init
 from .neighbours import _nb_forget
 
 
@@ -57,20 +56,7 @@ def new_rf(F, G, S, lay, prm, j, k, centre, beta0, M, D, alpha, R):
             row[L.b + a * n + b] = math.log(row[L.alpha + a * n + b] + 1e-10)
     for a in range(n):
         g[L.g_diag + a] = row[L.D + a * n + a]
-    if L.lm == LM_PLS:
-        row[F_NREG] = R
-        for i in range(R):
-            row[L.u + i * n + i] = 1.0
-            row[L.p + i * n + i] = 1.0
-        nproj = n
-    else:
-        row[F_NREG] = 1.0
-        n1 = n + 1
-        p0 = prm[P_RLS_P0]
-        for a in range(n1):
-            row[L.P_rls + a * n1 + a] = p0
-        row[L.b_rls + n] = beta0
-        nproj = 1
+    nproj = lm_init(row, L, prm, n, R, beta0)
     for i in range(nproj):
         row[L.ss_s2 + i] = prm[P_INIT_S2]
         row[L.sum_w + i] = 1e-10

@@ -265,3 +265,122 @@ def _pls_collapse(row, L, n, oc, cs, slope):
         adj_s = bi - pa
         for a in range(n):
             slope[a] += row[ou + i * n + a] * adj_s
+
+
+@jit(**_HOT)
+def _rec_stats(row, L, m, R, w, s):
+    """Update μ_ρ and Γ (the regression of ρ on the projections s, PLS-style:
+    one univariate regression per projection on the residual of the previous
+    ones, with the local model's own forgetting, sums and SSs2). Call after
+    _pls_fit (which updated SSs2 with these s) and before the §4h bookkeeping."""
+    olam, osw, omr, og, osr, oss2 = (L.lam, L.sum_w, L.mu_rho, L.gamma_rho,
+                                     L.s_rho, L.ss_s2)
+    lam0 = row[olam]
+    wl = row[osw] * lam0
+    inv = 1.0 / (wl + w)
+    orho = L.rho
+    for i in range(m):
+        mu = (wl * row[omr + i] + w * row[orho + i]) * inv
+        row[omr + i] = mu
+        res = row[orho + i] - mu
+        for r in range(R):
+            v = row[olam + r] * row[osr + r * m + i] + w * s[r] * res
+            row[osr + r * m + i] = v
+            gam = v / row[oss2 + r]
+            row[og + r * m + i] = gam
+            res -= gam * s[r]
+
+
+@jit(**_HOT)
+def _pls_predict(row, L, x, n, R, want_conf, ws):
+    """Prediction of the local model at x (§7): (ŷ_k, Σ s_i²/SSs2_i for the confidence).
+    Leaves the projections s (immature newest one masked) in the workspace (s_new)."""
+    zres = ws[L.w_zr:L.w_zr + (n + 1) * n]
+    s = ws[L.w_s_new:L.w_s_new + n]
+    z = ws[L.w_v1:L.w_v1 + n]
+    ssum = 0.0
+    omx = L.mean_x
+    for a in range(n):
+        z[a] = x[a] - row[omx + a]
+    _pls_project(row, L, z, n, R, zres, s, True)
+    yk = row[F_BETA0]
+    ob = L.beta
+    for i in range(R):
+        yk += row[ob + i] * s[i]
+        ssum += s[i] * s[i] / row[L.ss_s2 + i]
+    return yk, ssum
+
+
+@jit(**_HOT)
+def _pls_conf_index(row, L, R, n):
+    """The projection whose statistics the confidence bound uses: the last one taking
+    part in the prediction (C library)."""
+    R1 = R - 1
+    if R1 > 0 and row[L.n_data + R1] <= 2.0 * n:
+        R1 -= 1
+    return R1
+
+
+@jit(**_HOT)
+def _pls_rec_regressors(row, L, x, n, ws):
+    """For the recurrence, before the fit: (f_old(x), R, offset in ws of the R
+    projections s(x) with the old parameters, immature newest one masked)."""
+    R = int(row[F_NREG])
+    omx = L.mean_x
+    z = ws[L.w_v4:L.w_v4 + n]
+    sp = ws[L.w_v5:L.w_v5 + n]
+    for a in range(n):
+        z[a] = x[a] - row[omx + a]
+    zres = ws[L.w_zr:L.w_zr + (n + 1) * n]
+    _pls_project(row, L, z, n, R, zres, sp, True)
+    f = row[F_BETA0]
+    ob = L.beta
+    for i in range(R):
+        f += row[ob + i] * sp[i]
+    return f, R, L.w_v5
+
+
+@jit(**_HOT)
+def _pls_rec_after_fit(row, L, m, Rr, w, n, ws):
+    """After the fit: μ_ρ, Γ from the old projections (s_old); returns the number of
+    projections and their offset (s_new) for the recurrent term. s_new holds every
+    projection (the metric update needs them all); as in prediction, an immature
+    newest projection takes no part (s_R = 0)."""
+    so = L.w_s_old
+    _rec_stats(row, L, m, Rr, w, ws[so:so + n])
+    Rm = Rr - 1 if row[L.n_data + Rr - 1] <= 2.0 * n else Rr
+    return Rm, L.w_s_new
+
+
+@jit(**_HOT)
+def _pls_slope_intercept(row, L, n, slope):
+    """ŷ_k(x) = a0 + aᵀx (lwpr.md §7): the projection recursion is linear, s = T z, so
+    a = Tᵀβ, collapsed by reverse accumulation (the newest projection counts only once
+    it has enough data, as in prediction). Writes a to ``slope``, returns a0."""
+    _pls_collapse(row, L, n, L.beta, 1, slope)
+    icpt = row[F_BETA0]
+    omx = L.mean_x
+    for a in range(n):
+        icpt -= slope[a] * row[omx + a]
+    return icpt
+
+
+@jit(**_HOT)
+def _pls_rec_gamma(row, L, n, m, i, tmp, gi):
+    """Γ_i (regression of ρ_i on the projections) in input space: its slope into tmp;
+    returns gi minus its value at x = 0's centring (Γ_i-slope·mean_x)."""
+    _pls_collapse(row, L, n, L.gamma_rho + i, m, tmp)
+    for a in range(n):
+        gi -= tmp[a] * row[L.mean_x + a]
+    return gi
+
+
+@jit(**_HOT)
+def _pls_init(row, L, prm, n, R):
+    """A new RF's PLS model: R unit projections; returns how many projection slots
+    take the initial statistics (all n)."""
+    row[F_NREG] = R
+    for i in range(R):
+        row[L.u + i * n + i] = 1.0
+        row[L.p + i * n + i] = 1.0
+    return n

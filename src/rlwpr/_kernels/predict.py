@@ -7,19 +7,17 @@ import math
 from numba import prange
 
 from .._layout import (
-    F_BETA0,
     F_NREG,
     F_SSP,
     F_TRUST,
-    LM_PLS,
     P_LOOKUP,
     S_PREV_WIN,
     S_STEP,
 )
 from ._config import _JIT, BAD_X, OK, as_layout, jit
 from .activation import _find_active
+from .local_models import lm_conf_index, lm_predict
 from .params import _normalise_x
-from .pls import _pls_project
 from .recurrence import (
     _hist_push,
     _rec_advance,
@@ -40,12 +38,7 @@ def _predict_output(F, G, S, prm, L, ws, j, x, cutoff, advance, want_conf, nv):
     """
     n = L.n
     m = L.m
-    lm = L.lm
     step = S[j, S_STEP]
-    osss2 = L.ss_s2
-    zres = ws[L.w_zr:L.w_zr + (n + 1) * n]
-    s = ws[L.w_s_new:L.w_s_new + n]
-    z = ws[L.w_v1:L.w_v1 + n]
     sw = 0.0
     swy = 0.0
     swy2 = 0.0
@@ -68,38 +61,9 @@ def _predict_output(F, G, S, prm, L, ws, j, x, cutoff, advance, want_conf, nv):
             R = n
         elif R < 1:
             R = 1
-        ssum = 0.0
-        if lm == LM_PLS:
-            omx = L.mean_x
-            for a in range(n):
-                z[a] = x[a] - row[omx + a]
-            _pls_project(row, L, z, n, R, zres, s, True)
-            yk = row[F_BETA0]
-            ob = L.beta
-            for i in range(R):
-                yk += row[ob + i] * s[i]
-                ssum += s[i] * s[i] / row[osss2 + i]
-        else:
-            n1 = n + 1
-            obf, opf = L.b_rls, L.P_rls
-            yk = row[obf + n]
-            xt = ws[L.w_xt:L.w_xt + n1]
-            for a in range(n):
-                xt[a] = x[a] - g[a]
-                yk += row[obf + a] * xt[a]
-            xt[n] = 1.0
-            if want_conf:
-                for a in range(n1):
-                    acc = 0.0
-                    for b in range(n1):
-                        acc += row[opf + a * n1 + b] * xt[b]
-                    ssum += acc * xt[a]
+        yk, ssum, Rr, so = lm_predict(row, g, L, x, n, R, want_conf, ws)
         if m > 0:
-            Rr = R
-            sr = s
-            if lm != LM_PLS:
-                Rr = n + 1
-                sr = ws[L.w_xt:L.w_xt + n + 1]
+            sr = ws[so:so + Rr]
             if advance:
                 _rec_input(row, S, L, prm, j, step, False, row, L.rho)
                 yk += _rec_term(row, L, m, Rr, sr, row, L.rho)
@@ -114,9 +78,7 @@ def _predict_output(F, G, S, prm, L, ws, j, x, cutoff, advance, want_conf, nv):
         swy += w * yk
         if want_conf:
             # the statistics of the last projection taking part (C library)
-            R1 = R - 1
-            if lm == LM_PLS and R1 > 0 and row[L.n_data + R1] <= 2.0 * n:
-                R1 -= 1
+            R1 = lm_conf_index(row, L, R, n)
             s2 = row[L.sum_ecv2 + R1] / (row[L.sum_w + R1] - row[F_SSP]) * (
                 1.0 + w * ssum)
             sws2 += w * s2

@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 from .._layout import (
-    F_BETA0,
     F_GATE,
     F_LAST,
-    F_NREG,
     F_REGI,
     F_SSE_FF,
     F_SSE_REC,
     F_SW,
     F_TR,
-    LM_PLS,
     P_ALPHA_REG,
     P_LAMBDA_REC,
     P_PREC_MAX,
@@ -27,7 +24,7 @@ from .._layout import (
 )
 from ._config import _HOT, _JIT, OK, as_layout, jit
 from .linalg import _bound_diagonal, _rank_one_virtual, _symmetrise
-from .pls import _pls_project
+from .local_models import lm_rec_regressors
 
 
 # The recurrent term of RF k (rlwpr.md §1-3 as changed by docs/rlwpr-e1.md):
@@ -106,47 +103,6 @@ def _rec_term(row, L, m, R, s, rho, ro):
 
 
 @jit(**_HOT)
-def _rec_stats(row, L, m, R, w, s):
-    """Update μ_ρ and Γ (the regression of ρ on the projections s, PLS-style:
-    one univariate regression per projection on the residual of the previous
-    ones, with the local model's own forgetting, sums and SSs2). Call after
-    _pls_fit (which updated SSs2 with these s) and before the §4h bookkeeping."""
-    olam, osw, omr, og, osr, oss2 = (L.lam, L.sum_w, L.mu_rho, L.gamma_rho,
-                                     L.s_rho, L.ss_s2)
-    lam0 = row[olam]
-    wl = row[osw] * lam0
-    inv = 1.0 / (wl + w)
-    orho = L.rho
-    for i in range(m):
-        mu = (wl * row[omr + i] + w * row[orho + i]) * inv
-        row[omr + i] = mu
-        res = row[orho + i] - mu
-        for r in range(R):
-            v = row[olam + r] * row[osr + r * m + i] + w * s[r] * res
-            row[osr + r * m + i] = v
-            gam = v / row[oss2 + r]
-            row[og + r * m + i] = gam
-            res -= gam * s[r]
-
-
-@jit(**_HOT)
-def _rec_stats_rls(row, L, m, n, w, ws):
-    """RLS local model: Γ_i, the regression of ρ_i on x̃ = [x − c; 1], takes the same
-    RLS step as the local model's coefficients (the new P x̃ that _rls_fit left in
-    the workspace), so that ρ̃ is orthogonal to x̃ in the RF's weighted statistics."""
-    og, orho = L.gamma_rho, L.rho
-    n1 = n + 1
-    xt = ws[L.w_xt:L.w_xt + n1]
-    px = ws[L.w_px:L.w_px + n1]
-    for i in range(m):
-        e = row[orho + i]
-        for a in range(n1):
-            e -= row[og + a * m + i] * xt[a]
-        for a in range(n1):
-            row[og + a * m + i] += w * px[a] * e
-
-
-@jit(**_HOT)
 def _rec_learn(row, L, prm, w, e_ff, m, R, s, ws):
     """Recurrent part of one RF update (before the local model learns y).
 
@@ -171,33 +127,12 @@ def _rec_learn(row, L, prm, w, e_ff, m, R, s, ws):
 
 
 @jit(**_HOT)
-def _rec_prefit(row, g, L, prm, x, y, w, n, m, lm, ws):
+def _rec_prefit(row, g, L, prm, x, y, w, n, m, ws):
     """Before the local model's update: its prediction f_old(x) with the old
     parameters, then the recurrent part's learning step (_rec_learn). Returns
     the number of regressors the residualisation uses (RLS: the n + 1 of x̃)."""
-    if lm == LM_PLS:
-        R = int(row[F_NREG])
-        omx = L.mean_x
-        z = ws[L.w_v4:L.w_v4 + n]
-        sp = ws[L.w_v5:L.w_v5 + n]
-        for a in range(n):
-            z[a] = x[a] - row[omx + a]
-        zres = ws[L.w_zr:L.w_zr + (n + 1) * n]
-        _pls_project(row, L, z, n, R, zres, sp, True)
-        f = row[F_BETA0]
-        ob = L.beta
-        for i in range(R):
-            f += row[ob + i] * sp[i]
-    else:  # RLS: the residualisation regresses rho on x̃ = [x − c; 1] with the same P
-        R = n + 1
-        sp = ws[L.w_xt:L.w_xt + n + 1]
-        obf = L.b_rls
-        f = row[obf + n]
-        for a in range(n):
-            sp[a] = x[a] - g[a]
-            f += row[obf + a] * sp[a]
-        sp[n] = 1.0
-    _rec_learn(row, L, prm, w, y - f, m, R, sp, ws)
+    f, R, so = lm_rec_regressors(row, g, L, x, n, ws)
+    _rec_learn(row, L, prm, w, y - f, m, R, ws[so:so + R], ws)
     return R
 
 

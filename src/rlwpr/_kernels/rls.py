@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from .._layout import (
     F_BETA0,
+    F_NREG,
     F_SSP,
     F_SUM_E2,
     F_TRUST,
+    P_RLS_P0,
 )
 from ._config import _HOT, RLS_P_MAX, jit
 from .linalg import _bound_diagonal, _symmetrise
@@ -136,3 +138,91 @@ def _rls_traces(row, L, w, e_cv, h, T, ws):
         row[ohf + a] = lam * row[ohf + a] + c1 * xa
         for b in range(n1):
             row[orf + a * n1 + b] = lam * row[orf + a * n1 + b] + c2 * xa * ws[oxt + b]
+
+
+@jit(**_HOT)
+def _rec_stats_rls(row, L, m, n, w, ws):
+    """RLS local model: Γ_i, the regression of ρ_i on x̃ = [x − c; 1], takes the same
+    RLS step as the local model's coefficients (the new P x̃ that _rls_fit left in
+    the workspace), so that ρ̃ is orthogonal to x̃ in the RF's weighted statistics."""
+    og, orho = L.gamma_rho, L.rho
+    n1 = n + 1
+    xt = ws[L.w_xt:L.w_xt + n1]
+    px = ws[L.w_px:L.w_px + n1]
+    for i in range(m):
+        e = row[orho + i]
+        for a in range(n1):
+            e -= row[og + a * m + i] * xt[a]
+        for a in range(n1):
+            row[og + a * m + i] += w * px[a] * e
+
+
+@jit(**_HOT)
+def _rls_predict(row, g, L, x, n, want_conf, ws):
+    """Prediction at x (§8): (ŷ_k, x̃ᵀP x̃ for the confidence). Leaves x̃ in ws (xt)."""
+    n1 = n + 1
+    obf, opf = L.b_rls, L.P_rls
+    yk = row[obf + n]
+    xt = ws[L.w_xt:L.w_xt + n1]
+    ssum = 0.0
+    for a in range(n):
+        xt[a] = x[a] - g[a]
+        yk += row[obf + a] * xt[a]
+    xt[n] = 1.0
+    if want_conf:
+        for a in range(n1):
+            acc = 0.0
+            for b in range(n1):
+                acc += row[opf + a * n1 + b] * xt[b]
+            ssum += acc * xt[a]
+    return yk, ssum
+
+
+@jit(**_HOT)
+def _rls_rec_regressors(row, g, L, x, n, ws):
+    """For the recurrence, before the fit: (f_old(x), n + 1, offset in ws of x̃): the
+    residualisation regresses rho on x̃ = [x − c; 1] with the same P."""
+    sp = ws[L.w_xt:L.w_xt + n + 1]
+    obf = L.b_rls
+    f = row[obf + n]
+    for a in range(n):
+        sp[a] = x[a] - g[a]
+        f += row[obf + a] * sp[a]
+    sp[n] = 1.0
+    return f, n + 1, L.w_xt
+
+
+@jit(**_HOT)
+def _rls_slope_intercept(row, g, L, n, slope):
+    """ŷ_k(x) = a0 + aᵀx: the coefficients on [x − c; 1]. Writes a, returns a0."""
+    obf = L.b_rls
+    icpt = row[obf + n]
+    for a in range(n):
+        slope[a] = row[obf + a]
+        icpt -= row[obf + a] * g[a]
+    return icpt
+
+
+@jit(**_HOT)
+def _rls_rec_gamma(row, g, L, n, m, i, tmp, gi):
+    """Γ_i on [x − c; 1] in input space: its slope into tmp; returns gi plus its
+    value at x = 0."""
+    og = L.gamma_rho
+    gi += row[og + n * m + i]
+    for a in range(n):
+        ga = row[og + a * m + i]
+        tmp[a] = ga
+        gi -= ga * g[a]
+    return gi
+
+
+@jit(**_HOT)
+def _rls_init(row, L, prm, n, beta0):
+    """A new RF's RLS model: P = p0·I, intercept beta0; one statistics slot."""
+    row[F_NREG] = 1.0
+    n1 = n + 1
+    p0 = prm[P_RLS_P0]
+    for a in range(n1):
+        row[L.P_rls + a * n1 + a] = p0
+    row[L.b_rls + n] = beta0
+    return 1

@@ -5,17 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 from .._layout import (
-    F_BETA0,
     F_GATE,
     F_TRUST,
-    LM_PLS,
     P_KERNEL,
     S_STEP,
 )
 from ._config import _JIT, BAD_X, OK, as_layout, jit
 from .activation import _active_set
+from .local_models import lm_rec_gamma, lm_slope_intercept
 from .params import _normalise_x
-from .pls import _pls_collapse
 from .predict import _predict_output
 from .recurrence import _rec_input
 from .weights import kernel_dw_dq
@@ -32,7 +30,6 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
     L = as_layout(lay)
     n = L.n
     nout = L.n_out
-    lm = L.lm
     xn = ws[L.w_xn:L.w_xn + n]
     if not _normalise_x(x, prm, L, xn):
         return BAD_X
@@ -61,10 +58,10 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
                 continue
             row = F[j, k]
             g = G[j, k]
-            yk = _slope_intercept(row, g, L, n, lm, slope)
+            yk = lm_slope_intercept(row, g, L, n, slope)
             m = L.m
             if m > 0:
-                yk += _rec_collapse(row, g, L, n, m, lm, slope, acc_r)
+                yk += _rec_collapse(row, g, L, n, m, slope, acc_r)
                 if row[F_GATE] != 0.0:
                     orb = L.w_rho
                     _rec_input(row, S, L, prm, j, S[j, S_STEP], False, ws, orb)
@@ -89,53 +86,20 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
 
 
 @jit(**_JIT)
-def _slope_intercept(row, g, L, n, lm, slope):
-    """The local model as ŷ_k(x) = a0 + aᵀx in normalised input space (lwpr.md §7).
-
-    Writes the slope a to ``slope`` and returns the intercept a0. PLS: the
-    projection recursion is linear, s = T z, so a = Tᵀβ, collapsed by reverse
-    accumulation through the projections (the newest projection counts only
-    once it has enough data, as in prediction); RFWR: the coefficients on [x − c; 1].
-    """
-    if lm != LM_PLS:
-        obf = L.b_rls
-        icpt = row[obf + n]
-        for a in range(n):
-            slope[a] = row[obf + a]
-            icpt -= row[obf + a] * g[a]
-        return icpt
-    _pls_collapse(row, L, n, L.beta, 1, slope)
-    icpt = row[F_BETA0]
-    omx = L.mean_x
-    for a in range(n):
-        icpt -= slope[a] * row[omx + a]
-    return icpt
-
-
-@jit(**_JIT)
-def _rec_collapse(row, g, L, n, m, lm, slope, tmp):
+def _rec_collapse(row, g, L, n, m, slope, tmp):
     """Fold the recurrent term's input dependence into the local model's
     collapsed form: with the gate open, ŷ_k = a0 + aᵀx + β_recᵀρ_raw where
     a −= Σ_i β_i Γ_i-slope and a0 −= Σ_i β_i (μ_ρ,i − Γ_i-slope·mean_x).
     Subtracts from ``slope`` and returns the change of the intercept."""
     if row[F_GATE] == 0.0:
         return 0.0
-    ob, omr, og, omx = L.b_rec, L.mu_rho, L.gamma_rho, L.mean_x
+    ob, omr = L.b_rec, L.mu_rho
     d0 = 0.0
     for i in range(m):
         b = row[ob + i]
-        gi = row[omr + i]
-        if lm == LM_PLS:
-            _pls_collapse(row, L, n, og + i, m, tmp)
-            for a in range(n):
-                slope[a] -= b * tmp[a]
-                gi -= tmp[a] * row[omx + a]
-        else:  # Γ_i on [x − c; 1]
-            gi += row[og + n * m + i]
-            for a in range(n):
-                ga = row[og + a * m + i]
-                slope[a] -= b * ga
-                gi -= ga * g[a]
+        gi = lm_rec_gamma(row, g, L, n, m, i, tmp, row[omr + i])
+        for a in range(n):
+            slope[a] -= b * tmp[a]
         d0 -= b * gi
     return d0
 
@@ -148,11 +112,10 @@ def local_slopes(F, G, lay, j, out_slope, out_icpt):
     (raw ρ; β_rec counted only while the RF's recurrence gate is open)."""
     L = as_layout(lay)
     n = L.n
-    lm = L.lm
     m = L.m
     tmp = np.empty(n)
     for k in range(out_slope.shape[0]):
-        out_icpt[k] = _slope_intercept(F[j, k], G[j, k], L, n, lm, out_slope[k])
+        out_icpt[k] = lm_slope_intercept(F[j, k], G[j, k], L, n, out_slope[k])
         if m > 0:
-            out_icpt[k] += _rec_collapse(F[j, k], G[j, k], L, n, m, lm, out_slope[k], tmp)
+            out_icpt[k] += _rec_collapse(F[j, k], G[j, k], L, n, m, out_slope[k], tmp)
     return OK

@@ -9,7 +9,6 @@ from .._layout import (
     F_NSEEN,
     F_TRUST,
     F_W,
-    LM_PLS,
     P_FINAL_LAMBDA,
     P_LOOKUP,
     P_MAX_RFS,
@@ -29,29 +28,16 @@ from .._layout import (
 from ._config import _JIT, BAD_X, BAD_Y, BIG_X, BIG_Y, VALUE_MAX, as_layout, jit
 from .activation import _active_set, _find_active
 from .lifecycle import _delete_rf, _init_rf, _trace_d
+from .local_models import lm_dm_terms, lm_fit, lm_grow, lm_rec_after_fit, lm_traces
 from .metric import _dm_update
 from .neighbours import _link_active, _link_new
 from .params import _normalise_x
-from .pls import (
-    _pls_add_projection,
-    _pls_dm_terms,
-    _pls_fit,
-    _pls_traces,
-)
 from .recurrence import (
     _hist_push,
     _rec_advance,
     _rec_input,
     _rec_prefit,
-    _rec_stats,
-    _rec_stats_rls,
     _rec_term,
-)
-from .rls import (
-    _rls_bound,
-    _rls_dm_terms,
-    _rls_fit,
-    _rls_traces,
 )
 
 
@@ -61,7 +47,6 @@ def _update_output(F, G, S, prm, L, ws, j, x, y):
     prediction made while learning (normalised; 0 where no RF is trustworthy)."""
     n = L.n
     m = L.m
-    lm = L.lm
     cut = prm[P_W_CUTOFF]
     upd_d = prm[P_UPDATE_D] != 0.0
     want2 = prm[P_META] != 0.0
@@ -97,38 +82,17 @@ def _update_output(F, G, S, prm, L, ws, j, x, y):
         Rr = 0
         if m > 0:
             _rec_input(row, S, L, prm, j, step, teacher, row, L.rho)
-            Rr = _rec_prefit(row, g, L, prm, x, y, w, n, m, lm, ws)
-        if lm == LM_PLS:
-            yfit, e_cv, e_fit = _pls_fit(row, L, prm, x, y, w, n, ws)
-        else:
-            yfit, e_cv, e_fit = _rls_fit(row, g, L, x, y, w, n, ws)
-            _rls_bound(row, L, n)
+            Rr = _rec_prefit(row, g, L, prm, x, y, w, n, m, ws)
+        yfit, e_cv, e_fit = lm_fit(row, g, L, prm, x, y, w, n, ws)
         if m > 0:
-            if lm == LM_PLS:
-                so = L.w_s_old
-                _rec_stats(row, L, m, Rr, w, ws[so:so + n])
-                sn = L.w_s_new
-                # s_new holds every projection (the metric update needs them all); as in
-                # prediction, an immature newest projection takes no part (s_R = 0)
-                Rm = Rr - 1 if row[L.n_data + Rr - 1] <= 2.0 * n else Rr
-                yfit += _rec_term(row, L, m, Rm, ws[sn:sn + n], row, L.rho)
-            else:
-                _rec_stats_rls(row, L, m, n, w, ws)
-                xo = L.w_xt
-                yfit += _rec_term(row, L, m, Rr, ws[xo:xo + n + 1], row, L.rho)
+            Rm, so = lm_rec_after_fit(row, L, m, Rr, w, n, ws)
+            yfit += _rec_term(row, L, m, Rm, ws[so:so + Rm], row, L.rho)
         if upd_d:
-            if lm == LM_PLS:
-                ok, h, W, E, dj1, d2j1 = _pls_dm_terms(row, L, w, e_cv, e_fit, want2, ws)
-            else:
-                ok, h, W, E, dj1, d2j1 = _rls_dm_terms(row, L, w, e_cv, e_fit, want2, ws)
+            ok, h, W, E, dj1, d2j1 = lm_dm_terms(row, L, w, e_cv, e_fit, want2, ws)
             if ok:
                 T = _dm_update(row, g, L, prm, x, w, h, W, E, dj1, d2j1, ws)
-                if lm == LM_PLS:
-                    _pls_traces(row, L, w, e_cv, h, T, ws)
-                else:
-                    _rls_traces(row, L, w, e_cv, h, T, ws)
-        if lm == LM_PLS:
-            _pls_add_projection(row, L, prm, n)
+                lm_traces(row, L, w, e_cv, h, T, ws)
+        lm_grow(row, L, prm, n)
         # 4h. forgetting bookkeeping (sum_w was discounted in the fit already),
         # for every projection, including one just added
         R = int(row[F_NREG])
