@@ -87,11 +87,11 @@ def lm_grow(row, L, prm, n):
 
 
 @jit(**_HOT)
-def lm_predict(row, g, L, x, n, R, want_conf, ws):
+def lm_predict(row, g, L, x, n, R, want_conf, ws, z, zres, s):
     """(ŷ_k, confidence term, number and ws offset of the regressors the recurrent
-    term is residualised on) at x (§7)."""
+    term is residualised on) at x (§7). z, zres, s: views of ws (see _pls_predict)."""
     if L.lm == LM_PLS:
-        yk, ssum = _pls_predict(row, L, x, n, R, want_conf, ws)
+        yk, ssum = _pls_predict(row, L, x, n, R, z, zres, s)
         return yk, ssum, R, L.w_s_new
     if L.lm == LM_RLS:
         yk, ssum = _rls_predict(row, g, L, x, n, want_conf, ws)

@@ -292,12 +292,11 @@ def _rec_stats(row, L, m, R, w, s):
 
 
 @jit(**_HOT)
-def _pls_predict(row, L, x, n, R, want_conf, ws):
+def _pls_predict(row, L, x, n, R, z, zres, s):
     """Prediction of the local model at x (§7): (ŷ_k, Σ s_i²/SSs2_i for the confidence).
-    Leaves the projections s (immature newest one masked) in the workspace (s_new)."""
-    zres = ws[L.w_zr:L.w_zr + (n + 1) * n]
-    s = ws[L.w_s_new:L.w_s_new + n]
-    z = ws[L.w_v1:L.w_v1 + n]
+    Leaves the projections s (immature newest one masked) in s. z, zres, s: the
+    workspace's views v1, zr, s_new, made once per call by the caller (a view made per
+    RF costs reference counting)."""
     ssum = 0.0
     omx = L.mean_x
     for a in range(n):

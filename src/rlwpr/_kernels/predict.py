@@ -39,6 +39,9 @@ def _predict_output(F, G, S, prm, L, ws, j, x, cutoff, advance, want_conf, nv):
     n = L.n
     m = L.m
     step = S[j, S_STEP]
+    zres = ws[L.w_zr:L.w_zr + (n + 1) * n]
+    s = ws[L.w_s_new:L.w_s_new + n]
+    z = ws[L.w_v1:L.w_v1 + n]
     sw = 0.0
     swy = 0.0
     swy2 = 0.0
@@ -61,17 +64,16 @@ def _predict_output(F, G, S, prm, L, ws, j, x, cutoff, advance, want_conf, nv):
             R = n
         elif R < 1:
             R = 1
-        yk, ssum, Rr, so = lm_predict(row, g, L, x, n, R, want_conf, ws)
+        yk, ssum, Rr, so = lm_predict(row, g, L, x, n, R, want_conf, ws, z, zres, s)
         if m > 0:
-            sr = ws[so:so + Rr]
             if advance:
                 _rec_input(row, S, L, prm, j, step, False, row, L.rho)
-                yk += _rec_term(row, L, m, Rr, sr, row, L.rho)
+                yk += _rec_term(row, L, m, Rr, ws, so, row, L.rho)
                 _rec_advance(row, L, prm, m, yk, step, w)
             else:
                 ob = L.w_rho
                 _rec_input(row, S, L, prm, j, step, False, ws, ob)
-                yk += _rec_term(row, L, m, Rr, sr, ws, ob)
+                yk += _rec_term(row, L, m, Rr, ws, so, ws, ob)
         if not trust:
             continue
         sw += w
@@ -120,9 +122,8 @@ def _predict_one(F, G, S, prm, L, ws, x, cutoff, advance, want_conf, out, conf, 
 @jit(**_JIT)
 def predict_batch(F, G, S, prm, lay, ws, X, cutoff, advance, want_conf, out, conf):
     """Predict every row of X (validated by the caller), in order."""
-    L = as_layout(lay)
     for i in range(X.shape[0]):
-        predict_one(F, G, S, prm, L, ws, X[i], cutoff, advance, want_conf, out[i], conf[i])
+        predict_one(F, G, S, prm, lay, ws, X[i], cutoff, advance, want_conf, out[i], conf[i])
     return OK
 
 

@@ -74,22 +74,23 @@ def _rec_input(row, S, L, prm, j, step, teacher, buf, bo):
 
 
 @jit(**_HOT)
-def _rec_resid(row, L, m, R, s, rho, ro, out, oo):
+def _rec_resid(row, L, m, R, s, so, rho, ro, out, oo):
     """ρ̃ = ρ − μ_ρ − Γ s (the history's part not explained by the local input), into out[oo:].
 
-    R: number of projections in s (0 for the RLS local model: centring only).
+    R: number of regressors, s[so:so + R] (the PLS projections or the RLS x̃).
     """
     omr, og = L.mu_rho, L.gamma_rho
     for i in range(m):
         v = rho[ro + i] - row[omr + i]
         for r in range(R):
-            v -= row[og + r * m + i] * s[r]
+            v -= row[og + r * m + i] * s[so + r]
         out[oo + i] = v
 
 
 @jit(**_HOT)
-def _rec_term(row, L, m, R, s, rho, ro):
-    """g·β_recᵀρ̃ of one RF (0 while the gate is closed)."""
+def _rec_term(row, L, m, R, s, so, rho, ro):
+    """g·β_recᵀρ̃ of one RF (0 while the gate is closed); the R regressors are
+    s[so:so + R] (an offset, not a view: a view per RF costs reference counting)."""
     if row[F_GATE] == 0.0:
         return 0.0
     ob, omr, og = L.b_rec, L.mu_rho, L.gamma_rho
@@ -97,22 +98,23 @@ def _rec_term(row, L, m, R, s, rho, ro):
     for i in range(m):
         v = rho[ro + i] - row[omr + i]
         for r in range(R):
-            v -= row[og + r * m + i] * s[r]
+            v -= row[og + r * m + i] * s[so + r]
         acc += row[ob + i] * v
     return acc
 
 
 @jit(**_HOT)
-def _rec_learn(row, L, prm, w, e_ff, m, R, s, ws):
+def _rec_learn(row, L, prm, w, e_ff, m, R, so, ws):
     """Recurrent part of one RF update (before the local model learns y).
 
-    e_ff = y − f_old(x): the feed-forward part's error with its old parameters.
+    e_ff = y − f_old(x): the feed-forward part's error with its old parameters; the
+    R regressors of the residualisation are ws[so:so + R].
     Residualises ρ with the old μ_ρ, Γ (ρ̃ into the scratch), learns β_rec by
     the paper's RLS with forgetting and regularisation on (ρ̃, e_ff), and updates
     the gate's error sums.
     """
     ot = L.w_rho
-    _rec_resid(row, L, m, R, s, row, L.rho, ws, ot + m)
+    _rec_resid(row, L, m, R, ws, so, row, L.rho, ws, ot + m)
     ob = L.b_rec
     pred = 0.0
     for i in range(m):
@@ -132,7 +134,7 @@ def _rec_prefit(row, g, L, prm, x, y, w, n, m, ws):
     parameters, then the recurrent part's learning step (_rec_learn). Returns
     the number of regressors the residualisation uses (RLS: the n + 1 of x̃)."""
     f, R, so = lm_rec_regressors(row, g, L, x, n, ws)
-    _rec_learn(row, L, prm, w, y - f, m, R, ws[so:so + R], ws)
+    _rec_learn(row, L, prm, w, y - f, m, R, so, ws)
     return R
 
 

@@ -86,7 +86,7 @@ def _update_output(F, G, S, prm, L, ws, j, x, y):
         yfit, e_cv, e_fit = lm_fit(row, g, L, prm, x, y, w, n, ws)
         if m > 0:
             Rm, so = lm_rec_after_fit(row, L, m, Rr, w, n, ws)
-            yfit += _rec_term(row, L, m, Rm, ws[so:so + Rm], row, L.rho)
+            yfit += _rec_term(row, L, m, Rm, ws, so, row, L.rho)
         if upd_d:
             ok, h, W, E, dj1, d2j1 = lm_dm_terms(row, L, w, e_cv, e_fit, want2, ws)
             if ok:
@@ -173,11 +173,10 @@ def update_batch(F, G, S, prm, lay, ws, X, Y, start, out, cap):
 
     Input must have been validated by the caller. Returns the next row index.
     """
-    L = as_layout(lay)
     N = X.shape[0]
     i = start
     while i < N:
-        r = update(F, G, S, prm, L, ws, X[i], Y[i], out[i])
+        r = update(F, G, S, prm, lay, ws, X[i], Y[i], out[i])
         i += 1
         if r >= cap:
             break
