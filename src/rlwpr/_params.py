@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from ._kernels.weights import KERNEL_IDS
+
 __all__ = ["BASE", "LINEAR", "RECURRENT", "RFWR_ONLY", "Boolean", "Integer", "Matrix",
            "Options", "Param", "Real", "Scales", "check", "check_names", "defaults", "markdown",
            "write_markdown"]
@@ -234,7 +236,7 @@ BASE: dict[str, Param] = {
                         "annealing rate from init_lambda to final_lambda"),
     "init_S2": Param(1e-10, Real(0.0, lo_open=True),
                      "initial sum of squared projections (PLS statistics)"),
-    "kernel": Param(_GAUSS, Options((_GAUSS, "bisquare")),
+    "kernel": Param(_GAUSS, Options(tuple(KERNEL_IDS)),  # the kernel registry's names
                     "activation profile of an RF (bisquare: compact support)"),
     "w_cutoff": Param(0.001, Real(0.0, 1.0, hi_open=True),
                       "activation below which an RF takes no part in an update"),

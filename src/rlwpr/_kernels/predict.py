@@ -1,0 +1,141 @@
+"""The prediction step (lwpr.md §7) with the confidence bound; batches, parallel batches."""
+
+from __future__ import annotations
+
+import math
+
+from numba import prange
+
+from .._layout import (
+    F_NREG,
+    F_SSP,
+    F_TRUST,
+    P_LOOKUP,
+    S_PREV_WIN,
+    S_STEP,
+)
+from ._config import _JIT, BAD_X, OK, as_layout, jit
+from .activation import _find_active
+from .local_models import lm_conf_index, lm_predict
+from .params import _normalise_x
+from .recurrence import (
+    _hist_push,
+    _rec_advance,
+    _rec_input,
+    _rec_term,
+)
+
+
+@jit(**_JIT)
+def _predict_output(F, G, S, prm, L, ws, j, x, cutoff, advance, want_conf, nv):
+    """Prediction of sub-model j at normalised x (§7). Returns (yhat, conf, sum_w).
+
+    advance (recurrent models): resolve and advance every evaluated RF's
+    recurrent state and the network history, i.e. move time one step; without
+    it, the recurrent inputs are resolved the same way but nothing is stored.
+    nv: the neighbour search may be used (it records the winner for the next
+    step); False for read-only callers (parallel batches).
+    """
+    n = L.n
+    m = L.m
+    step = S[j, S_STEP]
+    zres = ws[L.w_zr:L.w_zr + (n + 1) * n]
+    s = ws[L.w_s_new:L.w_s_new + n]
+    z = ws[L.w_v1:L.w_v1 + n]
+    sw = 0.0
+    swy = 0.0
+    swy2 = 0.0
+    sws2 = 0.0
+    na, wmax, imax, _, _ = _find_active(F, G, S, prm, L, ws, j, x, cutoff, nv)
+    if advance and nv and prm[P_LOOKUP] != 0.0:  # a read-only prediction writes nothing
+        S[j, S_PREV_WIN] = imax if wmax > cutoff else -1.0
+    ia = L.ws_size
+    iw = ia + F.shape[1]
+    for q in range(na):
+        k = int(ws[ia + q])
+        w = ws[iw + q]
+        row = F[j, k]
+        g = G[j, k]
+        trust = row[F_TRUST] != 0.0
+        if not (trust or (advance and m > 0)):
+            continue
+        R = int(row[F_NREG])
+        if R > n:  # bounded as _n_rfs (a reader overlapping an update)
+            R = n
+        elif R < 1:
+            R = 1
+        yk, ssum, Rr, so = lm_predict(row, g, L, x, n, R, want_conf, ws, z, zres, s)
+        if m > 0:
+            if advance:
+                _rec_input(row, S, L, prm, j, step, False, row, L.rho)
+                yk += _rec_term(row, L, m, Rr, ws, so, row, L.rho)
+                _rec_advance(row, L, prm, m, yk, step, w)
+            else:
+                ob = L.w_rho
+                _rec_input(row, S, L, prm, j, step, False, ws, ob)
+                yk += _rec_term(row, L, m, Rr, ws, so, ws, ob)
+        if not trust:
+            continue
+        sw += w
+        swy += w * yk
+        if want_conf:
+            # the statistics of the last projection taking part (C library)
+            R1 = lm_conf_index(row, L, R, n)
+            s2 = row[L.sum_ecv2 + R1] / (row[L.sum_w + R1] - row[F_SSP]) * (
+                1.0 + w * ssum)
+            sws2 += w * s2
+            swy2 += w * yk * yk
+    yhat = swy / sw if sw > 0.0 else 0.0
+    conf = math.inf
+    if want_conf and sw > 0.0:
+        conf = math.sqrt(abs(sws2 + swy2 - sw * yhat * yhat)) / sw
+    if advance and m > 0:
+        _hist_push(S, L, j, yhat, S[j, L.s_targets])
+        S[j, S_STEP] = step + 1.0
+    return yhat, conf, sw
+
+
+@jit(**_JIT)
+def predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf):
+    """Predict every output at one input (user units); BAD_X on NaN/inf."""
+    L = as_layout(lay)
+    return _predict_one(F, G, S, prm, L, ws, x, cutoff, advance, want_conf, out, conf, True)
+
+
+@jit(**_JIT)
+def _predict_one(F, G, S, prm, L, ws, x, cutoff, advance, want_conf, out, conf, nv):
+    n = L.n
+    nout = L.n_out
+    xn = ws[L.w_xn:L.w_xn + n]
+    if not _normalise_x(x, prm, L, xn):
+        return BAD_X
+    ono = L.norm_out
+    for j in range(nout):
+        no = prm[ono + j]
+        yh, cf, _ = _predict_output(F, G, S, prm, L, ws, j, xn, cutoff, advance, want_conf,
+                                    nv)
+        out[j] = no * yh
+        conf[j] = no * cf
+    return OK
+
+
+@jit(**_JIT)
+def predict_batch(F, G, S, prm, lay, ws, X, cutoff, advance, want_conf, out, conf):
+    """Predict every row of X (validated by the caller), in order."""
+    for i in range(X.shape[0]):
+        predict_one(F, G, S, prm, lay, ws, X[i], cutoff, advance, want_conf, out[i], conf[i])
+    return OK
+
+
+@jit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def predict_batch_parallel(F, G, S, prm, lay, ws, X, cutoff, want_conf, out, conf, n_chunks):
+    """predict_batch for feed-forward models, rows split over threads (each with
+    its own copy of the workspace); the state is only read."""
+    L = as_layout(lay)
+    N = X.shape[0]
+    for c in prange(n_chunks):
+        wsc = ws.copy()
+        for i in range(c * N // n_chunks, (c + 1) * N // n_chunks):
+            _predict_one(F, G, S, prm, L, wsc, X[i], cutoff, False, want_conf, out[i], conf[i],
+                         False)
+    return OK
