@@ -53,9 +53,19 @@ def plot_curves(r1: Any, path: str) -> str:
     for name, c in r1.curves.items():
         col = colours.get(name) or next(palette, "tab:gray")
         n_in = r1.final[name]["n_in"]
-        ax.plot(c.presentations, c.train_nmse, "o--", ms=4, color=col, mfc="white", lw=1.2)
-        ax.plot(c.presentations, c.test_nmse, "s-", ms=4, color=col, lw=1.6)
-        nets.append(Line2D([], [], color=col, lw=3, label=f"{name} ({n_in} inputs)"))
+        # a network whose curves equal another's (RLWPR whose guard closed its recurrence
+        # and LWPR on the same inputs) would hide under it: say so, draw it thinner on top
+        twin = next((o for o, oc in r1.curves.items() if o != name
+                     and np.array_equal(oc.presentations, c.presentations)
+                     and np.allclose(oc.test_nmse, c.test_nmse, rtol=1e-9)
+                     and np.allclose(oc.train_nmse, c.train_nmse, rtol=1e-9)), None)
+        lw, z = (0.8, 3) if twin and name == "RLWPR" else (1.6, 2)
+        ax.plot(c.presentations, c.train_nmse, "o--", ms=4, color=col, mfc="white",
+                lw=0.75 * lw, zorder=z)
+        ax.plot(c.presentations, c.test_nmse, "s-", ms=4 if z == 2 else 2.5, color=col, lw=lw,
+                zorder=z)
+        label = f"{name} ({n_in} inputs)" + (f"; = {twin}" if twin else "")
+        nets.append(Line2D([], [], color=col, lw=3, label=label))
         p = PAPER_TABLE1.get(name)
         if p:  # the paper's final test value, for LWPR and (main) RLWPR only
             ax.axhline(p["test_nmse"], color=col, lw=1.0, ls=":")
