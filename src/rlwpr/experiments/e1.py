@@ -200,6 +200,17 @@ def train_with_curve(
         curve.rfs.append(list(model.num_rfs))
         curve.seconds.append(train_s)
 
+    def learned(n: int, t: float) -> None:
+        """Book ``n`` presentations learned since ``t``; a curve point when one is due."""
+        nonlocal train_s, done, next_eval
+        train_s += time.perf_counter() - t
+        done += n
+        if progress is not None:
+            progress(n)
+        if done >= next_eval and done < presentations:
+            record()
+            next_eval += eval_every
+
     if recurrent and presentation == "samples":
         assert seqs is not None
         so = SampleOrder(model, seqs, burn_in=burn_in, seed=seed)  # type: ignore[arg-type]
@@ -207,13 +218,7 @@ def train_with_curve(
             n = min(next_eval - done, presentations - done, _CHUNK)
             t = time.perf_counter()
             so.learn(n)
-            train_s += time.perf_counter() - t
-            done += n
-            if progress is not None:
-                progress(n)
-            if done >= next_eval and done < presentations:
-                record()
-                next_eval += eval_every
+            learned(n, t)
         record()
         return curve, train_s
     while done < presentations:
@@ -224,14 +229,7 @@ def train_with_curve(
                     break
                 t = time.perf_counter()
                 model.learn_sequence(*seqs[i], y_prev=prevs[i])  # type: ignore[attr-defined]
-                train_s += time.perf_counter() - t
-                n = len(seqs[i][0])
-                done += n
-                if progress is not None:
-                    progress(n)
-                if done >= next_eval and done < presentations:
-                    record()
-                    next_eval += eval_every
+                learned(len(seqs[i][0]), t)
         else:
             idx = rng.permutation(len(X))
             pos = 0
@@ -240,14 +238,8 @@ def train_with_curve(
                 n = min(next_eval - done, len(idx) - pos, presentations - done, _CHUNK)
                 t = time.perf_counter()
                 model.partial_fit(X[idx[pos:pos + n]], Y[idx[pos:pos + n]])
-                train_s += time.perf_counter() - t
                 pos += n
-                done += n
-                if progress is not None:
-                    progress(n)
-                if done >= next_eval and done < presentations:
-                    record()
-                    next_eval += eval_every
+                learned(n, t)
     record()
     return curve, train_s
 
