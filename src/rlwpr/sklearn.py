@@ -77,6 +77,15 @@ class _RegressorBase(RegressorMixin, BaseEstimator):
     def _new_model(self, X: np.ndarray, n_out: int) -> Network:
         return self._model_class(X.shape[1], n_out, **self._model_params(X))
 
+    def _partial_data(self, X: ArrayLike, y: ArrayLike
+                      ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:
+        """partial_fit's validation: whether this is the first call (no model yet; the
+        input count is then fixed), X and y as validated, and y as a 2-D float array."""
+        first = not hasattr(self, "model_")
+        X, y = _validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64,
+                              reset=first)
+        return first, X, y, self._check_y(y)
+
     def _check_y(self, y: ArrayLike) -> np.ndarray:
         y = np.asarray(y, dtype=float)
         return y.reshape(-1, 1) if y.ndim == 1 else y
@@ -93,10 +102,7 @@ class _RegressorBase(RegressorMixin, BaseEstimator):
 
     def partial_fit(self, X: ArrayLike, y: ArrayLike) -> _RegressorBase:
         """One pass over (X, y) in the given order; creates the model on the first call."""
-        first = not hasattr(self, "model_")
-        X, y = _validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64,
-                              reset=first)
-        Y = self._check_y(y)
+        first, X, y, Y = self._partial_data(X, y)
         if first:
             model = self._new_model(X, Y.shape[1])
             model._estimate_norms(X, Y)
@@ -366,10 +372,7 @@ class SSGPRRegressor(_RegressorBase):
 
     def partial_fit(self, X: ArrayLike, y: ArrayLike) -> SSGPRRegressor:
         """Learn (X, y) in order; the first call also fits the hyper-parameters."""
-        first = not hasattr(self, "model_")
-        X, y = _validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64,
-                              reset=first)
-        Y = self._check_y(y)
+        first, X, y, Y = self._partial_data(X, y)
         if first:
             model, mean, scale = self._new_ssgpr(X, Y)  # learns (X, y) too
             self._y_1d = np.ndim(y) == 1
