@@ -59,7 +59,6 @@ from . import _kernels as K
 from . import _layout as L
 from . import _params as P
 from ._mixins import SaveAndRules
-from ._sample_order import learn_samples
 from .network import Array, Network, _bad, network_class
 
 _RECURRENCE = {"local": 0, "global": 1}
@@ -472,7 +471,7 @@ class SampleOrder:
                 end = min(len(self._order), self._pos + left)
                 pos = self._pos
                 while pos < end:
-                    pos = learn_samples(m._F, m._G, m._S, m._prm, m._lay, m._ws, self.X,
+                    pos = K.learn_samples(m._F, m._G, m._S, m._prm, m._lay, m._ws, self.X,
                                         self.Y, self._order[:end], self.start, self.own,
                                         m.norm_out, self.burn_in, 0.001, pos, hist, conf,
                                         m.capacity)

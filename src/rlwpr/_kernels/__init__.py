@@ -26,12 +26,14 @@ from .lifecycle import _init_rf, new_rf
 from .neighbours import rebuild_neighbours
 from .predict import predict_batch, predict_batch_parallel, predict_one
 from .recurrence import _rec_rls, reset_recurrence
+from .sample_order import learn_samples
 from .slopes import jacobian, local_slopes
 from .update import update, update_batch
 
 __all__ = [
     "BAD_X", "BAD_Y", "BIG_X", "BIG_Y", "M_MAX", "OK", "RLS_P_MAX", "VALUE_MAX",
-    "_active_set", "_init_rf", "_rec_rls", "jacobian", "local_slopes", "new_rf", "predict_batch",
+    "_active_set", "_init_rf", "_rec_rls", "jacobian", "learn_samples", "local_slopes", "new_rf",
+    "predict_batch",
     "predict_batch_parallel", "predict_one", "rebuild_neighbours", "reset_recurrence", "update",
     "update_batch",
 ]

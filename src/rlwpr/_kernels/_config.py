@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from numba import types
+from numba.core.cpu import CPUTargetOptions
 from numba.extending import overload
 
 from .. import _layout
@@ -18,10 +19,29 @@ from ._cache import package_jit
 _SOURCES = [*sorted(Path(__file__).parent.glob("*.py")), Path(_layout.__file__)]
 jit = package_jit(_SOURCES)
 
-_JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
-# per-RF helpers are inlined into their callers: a call that passes arrays costs
-# reference counting on each of them, which dominated the cost of an RF update
+# No reference counting. The kernels never allocate and never return an array: every
+# array they touch belongs to a Python object that outlives the call, so numba's runtime
+# (NRT) has nothing to manage. With NRT on, every array view (``row = F[j, k]``) and every
+# array handed to an inlined helper costs two atomic reference-count updates, which
+# numba's pruning pass cannot remove across branches (numba issue #2350); in prediction
+# that was ~60-100 ns per active RF, more than the arithmetic (docs/architecture.md,
+# "Reference counting"). A kernel that needs NRT (it allocates) fails to compile with
+# "NRT required but not enabled"; the two that allocate use _JIT_ALLOC. ``_nrt`` is an
+# option of numba's CPU target (numba >= 0.59 has it); without it, kernels keep NRT.
+_NO_NRT = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+_JIT_ALLOC = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+_JIT = {**_JIT_ALLOC, **_NO_NRT}
+# Small per-RF helpers (a few loops over n, called in the loops over RFs of prediction
+# and of the activation pass) are inlined into their callers at numba's IR level:
+# measured, an out-of-line call there costs ~1.4-1.8x in prediction, and inlining also
+# gives a helper its caller's fastmath flags (the scan's squared distances).
 _HOT = {**_JIT, "inline": "always"}
+# The large steps of an RF update (the local model's fit and metric terms, the metric
+# step, the recurrent pre-fit) are compiled once, out of line: each has one call site, so
+# inlining saves only a call (~10-20 ns against ~250 ns of arithmetic per RF), and numba
+# copies an inlined function's IR into every caller, which was 1/4 of the cold compile
+# time (docs/architecture.md, "Inlining and reference counting").
+_STEP = _JIT
 # the activation scan may reassociate its sums (vectorised squared distances):
 # no nnan/ninf, so comparisons with NaN/inf keep their meaning
 _SCAN = {**_JIT, "fastmath": {"reassoc", "contract"}}

@@ -101,9 +101,11 @@ def _delete_rf(F, G, S, L, prm, j, k):
         S[j, S_PREV_WIN] = -1.0
     elif pw == last:
         S[j, S_PREV_WIN] = k
-    if k != last:
-        F[j, k, :] = F[j, last, :]
-        G[j, k, :] = G[j, last, :]
+    if k != last:  # element loops: a slice copy would need a temporary (NRT)
+        for i in range(F.shape[2]):
+            F[j, k, i] = F[j, last, i]
+        for i in range(G.shape[2]):
+            G[j, k, i] = G[j, last, i]
     S[j, S_NUM_RFS] -= 1.0
     S[j, S_N_PRUNED] += 1.0
 

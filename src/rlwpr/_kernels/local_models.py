@@ -11,7 +11,7 @@ rlwpr._layout's table (docs/architecture.md).
 from __future__ import annotations
 
 from .._layout import LM_PLS, LM_RLS
-from ._config import _HOT, jit
+from ._config import _HOT, _STEP, jit
 from .pls import (
     _pls_add_projection,
     _pls_conf_index,
@@ -44,7 +44,7 @@ def _unknown_lm():
     raise ValueError("unknown local-model id in the layout (the L_LM slot)")
 
 
-@jit(**_HOT)
+@jit(**_STEP)
 def lm_fit(row, g, L, prm, x, y, w, n, ws):
     """Learn (x, y) with weight w: (fitted value, e_cv, e_fit) (lwpr.md §4a-4d, §8)."""
     if L.lm == LM_PLS:
@@ -57,7 +57,7 @@ def lm_fit(row, g, L, prm, x, y, w, n, ws):
     return 0.0, 0.0, 0.0
 
 
-@jit(**_HOT)
+@jit(**_STEP)
 def lm_dm_terms(row, L, w, e_cv, e_fit, want_second, ws):
     """The local model's part of the metric gradient (§6): (ok, h, W, E, dJ1/dw, d²J1/dw²)."""
     if L.lm == LM_PLS:
@@ -119,7 +119,7 @@ def lm_rec_regressors(row, g, L, x, n, ws):
     return 0.0, 0, 0
 
 
-@jit(**_HOT)
+@jit(**_STEP)
 def lm_rec_after_fit(row, L, m, Rr, w, n, ws):
     """After the fit: update μ_ρ, Γ; (number, ws offset) of the regressors of the
     recurrent term."""

@@ -12,11 +12,11 @@ from .._layout import (
     P_META_RATE,
     P_PENALTY,
 )
-from ._config import _HOT, M_MAX, jit
+from ._config import _HOT, _STEP, M_MAX, jit
 from .weights import kernel_d2w_dq2, kernel_dw_dq
 
 
-@jit(**_HOT)
+@jit(**_STEP)
 def _dm_update(row, g, L, prm, x, w, h, W, E, dj1, d2j1, ws):
     """Gradient step on M (§6) shared by every local-model type; returns T.
 

@@ -22,7 +22,7 @@ from .._layout import (
     S_N_HIST,
     S_STEP,
 )
-from ._config import _HOT, _JIT, OK, as_layout, jit
+from ._config import _HOT, _JIT, _STEP, OK, as_layout, jit
 from .linalg import _bound_diagonal, _rank_one_virtual, _symmetrise
 from .local_models import lm_rec_regressors
 
@@ -128,7 +128,7 @@ def _rec_learn(row, L, prm, w, e_ff, m, R, so, ws):
     row[F_GATE] = 1.0 if (gm < 0.0 or row[F_SSE_REC] < (1.0 - gm) * row[F_SSE_FF]) else 0.0
 
 
-@jit(**_HOT)
+@jit(**_STEP)
 def _rec_prefit(row, g, L, prm, x, y, w, n, m, ws):
     """Before the local model's update: its prediction f_old(x) with the old
     parameters, then the recurrent part's learning step (_rec_learn). Returns

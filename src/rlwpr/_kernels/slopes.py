@@ -10,7 +10,7 @@ from .._layout import (
     P_KERNEL,
     S_STEP,
 )
-from ._config import _JIT, BAD_X, OK, as_layout, jit
+from ._config import _JIT, _JIT_ALLOC, BAD_X, OK, as_layout, jit
 from .activation import _active_set
 from .local_models import lm_rec_gamma, lm_slope_intercept
 from .params import _normalise_x
@@ -104,7 +104,7 @@ def _rec_collapse(row, g, L, n, m, slope, tmp):
     return d0
 
 
-@jit(**_JIT)
+@jit(**_JIT_ALLOC)  # its scratch vector is allocated (once per call, not per sample)
 def local_slopes(F, G, lay, j, out_slope, out_icpt):
     """Input-space slope a_k and intercept a_k0 of every local model of output j
     (normalised units): ŷ_k(x) = a_k0 + a_kᵀ x (tsk.md, lwpr.md §7); for RLWPR

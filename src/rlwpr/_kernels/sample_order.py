@@ -15,14 +15,15 @@ sequence; only the order of presentation differs.
 
 from __future__ import annotations
 
-from numba import njit
+from ._config import _JIT, jit
+from .predict import predict_one
+from .recurrence import reset_recurrence
+from .update import update
 
-from . import _kernels as K
 
-_JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
-
-
-@njit(**_JIT)
+# in the kernel package: the steps it calls are compiled into it, so its cache must be
+# keyed on their source too (._cache)
+@jit(**_JIT)
 def learn_samples(F, G, S, prm, lay, ws, X, Y, order, start, own, norm_out, burn_in,
                   cutoff, pos, hist, conf, cap):
     """Present rows ``order[pos:]`` of (X, Y) until done or a sub-model reaches the
@@ -49,10 +50,10 @@ def learn_samples(F, G, S, prm, lay, ws, X, Y, order, start, own, norm_out, burn
             for r in range(m):
                 t = b - 1 - r
                 hist[j, r] = own[t, j] / norm_out[j] if t >= s0 else 0.0
-        K.reset_recurrence(S, lay, hist)
+        reset_recurrence(S, lay, hist)
         for t in range(b, k):
-            K.predict_one(F, G, S, prm, lay, ws, X[t], cutoff, True, False, own[t], conf)
-        r = K.update(F, G, S, prm, lay, ws, X[k], Y[k], own[k])
+            predict_one(F, G, S, prm, lay, ws, X[t], cutoff, True, False, own[t], conf)
+        r = update(F, G, S, prm, lay, ws, X[k], Y[k], own[k])
         i += 1
         if r >= cap:
             break
