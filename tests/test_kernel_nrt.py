@@ -15,7 +15,6 @@ from numba.core.registry import CPUDispatcher
 import rlwpr._kernels as K
 from rlwpr import LWPR
 from rlwpr._kernels import _config, predict
-from rlwpr._kernels._config import as_layout
 
 # allocating kernels that keep NRT on purpose (a scratch vector per call; a workspace
 # copy per thread)
@@ -51,10 +50,9 @@ def test_the_compiled_prediction_step_has_no_reference_counting():
     opts = {k: v for k, v in _config._JIT.items() if k != "cache"}
     fresh = njit(**opts)(predict._predict_output.py_func)
     with_nrt = njit(**{**opts, "_nrt": True})(predict._predict_output.py_func)
-    L = as_layout(m._lay)
     x = np.zeros(2)
-    r0 = fresh(m._F, m._G, m._S, m._prm, L, m._ws, 0, x, 0.001, False, True, True)
-    r1 = with_nrt(m._F, m._G, m._S, m._prm, L, m._ws, 0, x, 0.001, False, True, True)
+    r0 = fresh(m._F, m._G, m._S, m._prm, m._lay, m._ws, 0, x, 0.001, False, True, True)
+    r1 = with_nrt(m._F, m._G, m._S, m._prm, m._lay, m._ws, 0, x, 0.001, False, True, True)
     assert r0 == r1 and r0[2] > 0.0  # same prediction, RFs active
 
     def own_ir(d):

@@ -96,7 +96,7 @@ def _active_set(F, G, S, prm, lay, ws, j, x, cut):
 
 
 @jit(**_JIT)
-def _active_set_nv(F, G, S, prm, L, ws, j, x, cut):
+def _active_set_nv(F, G, S, prm, lay, ws, j, x, cut):
     """Neighbour search (rlwpr.md §4): the same result as _active_set, looking
     at the RFs near the previous step's winner only.
 
@@ -108,10 +108,11 @@ def _active_set_nv(F, G, S, prm, L, ws, j, x, cut):
     w_sec are over the RFs evaluated, so a caller that needs the global
     maximum (RF creation) must confirm with a full scan.
     """
+    L = as_layout(lay)
     nrf = _n_rfs(F, G, S, j)
     seed = int(S[j, S_PREV_WIN])
     if seed < 0 or seed >= nrf:
-        return _active_set(F, G, S, prm, L, ws, j, x, cut)
+        return _active_set(F, G, S, prm, lay, ws, j, x, cut)
     kernel = int(prm[P_KERNEL])
     diag = prm[P_DIAG] != 0.0
     onb = L.g_nb
@@ -128,7 +129,7 @@ def _active_set_nv(F, G, S, prm, L, ws, j, x, cut):
     ws[iv + seed] = search
     q = _rf_q(F, G, L, j, seed, x, diag)
     if not q < qx:
-        return _active_set(F, G, S, prm, L, ws, j, x, cut)
+        return _active_set(F, G, S, prm, lay, ws, j, x, cut)
     qmin, imax, qsec, isec = q, seed, math.inf, -1
     na = 0
     if q < qc:
@@ -156,7 +157,7 @@ def _active_set_nv(F, G, S, prm, L, ws, j, x, cut):
                 ws[iq + nq] = nb
                 nq += 1
     if na == 0:  # nothing active near the start: look everywhere
-        return _active_set(F, G, S, prm, L, ws, j, x, cut)
+        return _active_set(F, G, S, prm, lay, ws, j, x, cut)
     for a in range(na):
         ws[iw + a] = _kernel_w(ws[iw + a], kernel)
     wmax = _kernel_w(qmin, kernel)
@@ -165,12 +166,13 @@ def _active_set_nv(F, G, S, prm, L, ws, j, x, cut):
 
 
 @jit(**_JIT)
-def _find_active(F, G, S, prm, L, ws, j, x, cut, nv):
+def _find_active(F, G, S, prm, lay, ws, j, x, cut, nv):
     """The active RFs of output j: neighbour search if enabled (and nv), else full scan.
 
     The search also needs G rows wide enough for the layout's neighbour fields: a
     reader overlapping ``set_lookup`` (another thread) may see the new lookup
     flag with the old arrays, and then scans."""
+    L = as_layout(lay)
     if nv and prm[P_LOOKUP] != 0.0 and L.nb_max > 0 and G.shape[2] >= L.g_width:
-        return _active_set_nv(F, G, S, prm, L, ws, j, x, cut)
-    return _active_set(F, G, S, prm, L, ws, j, x, cut)
+        return _active_set_nv(F, G, S, prm, lay, ws, j, x, cut)
+    return _active_set(F, G, S, prm, lay, ws, j, x, cut)

@@ -82,20 +82,20 @@ def _init_rf(F, G, S, lay, prm, j, k, x, y, tmpl):
         src = F[j, tmpl]
         # the template's number of projections (C library; template_projections)
         R = int(src[F_NREG]) if prm[P_TMPL_NREG] != 0.0 else (2 if L.n > 1 else 1)
-        new_rf(F, G, S, L, prm, j, k, x, src[F_BETA0], src[L.M:L.M + nn], src[L.D:L.D + nn],
+        new_rf(F, G, S, lay, prm, j, k, x, src[F_BETA0], src[L.M:L.M + nn], src[L.D:L.D + nn],
                src[L.alpha:L.alpha + nn], R)
     else:
-        new_rf(F, G, S, L, prm, j, k, x, y, prm[L.init_m:L.init_m + nn],
+        new_rf(F, G, S, lay, prm, j, k, x, y, prm[L.init_m:L.init_m + nn],
                prm[L.init_d:L.init_d + nn], prm[L.init_alpha:L.init_alpha + nn],
                2 if L.n > 1 else 1)
 
 
 @jit(**_JIT)
-def _delete_rf(F, G, S, L, prm, j, k):
+def _delete_rf(F, G, S, lay, prm, j, k):
     """Remove RF k of output j (the last RF takes its slot)."""
     last = int(S[j, S_NUM_RFS]) - 1
     if prm[P_LOOKUP] != 0.0:
-        _nb_forget(G, S, L, j, k, last)
+        _nb_forget(G, S, lay, j, k, last)
     pw = int(S[j, S_PREV_WIN])
     if pw == k:
         S[j, S_PREV_WIN] = -1.0
@@ -111,7 +111,8 @@ def _delete_rf(F, G, S, L, prm, j, k):
 
 
 @jit(**_JIT)
-def _trace_d(row, L, n):
+def _trace_d(row, lay, n):
+    L = as_layout(lay)
     od = L.D
     acc = 0.0
     for a in range(n):

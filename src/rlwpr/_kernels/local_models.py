@@ -11,7 +11,7 @@ rlwpr._layout's table (docs/architecture.md).
 from __future__ import annotations
 
 from .._layout import LM_PLS, LM_RLS
-from ._config import _HOT, _STEP, jit
+from ._config import _HOT, _STEP, as_layout, jit
 from .pls import (
     _pls_add_projection,
     _pls_conf_index,
@@ -45,8 +45,9 @@ def _unknown_lm():
 
 
 @jit(**_STEP)
-def lm_fit(row, g, L, prm, x, y, w, n, ws):
+def lm_fit(row, g, lay, prm, x, y, w, n, ws):
     """Learn (x, y) with weight w: (fitted value, e_cv, e_fit) (lwpr.md §4a-4d, §8)."""
+    L = as_layout(lay)
     if L.lm == LM_PLS:
         return _pls_fit(row, L, prm, x, y, w, n, ws)
     if L.lm == LM_RLS:
@@ -58,8 +59,9 @@ def lm_fit(row, g, L, prm, x, y, w, n, ws):
 
 
 @jit(**_STEP)
-def lm_dm_terms(row, L, w, e_cv, e_fit, want_second, ws):
+def lm_dm_terms(row, lay, w, e_cv, e_fit, want_second, ws):
     """The local model's part of the metric gradient (§6): (ok, h, W, E, dJ1/dw, d²J1/dw²)."""
+    L = as_layout(lay)
     if L.lm == LM_PLS:
         return _pls_dm_terms(row, L, w, e_cv, e_fit, want_second, ws)
     if L.lm == LM_RLS:
@@ -120,9 +122,10 @@ def lm_rec_regressors(row, g, L, x, n, ws):
 
 
 @jit(**_STEP)
-def lm_rec_after_fit(row, L, m, Rr, w, n, ws):
+def lm_rec_after_fit(row, lay, m, Rr, w, n, ws):
     """After the fit: update μ_ρ, Γ; (number, ws offset) of the regressors of the
     recurrent term."""
+    L = as_layout(lay)
     if L.lm == LM_PLS:
         return _pls_rec_after_fit(row, L, m, Rr, w, n, ws)
     if L.lm == LM_RLS:

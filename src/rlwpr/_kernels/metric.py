@@ -12,17 +12,18 @@ from .._layout import (
     P_META_RATE,
     P_PENALTY,
 )
-from ._config import _HOT, _STEP, M_MAX, jit
+from ._config import _HOT, _STEP, M_MAX, as_layout, jit
 from .weights import kernel_d2w_dq2, kernel_dw_dq
 
 
 @jit(**_STEP)
-def _dm_update(row, g, L, prm, x, w, h, W, E, dj1, d2j1, ws):
+def _dm_update(row, g, lay, prm, x, w, h, W, E, dj1, d2j1, ws):
     """Gradient step on M (§6) shared by every local-model type; returns T.
 
     dj1, d2j1: first and second derivative of the local model's leave-one-out
     cost J1 with respect to w. The penalty J2 = γ Σ D_ij², γ = penalty/n.
     """
+    L = as_layout(lay)
     odx, omdx, odj, odw, od2 = L.w_dx, L.w_mdx, L.w_dj, L.w_dw, L.w_d2
     n = L.n
     diag = prm[P_DIAG] != 0.0

@@ -44,9 +44,10 @@ def _nb_add(G, L, j, a, b, strength):
 
 
 @jit(**_JIT)
-def _link_active(G, L, ws, j, hub, na):
+def _link_active(G, lay, ws, j, hub, na):
     """Link the hub RF with every other RF of the active list (both directions),
     with strength min(w_hub, w_other): RFs active together are neighbours."""
+    L = as_layout(lay)
     ia = L.ws_size
     iw = ia + G.shape[1]
     wh = 0.0
@@ -63,9 +64,10 @@ def _link_active(G, L, ws, j, hub, na):
 
 
 @jit(**_JIT)
-def _link_new(F, G, S, prm, L, j, k, x):
+def _link_new(F, G, S, prm, lay, j, k, x):
     """A new RF k (centred at x) neighbours every RF it may be active together
     with: a full pass, once per RF."""
+    L = as_layout(lay)
     kernel = int(prm[P_KERNEL])
     diag = prm[P_DIAG] != 0.0
     qc = _q_cut(prm[P_W_CUTOFF], kernel)
@@ -85,11 +87,12 @@ def _link_new(F, G, S, prm, L, j, k, x):
 
 
 @jit(**_JIT)
-def _nb_forget(G, S, L, j, k, last):
+def _nb_forget(G, S, lay, j, k, last):
     """Before RF k is deleted and RF `last` moves into its slot: drop k from
     every neighbour list and rename `last` to k. Lists need not be symmetric
     (a full list drops its weakest link), so every list is checked: O(K·lists),
     paid only when an RF is pruned."""
+    L = as_layout(lay)
     onb, onw = L.g_nb, L.g_nbw
     for a in range(int(S[j, S_NUM_RFS])):
         nn = int(G[j, a, L.g_nnb])
@@ -118,6 +121,6 @@ def rebuild_neighbours(F, G, S, prm, lay):
         for k in range(int(S[j, S_NUM_RFS])):
             G[j, k, L.g_nnb] = 0.0
         for k in range(int(S[j, S_NUM_RFS])):
-            _link_new(F, G, S, prm, L, j, k, G[j, k])
+            _link_new(F, G, S, prm, lay, j, k, G[j, k])
         S[j, S_PREV_WIN] = -1.0
     return OK

@@ -15,7 +15,7 @@ from .._layout import (
     P_INIT_LAMBDA,
     P_INIT_S2,
 )
-from ._config import _HOT, _JIT, jit
+from ._config import _HOT, _JIT, as_layout, jit
 
 
 @jit(**_HOT)
@@ -247,11 +247,12 @@ def _pls_add_projection(row, L, prm, n):
 
 
 @jit(**_JIT)
-def _pls_collapse(row, L, n, oc, cs, slope):
+def _pls_collapse(row, lay, n, oc, cs, slope):
     """Slope in (centred) input space of Σ_i c_i s_i(z), c_i = row[oc + i·cs]:
     reverse accumulation through the projection recursion s = T z, so the
     slope is Tᵀc (the newest projection counts once it has enough data, as in
     prediction)."""
+    L = as_layout(lay)
     R = min(max(int(row[F_NREG]), 1), n)  # bounded: a state is never trusted blindly
     ou, op = L.u, L.p
     masked = row[L.n_data + R - 1] <= 2.0 * n

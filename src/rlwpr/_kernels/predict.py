@@ -27,7 +27,7 @@ from .recurrence import (
 
 
 @jit(**_JIT)
-def _predict_output(F, G, S, prm, L, ws, j, x, cutoff, advance, want_conf, nv):
+def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv):
     """Prediction of sub-model j at normalised x (§7). Returns (yhat, conf, sum_w).
 
     advance (recurrent models): resolve and advance every evaluated RF's
@@ -36,6 +36,7 @@ def _predict_output(F, G, S, prm, L, ws, j, x, cutoff, advance, want_conf, nv):
     nv: the neighbour search may be used (it records the winner for the next
     step); False for read-only callers (parallel batches).
     """
+    L = as_layout(lay)
     n = L.n
     m = L.m
     step = S[j, S_STEP]
@@ -46,7 +47,7 @@ def _predict_output(F, G, S, prm, L, ws, j, x, cutoff, advance, want_conf, nv):
     swy = 0.0
     swy2 = 0.0
     sws2 = 0.0
-    na, wmax, imax, _, _ = _find_active(F, G, S, prm, L, ws, j, x, cutoff, nv)
+    na, wmax, imax, _, _ = _find_active(F, G, S, prm, lay, ws, j, x, cutoff, nv)
     if advance and nv and prm[P_LOOKUP] != 0.0:  # a read-only prediction writes nothing
         S[j, S_PREV_WIN] = imax if wmax > cutoff else -1.0
     ia = L.ws_size
@@ -90,7 +91,7 @@ def _predict_output(F, G, S, prm, L, ws, j, x, cutoff, advance, want_conf, nv):
     if want_conf and sw > 0.0:
         conf = math.sqrt(abs(sws2 + swy2 - sw * yhat * yhat)) / sw
     if advance and m > 0:
-        _hist_push(S, L, j, yhat, S[j, L.s_targets])
+        _hist_push(S, lay, j, yhat, S[j, L.s_targets])
         S[j, S_STEP] = step + 1.0
     return yhat, conf, sw
 
@@ -98,12 +99,12 @@ def _predict_output(F, G, S, prm, L, ws, j, x, cutoff, advance, want_conf, nv):
 @jit(**_JIT)
 def predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf):
     """Predict every output at one input (user units); BAD_X on NaN/inf."""
-    L = as_layout(lay)
-    return _predict_one(F, G, S, prm, L, ws, x, cutoff, advance, want_conf, out, conf, True)
+    return _predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf, True)
 
 
 @jit(**_JIT)
-def _predict_one(F, G, S, prm, L, ws, x, cutoff, advance, want_conf, out, conf, nv):
+def _predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf, nv):
+    L = as_layout(lay)
     n = L.n
     nout = L.n_out
     xn = ws[L.w_xn:L.w_xn + n]
@@ -112,7 +113,7 @@ def _predict_one(F, G, S, prm, L, ws, x, cutoff, advance, want_conf, out, conf, 
     ono = L.norm_out
     for j in range(nout):
         no = prm[ono + j]
-        yh, cf, _ = _predict_output(F, G, S, prm, L, ws, j, xn, cutoff, advance, want_conf,
+        yh, cf, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, advance, want_conf,
                                     nv)
         out[j] = no * yh
         conf[j] = no * cf
@@ -131,11 +132,10 @@ def predict_batch(F, G, S, prm, lay, ws, X, cutoff, advance, want_conf, out, con
 def predict_batch_parallel(F, G, S, prm, lay, ws, X, cutoff, want_conf, out, conf, n_chunks):
     """predict_batch for feed-forward models, rows split over threads (each with
     its own copy of the workspace); the state is only read."""
-    L = as_layout(lay)
     N = X.shape[0]
     for c in prange(n_chunks):
         wsc = ws.copy()
         for i in range(c * N // n_chunks, (c + 1) * N // n_chunks):
-            _predict_one(F, G, S, prm, L, wsc, X[i], cutoff, False, want_conf, out[i], conf[i],
+            _predict_one(F, G, S, prm, lay, wsc, X[i], cutoff, False, want_conf, out[i], conf[i],
                          False)
     return OK

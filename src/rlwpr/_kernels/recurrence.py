@@ -129,10 +129,11 @@ def _rec_learn(row, L, prm, w, e_ff, m, R, so, ws):
 
 
 @jit(**_STEP)
-def _rec_prefit(row, g, L, prm, x, y, w, n, m, ws):
+def _rec_prefit(row, g, lay, prm, x, y, w, n, m, ws):
     """Before the local model's update: its prediction f_old(x) with the old
     parameters, then the recurrent part's learning step (_rec_learn). Returns
     the number of regressors the residualisation uses (RLS: the n + 1 of x̃)."""
+    L = as_layout(lay)
     f, R, so = lm_rec_regressors(row, g, L, x, n, ws)
     _rec_learn(row, L, prm, w, y - f, m, R, so, ws)
     return R
@@ -214,8 +215,9 @@ def _rec_advance(row, L, prm, m, y_local, step, w):
 
 
 @jit(**_JIT)
-def _hist_push(S, L, j, yhat, target):
+def _hist_push(S, lay, j, yhat, target):
     """Push the network output (and target) into the sub-model's history."""
+    L = as_layout(lay)
     m, oy, ot = L.m, L.s_hist, L.s_targets
     for i in range(m - 1, 0, -1):
         S[j, oy + i] = S[j, oy + i - 1]

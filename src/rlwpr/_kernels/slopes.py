@@ -43,12 +43,12 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
     acc_r = ws[L.w_s_old:L.w_s_old + n]
     for j in range(nout):
         no = prm[oni + n + j]
-        yh, _, _ = _predict_output(F, G, S, prm, L, ws, j, xn, cutoff, False, False, False)
+        yh, _, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, False, False, False)
         sw = 0.0
         for a in range(n):
             acc_b[a] = 0.0
             acc_d[a] = 0.0
-        na = _active_set(F, G, S, prm, L, ws, j, xn, cutoff)[0]
+        na = _active_set(F, G, S, prm, lay, ws, j, xn, cutoff)[0]
         ia = L.ws_size
         iw = ia + F.shape[1]
         for q in range(na):
@@ -61,7 +61,7 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
             yk = lm_slope_intercept(row, g, L, n, slope)
             m = L.m
             if m > 0:
-                yk += _rec_collapse(row, g, L, n, m, slope, acc_r)
+                yk += _rec_collapse(row, g, lay, n, m, slope, acc_r)
                 if row[F_GATE] != 0.0:
                     orb = L.w_rho
                     _rec_input(row, S, L, prm, j, S[j, S_STEP], False, ws, orb)
@@ -86,11 +86,12 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
 
 
 @jit(**_JIT)
-def _rec_collapse(row, g, L, n, m, slope, tmp):
+def _rec_collapse(row, g, lay, n, m, slope, tmp):
     """Fold the recurrent term's input dependence into the local model's
     collapsed form: with the gate open, ŷ_k = a0 + aᵀx + β_recᵀρ_raw where
     a −= Σ_i β_i Γ_i-slope and a0 −= Σ_i β_i (μ_ρ,i − Γ_i-slope·mean_x).
     Subtracts from ``slope`` and returns the change of the intercept."""
+    L = as_layout(lay)
     if row[F_GATE] == 0.0:
         return 0.0
     ob, omr = L.b_rec, L.mu_rho
@@ -117,5 +118,5 @@ def local_slopes(F, G, lay, j, out_slope, out_icpt):
     for k in range(out_slope.shape[0]):
         out_icpt[k] = lm_slope_intercept(F[j, k], G[j, k], L, n, out_slope[k])
         if m > 0:
-            out_icpt[k] += _rec_collapse(F[j, k], G[j, k], L, n, m, out_slope[k], tmp)
+            out_icpt[k] += _rec_collapse(F[j, k], G[j, k], lay, n, m, out_slope[k], tmp)
     return OK

@@ -42,9 +42,10 @@ from .recurrence import (
 
 
 @jit(**_JIT)
-def _update_output(F, G, S, prm, L, ws, j, x, y):
+def _update_output(F, G, S, prm, lay, ws, j, x, y):
     """One update of sub-model j with normalised (x, y) (§4). Returns the
     prediction made while learning (normalised; 0 where no RF is trustworthy)."""
+    L = as_layout(lay)
     n = L.n
     m = L.m
     cut = prm[P_W_CUTOFF]
@@ -64,13 +65,13 @@ def _update_output(F, G, S, prm, L, ws, j, x, y):
     fin = prm[P_FINAL_LAMBDA] * (1.0 - tau)
     nv = prm[P_LOOKUP] != 0.0
     wgen = prm[P_W_GEN]
-    na, wmax, imax, wsec, isec = _find_active(F, G, S, prm, L, ws, j, x, cut, True)
+    na, wmax, imax, wsec, isec = _find_active(F, G, S, prm, lay, ws, j, x, cut, True)
     cap = prm[P_MAX_RFS]
     can_create = cap <= 0.0 or S[j, S_NUM_RFS] < cap
     if nv and wmax <= wgen and can_create:  # creating an RF needs the global w_max: confirm
-        na, wmax, imax, wsec, isec = _active_set(F, G, S, prm, L, ws, j, x, cut)
+        na, wmax, imax, wsec, isec = _active_set(F, G, S, prm, lay, ws, j, x, cut)
     if nv and imax >= 0 and wmax > cut:
-        _link_active(G, L, ws, j, imax, na)
+        _link_active(G, lay, ws, j, imax, na)
     ia = L.ws_size
     iw = ia + F.shape[1]
     for q in range(na):
@@ -82,15 +83,15 @@ def _update_output(F, G, S, prm, L, ws, j, x, y):
         Rr = 0
         if m > 0:
             _rec_input(row, S, L, prm, j, step, teacher, row, L.rho)
-            Rr = _rec_prefit(row, g, L, prm, x, y, w, n, m, ws)
-        yfit, e_cv, e_fit = lm_fit(row, g, L, prm, x, y, w, n, ws)
+            Rr = _rec_prefit(row, g, lay, prm, x, y, w, n, m, ws)
+        yfit, e_cv, e_fit = lm_fit(row, g, lay, prm, x, y, w, n, ws)
         if m > 0:
-            Rm, so = lm_rec_after_fit(row, L, m, Rr, w, n, ws)
+            Rm, so = lm_rec_after_fit(row, lay, m, Rr, w, n, ws)
             yfit += _rec_term(row, L, m, Rm, ws, so, row, L.rho)
         if upd_d:
-            ok, h, W, E, dj1, d2j1 = lm_dm_terms(row, L, w, e_cv, e_fit, want2, ws)
+            ok, h, W, E, dj1, d2j1 = lm_dm_terms(row, lay, w, e_cv, e_fit, want2, ws)
             if ok:
-                T = _dm_update(row, g, L, prm, x, w, h, W, E, dj1, d2j1, ws)
+                T = _dm_update(row, g, lay, prm, x, w, h, W, E, dj1, d2j1, ws)
                 lm_traces(row, L, w, e_cv, h, T, ws)
         lm_grow(row, L, prm, n)
         # 4h. forgetting bookkeeping (sum_w was discounted in the fit already),
@@ -113,22 +114,22 @@ def _update_output(F, G, S, prm, L, ws, j, x, y):
             tmpl = -1
             if imax >= 0 and wmax > 0.1 * wgen and F[j, imax, F_TRUST] != 0.0:
                 tmpl = imax
-            _init_rf(F, G, S, L, prm, j, nrf, x, y, tmpl)
+            _init_rf(F, G, S, lay, prm, j, nrf, x, y, tmpl)
             if nv:
-                _link_new(F, G, S, prm, L, j, nrf, x)
+                _link_new(F, G, S, prm, lay, j, nrf, x)
             S[j, S_PREV_WIN] = nrf
     elif wsec > prm[P_W_PRUNE]:
-        ta = _trace_d(F[j, imax], L, n)
-        tb = _trace_d(F[j, isec], L, n)
+        ta = _trace_d(F[j, imax], lay, n)
+        tb = _trace_d(F[j, isec], lay, n)
         if prm[P_PRUNE_MODE] == 0.0:  # "narrower" (papers): the larger trace(D) goes
             victim = imax if ta > tb else isec
         else:  # "wider" (C library): the most active RF only if strictly wider
             victim = imax if ta < tb else isec
-        _delete_rf(F, G, S, L, prm, j, victim)
+        _delete_rf(F, G, S, lay, prm, j, victim)
     yhat = swy / sw if sw > 0.0 else 0.0
     S[j, S_N_UPDATES] += 1.0
     if m > 0:
-        _hist_push(S, L, j, yhat, y)
+        _hist_push(S, lay, j, yhat, y)
         S[j, S_STEP] = step + 1.0
     return yhat
 
@@ -159,7 +160,7 @@ def update(F, G, S, prm, lay, ws, x, y, out):
     biggest = 0
     for j in range(nout):
         no = prm[ono + j]
-        out[j] = no * _update_output(F, G, S, prm, L, ws, j, xn, y[j] / no)
+        out[j] = no * _update_output(F, G, S, prm, lay, ws, j, xn, y[j] / no)
         c = int(S[j, S_NUM_RFS])
         if c > biggest:
             biggest = c
