@@ -46,13 +46,20 @@ _STEP = _JIT
 # no nnan/ninf, so comparisons with NaN/inf keep their meaning
 _SCAN = {**_JIT, "fastmath": {"reassoc", "contract"}}
 
-# the Layout NamedTuple of an int64 `lay`, generated from rlwpr._layout's table
-_layout_of = jit(inline="always")(_layout.layout_of)
+# The Layout NamedTuple of an int64 `lay`, generated from rlwpr._layout's table. Every
+# compiled function that is not inlined takes `lay` and builds its own L (a Layout is
+# never passed to a call): LLVM then sees the derived relations (the diagonal of D follows
+# the centre in G; passed in, the 18-input scan was 1.6x slower), a call passes one array
+# instead of 71 integers, and it inlines this small function, so each caller loads only the
+# fields it reads. Not inlined at numba's IR level (that was 9 s of the cold compile), and
+# not cached itself (generated source has no file); the kernels that call it are.
+_layout_of = jit(**{**_JIT, "cache": False})(_layout.layout_of)
 
 
 def as_layout(lay):  # type: ignore[no-untyped-def]
     """The kernels' named layout ``L`` (rlwpr._layout.Layout) of ``lay``: built from the
-    int64 array at an entry point, passed through when it already is one. Jitted code
+    int64 array (at the top of every compiled function that is not inlined), passed
+    through when it already is one (the slopes' helpers). Jitted code
     only (the overload below); Python uses ``rlwpr._layout.layout_of``."""
     return _layout.layout_of(lay)
 
