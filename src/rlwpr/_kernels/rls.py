@@ -16,6 +16,19 @@ from .pls import _enough_data
 
 
 @jit(**_HOT)
+def _p_times(row, opf, n1, xt, px):
+    """px = P x̃ (P: the RF's n1 × n1 inverse covariance at row[opf:]); returns x̃ᵀP x̃."""
+    xpx = 0.0
+    for a in range(n1):
+        acc = 0.0
+        for b in range(n1):
+            acc += row[opf + a * n1 + b] * xt[b]
+        px[a] = acc
+        xpx += acc * xt[a]
+    return xpx
+
+
+@jit(**_HOT)
 def _rls_fit(row, g, L, x, y, w, n, ws):
     """RFWR local model (§8): weighted RLS on x̃ = [x - c; 1]. Returns (yfit, e_cv, e_fit).
 
@@ -36,13 +49,7 @@ def _rls_fit(row, g, L, x, y, w, n, ws):
     for a in range(n1):
         yold += row[obf + a] * xt[a]
     e_cv = y - yold
-    xpx = 0.0
-    for a in range(n1):
-        acc = 0.0
-        for b in range(n1):
-            acc += row[opf + a * n1 + b] * xt[b]
-        px[a] = acc
-        xpx += acc * xt[a]
+    xpx = _p_times(row, opf, n1, xt, px)
     den = lam / w + xpx
     il = 1.0 / lam
     for a in range(n1):
@@ -51,13 +58,7 @@ def _rls_fit(row, g, L, x, y, w, n, ws):
             row[opf + a * n1 + b] = (row[opf + a * n1 + b] - pa * px[b]) * il
     _symmetrise(row, opf, n1)
     # new P x̃
-    xpx = 0.0
-    for a in range(n1):
-        acc = 0.0
-        for b in range(n1):
-            acc += row[opf + a * n1 + b] * xt[b]
-        px[a] = acc
-        xpx += acc * xt[a]
+    xpx = _p_times(row, opf, n1, xt, px)
     for a in range(n1):
         row[obf + a] += w * px[a] * e_cv
     fit = 0.0
