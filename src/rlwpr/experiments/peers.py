@@ -20,7 +20,7 @@ Rows (``cfg["rows"]``, see ``configs/paper.json``):
 ``lwpr``               rlwpr LWPR with E1's settings (E1's trained model when given)
 ``lwpr_linear``        the same with the on-line global linear part (``linear=True``)
 ``ridge``              ordinary least squares, Ridge α = 1 (scikit-learn)
-``ssgpr_iso``          rlwpr SSGPR, 200 features, one length-scale (fitted)
+``ssgpr_iso``          rlwpr SSGPR, one length-scale (fitted), ``ssgpr.n_features_iso`` features
 ``ssgpr_ard``          rlwpr SSGPR, ARD fitted on ``ssgpr.n_subsample`` rows (noise
                        floor ``ssgpr.min_noise``), shared
                        features (one Cholesky factor for all joints); with
@@ -62,7 +62,7 @@ ROWS: dict[str, str] = {
     "lwpr": "rlwpr LWPR, E1 settings",
     "lwpr_linear": "rlwpr LWPR + on-line linear part (linear=True)",
     "ridge": "least squares on the 18 inputs (Ridge α=1)",
-    "ssgpr_iso": "rlwpr SSGPR, 200 features, isotropic",
+    "ssgpr_iso": "rlwpr SSGPR, isotropic",
     "ssgpr_ard": "rlwpr SSGPR, ARD, shared features",
     "ssgpr_ard_out": "rlwpr SSGPR, ARD per joint",
     "exact_gp": "exact GP, ARD RBF + noise, per joint",
