@@ -236,3 +236,46 @@ def test_e3_failure_is_reported_not_a_crash(tmp_path, monkeypatch):
     assert set(res["e3"]["nmse"]) == {"RNE"}
     md = (out / "report.md").read_text()
     assert "No network run could be completed" in md and "miss of this version" in md
+
+
+def test_e3_fallbacks_keep_the_runs_that_need_no_network():
+    """The fallback chain of E3 (E1's network → E3's own → the runs without an RLWPR
+    network → RNE alone), with a stand-in for run_e3 that fails on chosen run sets."""
+    from rlwpr.experiments.reproduce import run_e3_with_fallbacks
+
+    def fake(fail):
+        calls = []
+
+        def run_e3(cfg, network=None, runs=(), progress=None):
+            calls.append((network, tuple(runs)))
+            if fail(network, tuple(runs)):
+                raise RuntimeError(f"failed {runs}")
+            return tuple(runs)
+        return run_e3, calls
+
+    runs = ("RNE", "RLWPR_OFF", "RLWPR_FEL", "SSGPR_FEL")
+    no_net = ("RNE", "SSGPR_FEL")
+    said: list[str] = []
+    # every RLWPR run fails: SSGPR_FEL is kept beside RNE
+    f, calls = fake(lambda net, r: any(x.startswith("RLWPR") for x in r))
+    res: dict = {}
+    r, used = run_e3_with_fallbacks(f, None, "E1net", runs, no_net, res, said.append, print)
+    assert r == ("RNE", "SSGPR_FEL") and used == "none"
+    assert [c[0] for c in calls] == ["E1net", None, None]
+    assert set(res) == {"e3_fallback", "e3_failed"}
+    # the network-free runs fail too: RNE alone, and the report knows why
+    f, calls = fake(lambda net, r: r != ("RNE",))
+    res = {}
+    r, used = run_e3_with_fallbacks(f, None, "E1net", runs, no_net, res, said.append, print)
+    assert r == ("RNE",) and used == "none" and set(res) == {"e3_fallback", "e3_failed",
+                                                              "e3_dropped"}
+    # E1's network works: nothing else is tried
+    f, calls = fake(lambda net, r: False)
+    res = {}
+    r, used = run_e3_with_fallbacks(f, None, "E1net", runs, no_net, res, said.append, print)
+    assert r == runs and used == "E1" and calls == [("E1net", runs)] and res == {}
+    # E3's own network rescues it
+    f, calls = fake(lambda net, r: net == "E1net")
+    res = {}
+    r, used = run_e3_with_fallbacks(f, None, "E1net", runs, no_net, res, said.append, print)
+    assert r == runs and used == "E3 trainer" and set(res) == {"e3_fallback"}

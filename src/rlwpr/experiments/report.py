@@ -319,9 +319,12 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
                 if e3["network"] != "none" else "**No network run could be completed**")
              + (f" (E1's network failed: {res['e3_fallback']})" if res.get("e3_fallback")
                 else "")
-             + (f"; E3's own network failed too: {res['e3_failed']} — so only the nominal "
-                "RNE run is reported below, and the RLWPR rows are a miss of this version"
-                if res.get("e3_failed") else "") + ". nMSE of joint tracking (q against q_d).",
+             + (f"; E3's own network failed too: {res['e3_failed']} — so only the runs "
+                "without an RLWPR network are reported below, and the RLWPR rows are a miss "
+                "of this version" if res.get("e3_failed") else "")
+             + (f" (the runs without a network failed as well: {res['e3_dropped']}; RNE "
+                "alone)" if res.get("e3_dropped") else "")
+             + ". nMSE of joint tracking (q against q_d).",
              "",
              f"| run | nMSE rep {R} | paper rep 50 | ratio at rep 50 | nMSE mean last {k} | "
              "nMSE rep 1 | "

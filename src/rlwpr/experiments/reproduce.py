@@ -351,6 +351,50 @@ def step_e2(run: Run) -> None:
     run.r2 = r2
 
 
+def run_e3_with_fallbacks(run_e3: Callable[..., Any], cfg: Any, net: Any,
+                          runs: tuple[str, ...], no_network: tuple[str, ...],
+                          results: dict[str, Any], say: Callable[[str], None],
+                          progress: Callable[[str], None], bar: Any = None) -> tuple[Any, str]:
+    """E3's runs with E1's network ``net``; if they fail, with E3's own off-line network;
+    if that fails too, those of ``runs`` that need no RLWPR network (``no_network``: RNE
+    and the extra runs, e.g. SSGPR_FEL), and last RNE alone. Every fallback is said and
+    recorded in ``results`` (``e3_fallback``, ``e3_failed``, ``e3_dropped``). Returns
+    (result, network used: "E1", "E3 trainer" or "none")."""
+
+    def restart() -> None:
+        if bar is not None:
+            bar.count = 0
+
+    try:
+        return run_e3(cfg, network=net, runs=runs, progress=progress), (
+            "E1" if net is not None else "E3 trainer")
+    except Exception as exc:  # E1's network may make FEL unstable: fall back, say so
+        if net is None:
+            raise
+        results["e3_fallback"] = f"{type(exc).__name__}: {exc}"
+        say(f"E3 with E1's network failed ({exc}); using E3's own off-line trainer")
+    restart()
+    try:
+        return run_e3(cfg, network=None, runs=runs, progress=progress), "E3 trainer"
+    except Exception as exc2:  # a miss to report, not a crash of the whole run
+        results["e3_failed"] = f"{type(exc2).__name__}: {exc2}"
+    own = tuple(r for r in runs if r in no_network)
+    if own != ("RNE",):
+        say(f"E3 with E3's own network failed too ({results['e3_failed']}); only the runs "
+            f"without an RLWPR network are reported ({', '.join(own)})")
+        restart()
+        try:
+            return run_e3(cfg, network=None, runs=own, progress=progress), "none"
+        except Exception as exc3:
+            results["e3_dropped"] = f"{type(exc3).__name__}: {exc3}"
+            say(f"those failed too ({exc3}); only the nominal RNE run is reported")
+    else:
+        say(f"E3 with E3's own network failed too ({results['e3_failed']}); only the "
+            "nominal RNE run is reported")
+    restart()
+    return run_e3(cfg, network=None, runs=("RNE",), progress=progress), "none"
+
+
 def step_e3(run: Run) -> None:
     """E3: adaptation under disturbances by feedback error learning, with E1's RLWPR as
     the off-line network (``e3.use_e1_network``; E3's own trainer if that fails, said in
@@ -373,25 +417,9 @@ def step_e3(run: Run) -> None:
     with Progress(len(runs3) * e3cfg.repetitions,
                   f"E3 ({len(runs3)} runs × {e3cfg.repetitions} repetitions)",
                   enabled=not run.quiet) as bar:
-        try:
-            r3 = e3.run_e3(e3cfg, network=net, runs=runs3, progress=rep_done)
-            e3_network = "E1" if net is not None else "E3 trainer"
-        except Exception as exc:  # E1's network may make FEL unstable: fall back, say so
-            if net is None:
-                raise
-            results["e3_fallback"] = f"{type(exc).__name__}: {exc}"
-            say(f"E3 with E1's network failed ({exc}); using E3's own off-line trainer")
-            bar.count = 0
-            try:
-                r3 = e3.run_e3(e3cfg, network=None, runs=runs3, progress=rep_done)
-                e3_network = "E3 trainer"
-            except Exception as exc2:  # a miss to report, not a crash of the whole run
-                results["e3_failed"] = f"{type(exc2).__name__}: {exc2}"
-                say(f"E3 with E3's own network failed too ({exc2}); only the nominal RNE "
-                    "run is reported")
-                bar.count = 0
-                r3 = e3.run_e3(e3cfg, network=None, runs=("RNE",), progress=rep_done)
-                e3_network = "none"
+        r3, e3_network = run_e3_with_fallbacks(e3.run_e3, e3cfg, net, runs3,
+                                               ("RNE", *e3.EXTRA_RUNS), results, say,
+                                               rep_done, bar)
     run.seconds["e3"] = time.perf_counter() - t
     results["e3"] = {"network": e3_network, **r3.to_dict()}
     say("E3 (joint-tracking nMSE, last repetition): " + ", ".join(
