@@ -8,7 +8,7 @@ serial robot with the same interface (:class:`Robot`).
 from .dh import DHLink, build_dh_model
 from .model import Robot, WrenchFrame
 from .puma560 import PUMA560_LINKS, puma560
-from .urdf import from_urdf
+from .urdf import from_urdf, from_urdf_string, to_urdf
 
 __all__ = [
     "PUMA560_LINKS",
@@ -17,5 +17,7 @@ __all__ = [
     "WrenchFrame",
     "build_dh_model",
     "from_urdf",
+    "from_urdf_string",
     "puma560",
+    "to_urdf",
 ]

@@ -1,9 +1,19 @@
-"""Load any serial robot from a URDF file, through Pinocchio, as a :class:`Robot`."""
+"""Load any serial robot from a URDF file, through Pinocchio, as a :class:`Robot`.
+
+:func:`from_urdf` reads a file, :func:`from_urdf_string` the same XML held in
+memory (a model file stores the URDF's content, not its path). ``joints=`` keeps
+the named joints and locks every other one at a configuration (``lock=``): the
+locked joints become fixed, and the bodies they carry are merged into their parent
+(Pinocchio's ``buildReducedModel``). :func:`to_urdf` writes a :class:`Robot`'s
+kinematics and inertias back as URDF text.
+"""
 
 from __future__ import annotations
 
+import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 import pinocchio as pin
@@ -11,7 +21,7 @@ from numpy.typing import ArrayLike
 
 from .model import Robot
 
-__all__ = ["from_urdf"]
+__all__ = ["from_urdf", "from_urdf_string", "to_urdf"]
 
 
 def from_urdf(
@@ -24,11 +34,21 @@ def from_urdf(
     gravity: ArrayLike | None = None,
     poses: Mapping[str, ArrayLike] | None = None,
     name: str | None = None,
+    joints: Sequence[str] | None = None,
+    lock: Mapping[str, float] | Sequence[str] | None = None,
 ) -> Robot:
     """A :class:`Robot` from a URDF file (fixed base; revolute/prismatic joints only).
 
     Args:
         path: URDF file.
+        joints: names of the joints to model, in the URDF's order (e.g. the 7
+            arm joints of an arm with 2 finger joints); every other joint is
+            locked. Default: every joint not in ``lock``. A name the URDF does
+            not have, a repeated name, or names out of the URDF's order are
+            refused with the URDF's joint names listed.
+        lock: joints to lock: names (locked at 0, clipped into their limits) or
+            a mapping name → position [rad or m]. A locked joint not named here
+            (because ``joints`` left it out) is locked at 0 (clipped).
         ee_frame: name of the end-effector frame (a link or fixed-joint name);
             default: the last frame of the model (the tip of a serial chain).
         viscous: (n,) link-side viscous coefficients [N m s/rad]; default the
@@ -51,9 +71,45 @@ def from_urdf(
     if not os.path.isfile(p):
         raise ValueError(f"URDF file not found: {p}")
     try:
-        model = pin.buildModelFromUrdf(p)
+        with open(p, encoding="utf-8") as fh:
+            xml = fh.read(_MAX_URDF_CHARS + 1)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"could not read URDF {p}: {exc}") from exc
+    return from_urdf_string(xml, ee_frame=ee_frame, viscous=viscous, coulomb_pos=coulomb_pos,
+                            coulomb_neg=coulomb_neg, armature=armature, gravity=gravity,
+                            poses=poses, name=name, joints=joints, lock=lock, where=p)
+
+
+#: Largest URDF text read (a URDF of a few hundred links is well under 1 MB).
+_MAX_URDF_CHARS = 16 << 20
+
+
+def from_urdf_string(
+    xml: str,
+    ee_frame: str | None = None,
+    viscous: ArrayLike | None = None,
+    coulomb_pos: ArrayLike | None = None,
+    coulomb_neg: ArrayLike | None = None,
+    armature: ArrayLike | None = None,
+    gravity: ArrayLike | None = None,
+    poses: Mapping[str, ArrayLike] | None = None,
+    name: str | None = None,
+    joints: Sequence[str] | None = None,
+    lock: Mapping[str, float] | Sequence[str] | None = None,
+    where: str = "URDF text",
+) -> Robot:
+    """:func:`from_urdf` on URDF XML held in a string (``where`` names it in errors)."""
+    p = where
+    if not isinstance(xml, str):
+        raise ValueError(f"{p}: URDF content must be a string, got {type(xml).__name__}")
+    if len(xml) > _MAX_URDF_CHARS:
+        raise ValueError(f"{p}: URDF text longer than {_MAX_URDF_CHARS} characters")
+    try:
+        model = pin.buildModelFromXML(xml)
     except (RuntimeError, ValueError) as exc:
         raise ValueError(f"could not parse URDF {p}: {exc}") from exc
+    if joints is not None or lock is not None:
+        model = _reduce(model, joints, lock, p)
     if model.nq != model.nv:
         raise ValueError(
             f"{p}: only revolute/prismatic joints are supported (continuous or floating "
@@ -115,3 +171,126 @@ def _check_inertia(model: pin.Model, p: str) -> None:
             f"{p}: the mass matrix is singular (smallest relative eigenvalue {worst:.2g}): "
             f"bodies moved by joint(s) {massless or '?'} have no mass; every moving link "
             "needs an <inertial> with mass > 0 (and an inertia) so that the dynamics exist")
+
+
+def _reduce(model: pin.Model, joints: Sequence[str] | None,
+            lock: Mapping[str, float] | Sequence[str] | None, p: str) -> pin.Model:
+    """The model of ``joints`` with every other joint fixed at its ``lock`` position."""
+    names = [model.names[i] for i in range(1, model.njoints)]
+    listed = f"the URDF's joints, in order: {', '.join(names)}"
+    if isinstance(lock, str) or (joints is not None and isinstance(joints, str)):
+        raise ValueError(f"{p}: joints and lock take a list of names, not one string")
+    lock_at: dict[str, float] = {}
+    if lock is not None:
+        items = lock.items() if isinstance(lock, Mapping) else ((k, None) for k in lock)
+        for k, v in items:
+            if k not in names:
+                raise ValueError(f"{p}: cannot lock joint {k!r}: no such joint; {listed}")
+            if v is not None:
+                v = float(v)
+                if not math.isfinite(v):
+                    raise ValueError(f"{p}: lock position of {k!r} must be finite, got {v}")
+            lock_at[k] = v  # type: ignore[assignment]
+    if joints is None:
+        keep = [n for n in names if n not in lock_at]
+    else:
+        keep = [str(j) for j in joints]
+        unknown = [j for j in keep if j not in names]
+        if unknown:
+            raise ValueError(f"{p}: no joint(s) {unknown}; {listed}")
+        if len(set(keep)) != len(keep):
+            raise ValueError(f"{p}: a joint is named twice in {keep}; {listed}")
+        order = [names.index(j) for j in keep]
+        if order != sorted(order):
+            raise ValueError(f"{p}: joints {keep} are not in the URDF's order; {listed}")
+        both = [j for j in keep if j in lock_at]
+        if both:
+            raise ValueError(f"{p}: joint(s) {both} both kept and locked")
+    if not keep:
+        raise ValueError(f"{p}: every joint would be locked; {listed}")
+    q_ref = np.zeros(model.nq)
+    ids = []
+    for i, n in enumerate(names, start=1):
+        if n in keep:
+            continue
+        if model.joints[i].nq != 1:
+            raise ValueError(f"{p}: joint {n!r} has {model.joints[i].nq} coordinates; only "
+                             "1-coordinate joints can be locked")
+        k = model.joints[i].idx_q
+        lo, hi = model.lowerPositionLimit[k], model.upperPositionLimit[k]
+        v = lock_at.get(n)
+        if v is None:
+            v = float(np.clip(0.0, lo, hi)) if lo <= hi else 0.0
+        q_ref[k] = v
+        ids.append(i)
+    if not ids:
+        return model
+    return pin.buildReducedModel(model, ids, q_ref)
+
+
+def _fmt(v: float) -> str:
+    return repr(float(v))
+
+
+def _xyz(v: ArrayLike) -> str:
+    return " ".join(_fmt(a) for a in np.asarray(v, dtype=np.float64).ravel())
+
+
+def to_urdf(robot: Robot) -> str:
+    """URDF text of ``robot``'s kinematic tree, joint limits and link inertias.
+
+    Armature, friction and gravity are not URDF fields and are left out (the
+    URDF ``<dynamics damping friction>`` tags carry the viscous coefficient and
+    the mean Coulomb magnitude). Every joint becomes a revolute or prismatic
+    joint about its own axis; the end-effector frame becomes a fixed child link
+    ``ee`` of its joint's link, so that :func:`from_urdf_string` of the text
+    gives the same dynamics (``rnea``) and the same end-effector frame.
+    """
+    m = robot.pin_model
+    out = ['<?xml version="1.0"?>', f"<robot name={quoteattr(robot.name)}>",
+           '  <link name="world"/>']
+    link = ["world"] + [f"link_{i}" for i in range(1, m.njoints)]
+    fr = 0.5 * (np.abs(robot.coulomb_pos) + np.abs(robot.coulomb_neg))
+    for i in range(1, m.njoints):
+        jm = m.joints[i]
+        jd = jm.createData()
+        jm.calc(jd, np.zeros(m.nq))
+        S = np.array(jd.S).ravel()
+        if np.linalg.norm(S[3:]) > 0.5:
+            kind, axis = "revolute", S[3:]
+        else:
+            kind, axis = "prismatic", S[:3]
+        I = m.inertias[i]
+        Ic = np.array(I.inertia)
+        pl = m.jointPlacements[i]
+        rpy = pin.rpy.matrixToRpy(pl.rotation)
+        k = jm.idx_v
+        out += [
+            f'  <link name="{link[i]}">',
+            "    <inertial>",
+            f'      <origin xyz="{_xyz(I.lever)}" rpy="0 0 0"/>',
+            f'      <mass value="{_fmt(I.mass)}"/>',
+            f'      <inertia ixx="{_fmt(Ic[0, 0])}" ixy="{_fmt(Ic[0, 1])}" '
+            f'ixz="{_fmt(Ic[0, 2])}" iyy="{_fmt(Ic[1, 1])}" iyz="{_fmt(Ic[1, 2])}" '
+            f'izz="{_fmt(Ic[2, 2])}"/>',
+            "    </inertial>",
+            "  </link>",
+            f"  <joint name={quoteattr(m.names[i])} type=\"{kind}\">",
+            f'    <parent link="{link[m.parents[i]]}"/><child link="{link[i]}"/>',
+            f'    <origin xyz="{_xyz(pl.translation)}" rpy="{_xyz(rpy)}"/>',
+            f'    <axis xyz="{_xyz(axis)}"/>',
+            f'    <limit lower="{_fmt(robot.qlim[0, k])}" upper="{_fmt(robot.qlim[1, k])}" '
+            'effort="1e6" velocity="1e6"/>',
+            f'    <dynamics damping="{_fmt(robot.viscous[k])}" friction="{_fmt(fr[k])}"/>',
+            "  </joint>",
+        ]
+    f = m.frames[robot.ee_frame]
+    pl = f.placement
+    out += ['  <link name="ee"/>',
+            '  <joint name="ee_joint" type="fixed">',
+            f'    <parent link="{link[f.parentJoint]}"/><child link="ee"/>',
+            f'    <origin xyz="{_xyz(pl.translation)}" '
+            f'rpy="{_xyz(pin.rpy.matrixToRpy(pl.rotation))}"/>',
+            "  </joint>",
+            "</robot>", ""]
+    return "\n".join(out)
