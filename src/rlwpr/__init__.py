@@ -22,12 +22,16 @@ from .network import Network, suggest_init_D
 from .recurrent import RLWPR, split_sequences
 from .ssgpr import SSGPR
 
+_LAZY = {"SemiparametricDynamics": ".semiparametric"}  # needs Pinocchio: imported on use
+
 __all__ = [
     "LWPR",
     "RFWR",
     "RLWPR",
     "SSGPR",
     "LWPRRegressor",
+    "SemiparametricDynamics",
+    "SemiparametricRegressor",
     "Network",
     "RFWRRegressor",
     "RLWPRRegressor",
@@ -39,10 +43,15 @@ __all__ = [
     "suggest_init_D",
 ]
 
-_SKLEARN_NAMES = {"LWPRRegressor", "RFWRRegressor", "RLWPRRegressor", "SSGPRRegressor"}
+_SKLEARN_NAMES = {"LWPRRegressor", "RFWRRegressor", "RLWPRRegressor", "SSGPRRegressor",
+                  "SemiparametricRegressor"}
 
 
 def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name], __name__), name)
     if name in _SKLEARN_NAMES:
         try:
             from . import sklearn as _sk

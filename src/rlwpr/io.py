@@ -38,7 +38,11 @@ RLWPR of version 1 is refused, saying why); a file from a newer format
 version is refused with a message saying so. ``class`` "SSGPR"
 (:class:`rlwpr.SSGPR`) holds ``Om``, ``Rp``, ``W``, ``B``, ``ratio``, ``st``
 instead of the network arrays (read by :meth:`rlwpr.SSGPR.load`, through the
-same bounded reader); an LWPR/RFWR with ``linear=True`` adds ``LW``, ``LP``
+same bounded reader); ``class`` "SemiparametricDynamics"
+(:class:`rlwpr.SemiparametricDynamics`) holds ``urdf`` (the URDF text), ``R``, ``b``,
+``theta0``, ``prior_sd``, ``w`` and the residual learner's own model file as the bytes
+``residual`` (read by :meth:`rlwpr.SemiparametricDynamics.load`); an LWPR/RFWR with
+``linear=True`` adds ``LW``, ``LP``
 (its global linear part, :mod:`rlwpr.linear_part`).
 
 :func:`load` also reads the model files of the reference LWPR C library
@@ -99,7 +103,9 @@ def save(model: Network, path: str | os.PathLike[str], format: str = "npz") -> N
     if format not in SAVE_FORMATS:
         raise ValueError(f"format must be one of {', '.join(SAVE_FORMATS)}; got {format!r}")
     name = type(model).__name__
-    if name == "SSGPR":
+    if name in ("SSGPR", "SemiparametricDynamics"):
+        if format != "npz":
+            raise ValueError(f"a {name} is saved in the npz format only, not {format!r}")
         model.save(path)  # type: ignore[attr-defined]
         return
     if name not in NETWORK_CLASSES:
@@ -202,6 +208,11 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         if header.get("class") == "SSGPR":  # another learner's arrays: its own reader
             z.close()
             return SSGPR.load(path)
+        if header.get("class") == "SemiparametricDynamics":
+            z.close()
+            from .semiparametric import SemiparametricDynamics
+
+            return SemiparametricDynamics.load(path)  # type: ignore[return-value]
         missing = sorted(set(_NEED) - z.names)
         if missing:
             raise ValueError(f"{where} is not a complete rlwpr model file: missing entries "

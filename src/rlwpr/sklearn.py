@@ -398,3 +398,73 @@ class SSGPRRegressor(_RegressorBase):
             if return_std:
                 std = std[:, 0]
         return (mean, std) if return_std else mean
+
+
+class SemiparametricRegressor(RegressorMixin, BaseEstimator):
+    """scikit-learn estimator around :class:`rlwpr.SemiparametricDynamics`.
+
+    X is (N, 3n) = (q, q̇, q̈), y is (N, n) joint torques of the robot of ``urdf`` (a
+    file path; ``joints``/``lock`` as in :func:`rlwpr.robots.from_urdf`). ``fit`` learns
+    ``n_epochs`` shuffled passes (``random_state``) by the model's ``update``;
+    ``partial_fit`` one pass in order; ``learn_one``/``predict_one`` River-style. The other
+    parameters are the model's. Its input width is fixed by the URDF, so it is not run
+    through ``check_estimator`` (which feeds arbitrary widths).
+    """
+
+    def __init__(self, urdf: str | None = None, joints: Sequence[str] | None = None,
+                 lock: Any = None, residual: str = "lwpr",
+                 residual_params: Mapping[str, Any] | None = None,
+                 friction: Sequence[str] = ("viscous", "coulomb", "offset"),
+                 armature: bool = True, gravity: bool = True, forgetting: float = 0.9999,
+                 prior_std: float = 0.5, consistent: bool = False,
+                 order: str = "physics_first", torque_scale: Any = None, n_epochs: int = 1,
+                 random_state: int = 0) -> None:
+        _store_params(self, locals())
+
+    def _new_model(self) -> Any:
+        from .semiparametric import SemiparametricDynamics
+
+        if self.urdf is None:
+            raise ValueError("urdf (a URDF file path) is required")
+        kw = {k: v for k, v in self.get_params(deep=False).items()
+              if k not in ("urdf", "n_epochs", "random_state")}
+        return SemiparametricDynamics(self.urdf, **kw)
+
+    def fit(self, X: ArrayLike, y: ArrayLike) -> SemiparametricRegressor:
+        """Learn from (X, y): ``n_epochs`` shuffled passes."""
+        X, y = _validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        model = self._new_model()
+        model.fit(X, np.asarray(y, dtype=float).reshape(X.shape[0], -1),
+                  epochs=self.n_epochs, shuffle=True, seed=self.random_state)
+        self.model_ = model
+        return self
+
+    def partial_fit(self, X: ArrayLike, y: ArrayLike) -> SemiparametricRegressor:
+        """One pass over (X, y) in the given order; creates the model on the first call."""
+        first = not hasattr(self, "model_")
+        X, y = _validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64,
+                              reset=first)
+        model = self._new_model() if first else self.model_
+        model.fit(X, np.asarray(y, dtype=float).reshape(X.shape[0], -1))
+        self.model_ = model
+        return self
+
+    def predict(self, X: ArrayLike) -> np.ndarray:
+        """Predicted torques (N, n)."""
+        check_is_fitted(self, "model_")
+        X = _validate_data(self, X, reset=False, dtype=np.float64)
+        return self.model_.predict(X)
+
+    def learn_one(self, x: Sequence[float], y: Sequence[float]) -> SemiparametricRegressor:
+        """Learn one sample (River's API)."""
+        return self.partial_fit(np.asarray(x, dtype=float).reshape(1, -1),
+                                np.asarray(y, dtype=float).reshape(1, -1))
+
+    def predict_one(self, x: Sequence[float]) -> np.ndarray:
+        """Predict one sample (River's API)."""
+        return self.predict(np.asarray(x, dtype=float).reshape(1, -1))[0]
+
+    def __sklearn_tags__(self) -> Any:
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        return tags
