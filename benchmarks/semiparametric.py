@@ -89,6 +89,169 @@ def kuka(args: argparse.Namespace) -> dict[str, Any]:
     return res
 
 
+def scaled_puma(seed: int) -> tuple[Any, np.ndarray]:
+    """The PUMA 560 with link i's mass and inertia scaled by f_i ~ U(0.8, 1.25) (seeded),
+    and no friction: the wrong nominal model the learner starts from."""
+    import pinocchio as pin
+
+    from rlwpr.robots import puma560
+
+    r = puma560()
+    m = pin.Model(r.pin_model)
+    f = np.random.default_rng(seed).uniform(0.8, 1.25, size=6)
+    for i in range(1, m.njoints):
+        inert = m.inertias[i]
+        m.inertias[i] = pin.Inertia(f[i - 1] * inert.mass, inert.lever, f[i - 1] * inert.inertia)
+    zero = np.zeros(6)
+    return r._replace(pin_model=m, viscous=zero, coulomb_pos=zero, coulomb_neg=zero), f
+
+
+def true_theta(model: Any) -> np.ndarray:
+    """The simulated truth's θ in ``model``'s layout (offset: 0 — the plant has none)."""
+    from rlwpr.robots import puma560
+
+    r = puma560()
+    th = [r.pin_model.inertias[i].toDynamicParameters() for i in range(1, 7)]
+    cp, cn = r.coulomb_pos, r.coulomb_neg
+    per = {"viscous": r.viscous, "coulomb": 0.5 * (cp - cn), "coulomb_even": 0.5 * (cp + cn),
+           "offset": np.zeros(6), "armature": r.armature}
+    joint = [per[k][j] for j in range(6) for k in model._kind_names]
+    return np.concatenate([np.concatenate(th), joint])
+
+
+def base_error(model: Any, X: np.ndarray) -> dict[str, float]:
+    """Error of the identifiable combinations B·θ (B: the row space of the stacked regressor
+    over X, SVD), relative to the prior's error in the same combinations."""
+    A = np.vstack([model.regressor(x) for x in X])
+    _, s, Vt = np.linalg.svd(A, full_matrices=False)
+    r = int(np.sum(s > 1e-8 * s[0]))
+    B = Vt[:r]
+    true = B @ true_theta(model)
+    left = np.abs(B @ model.theta - true) / np.maximum(np.abs(B @ model.theta0 - true), 1e-300)
+    good = s[:r] > 1e-2 * s[0]
+    return {"n_base": r, "n_well_excited": int(good.sum()),
+            "max_left_well_excited": float(left[good].max()),
+            "median_left_all": float(np.median(left))}
+
+
+def e1_data(n_samples: int) -> Any:
+    from rlwpr.datasets import make_dataset
+
+    t0 = time.perf_counter()
+    ds = make_dataset(n_samples, seed=0, n_test=n_samples // 4, coulomb=True)
+    print(f"E1 data set: {n_samples} samples (viscous + Coulomb friction in the plant), "
+          f"{time.perf_counter() - t0:.0f} s", flush=True)
+    return ds
+
+
+E1_CONFIGS = {
+    "default basis (viscous, coulomb tanh, offset), no residual": {"residual": None},
+    "default basis + LWPR residual": {"residual": "lwpr"},
+    "+ coulomb_even (asymmetric Coulomb), no residual": {
+        "residual": None, "friction": ("viscous", "coulomb", "coulomb_even", "offset")},
+    "+ coulomb_even + LWPR residual": {
+        "residual": "lwpr", "friction": ("viscous", "coulomb", "coulomb_even", "offset")},
+    "the plant's friction law (ramp sign, coulomb_even), no residual": {
+        "residual": None, "friction": ("viscous", "coulomb", "coulomb_even"),
+        "coulomb_shape": "ramp"},
+    "default basis, consistent=True, no residual": {"residual": None, "consistent": True},
+}
+
+
+def e1(args: argparse.Namespace, configs: dict[str, dict[str, Any]] | None = None
+       ) -> dict[str, Any]:
+    from rlwpr import LWPR
+    from rlwpr.semiparametric import SemiparametricDynamics
+
+    ds = e1_data(args.n_samples)
+    tr, te = ds.train, ds.test
+    X, Y = tr.inputs("q_d,qd_d,qdd_d"), tr.targets()
+    Xt, Yt = te.inputs("q_d,qd_d,qdd_d"), te.targets()
+    nom, f = scaled_puma(args.seed)
+    print(f"nominal model: link mass/inertia factors {np.round(f, 3).tolist()}")
+    out: dict[str, Any] = {"factors": f.tolist()}
+    prior = SemiparametricDynamics(nom, residual=None, gravity=False)
+    out["nominal RNE (the prior)"] = {"nmse": float(nmse_per_joint(prior.predict(Xt),
+                                                                   Yt).mean())}
+    lw = LWPR(18, 6, init_D=0.5, w_gen=0.2, norm_in=X.std(0).tolist())
+    lw.fit(X, Y, epochs=1, shuffle=True, seed=0)
+    out["LWPR from scratch (1 pass)"] = {"nmse": float(nmse_per_joint(lw.predict(Xt),
+                                                                      Yt).mean())}
+    for k, v in out.items():
+        if k != "factors":
+            print(f"{k}: test nMSE {v['nmse']:.3g}")
+    for name, kw in (configs or E1_CONFIGS).items():
+        m = SemiparametricDynamics(nom, gravity=False, **kw)
+        t0 = time.perf_counter()
+        m.fit(X, Y)
+        dt = time.perf_counter() - t0
+        row = {"nmse": float(nmse_per_joint(m.predict(Xt), Yt).mean()),
+               "nmse_physics": float(nmse_per_joint(m.physics(Xt), Yt).mean()),
+               "us_per_update": 1e6 * dt / len(X), **base_error(m, Xt[::10])}
+        out[name] = row
+        print(f"{name}: test nMSE {row['nmse']:.3g} (physics {row['nmse_physics']:.3g}); "
+              f"base parameters: {row['n_well_excited']} of {row['n_base']} well excited, "
+              f"prior error left <= {row['max_left_well_excited']:.2g}; "
+              f"{row['us_per_update']:.0f} us/update", flush=True)
+    return out
+
+
+def order(args: argparse.Namespace) -> dict[str, Any]:
+    """The three update orders with an LWPR residual, on E1 and on KUKA fold 0."""
+    res: dict[str, Any] = {}
+    cfg = {f"order={o}": {"residual": "lwpr", "order": o}
+           for o in ("physics_first", "residual_first", "joint")}
+    res["e1"] = e1(args, cfg)
+    if os.path.isfile(os.path.join(args.data, "kuka_lwr_log.csv")):
+        for o in ("physics_first", "residual_first", "joint"):
+            a = argparse.Namespace(**{**vars(args), "folds": "0",
+                                      "params": json.dumps({**json.loads(args.params or "{}"),
+                                                            "order": o})})
+            print(f"KUKA order={o}:")
+            res[f"kuka order={o}"] = kuka(a)
+    return res
+
+
+def cost(args: argparse.Namespace) -> dict[str, Any]:
+    """Per-call times on the 7-joint KUKA model with an LWPR residual trained on one fold
+    (median of single calls from Python, after warm-up)."""
+    import pinocchio as pin
+
+    from rlwpr.semiparametric import SemiparametricDynamics
+
+    urdf = os.path.join(args.data, "kuka_lwr.urdf")
+    trajs = read_kuka(args.data)
+    X = np.vstack([np.hstack([d["q"], d["qd"], d["qdd"]]) for k, d in trajs.items() if k > 1])
+    Y = np.vstack([d["tau"] for k, d in trajs.items() if k > 1])
+    m = SemiparametricDynamics(urdf, residual=args.residual, torque_scale="auto")
+    m.fit(X, Y, epochs=1, shuffle=True)
+    rf = None if m.residual is None else getattr(m.residual, "num_rfs", None)
+
+    def timed(fn: Any, rows: np.ndarray, n: int = 2000) -> float:
+        ts = np.empty(n)
+        for i in range(n):
+            t0 = time.perf_counter()
+            fn(i % len(rows))
+            ts[i] = time.perf_counter() - t0
+        return float(np.median(ts) * 1e6)
+
+    model, data = m._pin, m._pin.createData()
+    q = X[:, :7].copy()
+    qd, qdd = X[:, 7:14].copy(), X[:, 14:].copy()
+    out = {
+        "residual RFs per joint": rf,
+        "regressor (pin.computeJointTorqueRegressor) us": timed(
+            lambda i: pin.computeJointTorqueRegressor(model, data, q[i], qd[i], qdd[i]), X),
+        "rnea us": timed(lambda i: pin.rnea(model, data, q[i], qd[i], qdd[i]), X),
+        "predict us": timed(lambda i: m.predict(X[i]), X),
+        "update us": timed(lambda i: m.update(X[i], Y[i]), X),
+    }
+    if m.residual is not None:
+        out["residual predict us"] = timed(lambda i: m.residual.predict(X[i]), X)
+    print(json.dumps(out, indent=1))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("what", choices=("kuka", "e1", "order", "cost"))
@@ -97,12 +260,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--epochs", type=int, default=5)
     ap.add_argument("--residual", default="lwpr")
     ap.add_argument("--params", default="", help="JSON of SemiparametricDynamics parameters")
+    ap.add_argument("--n-samples", type=int, default=20_000, help="E1 data set size")
+    ap.add_argument("--seed", type=int, default=3, help="seed of the wrong-model factors")
     args = ap.parse_args(argv)
-    if args.what == "kuka":
-        if not os.path.isfile(os.path.join(args.data, "kuka_lwr_log.csv")):
-            print(f"skipped: no KUKA LWR data in {args.data}")
-            return 0
-        kuka(args)
+    if args.what in ("kuka", "cost") and not os.path.isfile(
+            os.path.join(args.data, "kuka_lwr_log.csv")):
+        print(f"skipped: no KUKA LWR data in {args.data}")
+        return 0
+    {"kuka": kuka, "e1": e1, "order": order, "cost": cost}[args.what](args)
     return 0
 
 

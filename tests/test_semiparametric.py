@@ -339,3 +339,27 @@ def test_sklearn_wrapper() -> None:
     est2.partial_fit(X[:50], Y[:50]).partial_fit(X[50:], Y[50:])
     assert est2.predict(X).shape == (100, 2)
     assert est2.predict_one(X[0]).shape == (2,)
+
+
+def test_residual_inputs(tmp_path: Path) -> None:
+    m = SemiparametricDynamics(PLANAR, residual="lwpr", residual_inputs="q")
+    rng = np.random.default_rng(6)
+    X = rng.normal(size=(100, 6))
+    m.fit(X, np.cos(X[:, :2]))
+    assert m.residual.n_in == 2
+    m.save(tmp_path / "m.npz")
+    back = rlwpr.load(tmp_path / "m.npz")
+    np.testing.assert_array_equal(back.predict(X), m.predict(X))
+    with pytest.raises(ValueError, match="residual_inputs"):
+        SemiparametricDynamics(PLANAR, residual_inputs="qd")
+    with pytest.raises(ValueError, match="n_in = 4"):
+        SemiparametricDynamics(PLANAR, residual=rlwpr.LWPR(6, 2), residual_inputs="q,qd")
+
+
+def test_residual_start() -> None:
+    m = SemiparametricDynamics(PLANAR, residual="lwpr", residual_start=30)
+    X = np.random.default_rng(7).normal(size=(80, 6))
+    m.fit(X, np.cos(X[:, :2]))
+    assert m.n_data == 80 and m.residual.n_data == 50
+    with pytest.raises(ValueError, match="residual_start"):
+        SemiparametricDynamics(PLANAR, residual_start=-1)

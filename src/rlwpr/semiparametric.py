@@ -117,6 +117,11 @@ class SemiparametricDynamics:
         torque_scale: per-joint torque scale s (weights 1/s²) [N m]: None (1 N m), a number,
             an (n,) array, or ``"auto"`` (the standard deviations of the first batch
             :meth:`fit` sees, 1 N m until then).
+        residual_inputs: which parts of x the residual learner sees: ``"q,qd,qdd"``
+            (default, 3n inputs), ``"q,qd"`` (2n) or ``"q"`` (n).
+        residual_start: updates of the parameters alone before the residual learner starts
+            learning (so that it does not learn the transient errors of parameters that
+            are still converging).
     """
 
     def __init__(self, robot: Any, *, joints: Sequence[str] | None = None,
@@ -127,7 +132,8 @@ class SemiparametricDynamics:
                  prior_std: float = 0.5, prior_floor: Mapping[str, float] | None = None,
                  coulomb_smoothing: float = 0.01, coulomb_shape: str = "tanh",
                  consistent: bool = False, order: str = "physics_first",
-                 torque_scale: Any = None) -> None:
+                 torque_scale: Any = None, residual_inputs: str = "q,qd,qdd",
+                 residual_start: int = 0) -> None:
         from .robots import Robot, from_urdf_string, to_urdf
 
         if isinstance(robot, Robot):
@@ -152,7 +158,8 @@ class SemiparametricDynamics:
                   "forgetting": forgetting, "prior_std": prior_std,
                   "prior_floor": dict(prior_floor or {}),
                   "coulomb_smoothing": coulomb_smoothing, "coulomb_shape": coulomb_shape,
-                  "consistent": consistent, "order": order, "torque_scale": torque_scale}
+                  "consistent": consistent, "order": order, "torque_scale": torque_scale,
+                  "residual_inputs": residual_inputs, "residual_start": residual_start}
         self._params = self._check_params(params)
         self._setup()
         self._residual_params = dict(residual_params or {})
@@ -181,6 +188,14 @@ class SemiparametricDynamics:
         if p["coulomb_shape"] not in K.SIGN_IDS:
             raise _bad(f"coulomb_shape must be one of {', '.join(K.SIGN_IDS)}, got "
                        f"{p['coulomb_shape']!r}")
+        ri = p["residual_inputs"]
+        parts = ri.split(",") if isinstance(ri, str) else None
+        if parts not in (["q"], ["q", "qd"], ["q", "qd", "qdd"]):
+            raise _bad(f"residual_inputs must be 'q', 'q,qd' or 'q,qd,qdd', got {ri!r}")
+        rs = p["residual_start"]
+        if isinstance(rs, bool) or not isinstance(rs, numbers.Integral) or rs < 0:
+            raise _bad(f"residual_start must be a non-negative integer, got {rs!r}")
+        p["residual_start"] = int(rs)
         if p["order"] not in ORDERS:
             raise _bad(f"order must be one of {', '.join(ORDERS)}, got {p['order']!r}")
         floor = p["prior_floor"]
@@ -252,6 +267,7 @@ class SemiparametricDynamics:
         ts = p["torque_scale"]
         self._w = np.ones(n) if ts is None or ts == "auto" else 1.0 / np.asarray(ts) ** 2
         self._w_set = not (isinstance(ts, str) and ts == "auto")
+        self._rk = len(p["residual_inputs"].split(",")) * n  # the residual's input width
         self._A = np.zeros((n, self.n_params))
         self._z = np.empty(self.n_params)
         self._tmp = np.empty(n)
@@ -285,9 +301,9 @@ class SemiparametricDynamics:
             return residual
         if not (hasattr(residual, "update") and hasattr(residual, "predict")):
             raise _bad("a residual learner needs update(x, y) and predict(x)")
-        if getattr(residual, "n_in", None) != 3 * self.n or \
+        if getattr(residual, "n_in", None) != self._rk or \
                 getattr(residual, "n_out", None) != self.n:
-            raise _bad(f"the residual learner must have n_in = {3 * self.n} and n_out = "
+            raise _bad(f"the residual learner must have n_in = {self._rk} and n_out = "
                        f"{self.n}, got {getattr(residual, 'n_in', '?')}, "
                        f"{getattr(residual, 'n_out', '?')}")
         self._residual = residual
@@ -299,14 +315,15 @@ class SemiparametricDynamics:
         if self._residual is not None or name == "none":
             return
         n = self.n
+        k = self._rk
         if X is not None and X.shape[0] > 1:
-            spread = X.std(axis=0)
+            spread = X[:, :k].std(axis=0)
             spread = np.where(spread > 1e-9, spread, 1.0)
         else:
             ql = np.asarray(self._robot.qlim)
             span = ql[1] - ql[0]
             qs = np.where(np.isfinite(span) & (span > 0), span / 4.0, 1.0)
-            spread = np.concatenate([qs, np.ones(n), np.full(n, 10.0)])
+            spread = np.concatenate([qs, np.ones(n), np.full(n, 10.0)])[:k]
         p = dict(self._residual_params)
         if name == "ssgpr":
             from .ssgpr import SSGPR
@@ -316,7 +333,7 @@ class SemiparametricDynamics:
             p.setdefault("length_scales", (2.0 * spread).tolist())
             p.setdefault("signal_var", max(es, 1e-6))
             p.setdefault("noise_var", max(0.01 * es, 1e-8))
-            self._residual = SSGPR(3 * n, n, **p)
+            self._residual = SSGPR(k, n, **p)
             return
         from .lwpr import LWPR, RFWR
         from .recurrent import RLWPR
@@ -328,7 +345,7 @@ class SemiparametricDynamics:
         if E is not None and E.shape[0] > 1:
             es = E.std(axis=0)
             p.setdefault("norm_out", np.where(es > 1e-9, es, 1.0).tolist())
-        self._residual = cls(3 * n, n, **p)
+        self._residual = cls(k, n, **p)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -456,22 +473,24 @@ class SemiparametricDynamics:
             phys = np.empty(self.n)
             K.apply(A, cur[4], phys)
             res = self._residual
-            r_pre = np.zeros(self.n) if res is None else np.asarray(res.predict(xv),
+            learn_res = res is not None and self._n_updates >= self._params["residual_start"]
+            xr = xv[:self._rk]
+            r_pre = np.zeros(self.n) if res is None else np.asarray(res.predict(xr),
                                                                     dtype=np.float64)
             before = phys + r_pre
             order = self._params["order"]
             target = yv - r_pre if order == "joint" else yv
-            if order == "residual_first" and res is not None:
-                res.update(xv, yv - phys)
+            if order == "residual_first" and learn_res:
+                res.update(xr, yv - phys)
             sp = self._spare
             if not K.rls_step(cur[0], cur[1], A, target, self._w, self._params["forgetting"],
                               self._lam0, self.theta0, sp[0], sp[1], sp[2], sp[3]):
                 raise _bad("the parameter update lost positive definiteness (values too "
                            "large?); the model is unchanged")
             self._consistent_copy(sp[3], sp[4])
-            if order != "residual_first" and res is not None:
+            if order != "residual_first" and learn_res:
                 K.apply(A, sp[4], phys)
-                res.update(xv, yv - phys)  # may raise (range checks): then nothing changed
+                res.update(xr, yv - phys)  # may raise (range checks): then nothing changed
             self._cur, self._spare = sp, cur
             self._n_updates += 1
             return before
@@ -530,9 +549,9 @@ class SemiparametricDynamics:
                     conf[i] = v / self._w
             if res is not None:
                 if conf is None:
-                    out += np.asarray(res.predict(Xv)).reshape(N, n)
+                    out += np.asarray(res.predict(Xv[:, :self._rk])).reshape(N, n)
                 else:
-                    r, c = self._residual_conf(Xv)
+                    r, c = self._residual_conf(Xv[:, :self._rk])
                     out += r
                     conf += c ** 2
         if conf is not None:
@@ -679,7 +698,7 @@ class SemiparametricDynamics:
         model._residual_name = rname
         if blob is not None:
             res = _model_from_bytes(blob.tobytes(), where)
-            if getattr(res, "n_in", None) != model.n_in or getattr(res, "n_out", None) != n:
+            if getattr(res, "n_in", None) != model._rk or getattr(res, "n_out", None) != n:
                 raise ValueError(f"{where}: the embedded residual learner has the wrong size")
             model._residual = res
         return model
