@@ -111,9 +111,28 @@ def test_round_trip_is_exact(ds, tmp_path):
     assert dict(back.generation) == dict(ds.generation)
     with np.load(path, allow_pickle=False) as z:
         header = json.loads(str(z["header"]))
-    assert header["format"] == "rlwpr-dataset" and header["version"] == 1
+    assert header["format"] == "rlwpr-dataset" and header["version"] == 2
     assert header["fields"]["tau_ff"]["units"] == "N m"
+    assert header["fields"]["tau_ff"]["source"] == "simulated"
+    assert header["defaults"] == {"inputs": "q_d,qd_d,qdd_d", "target": "tau_ff"}
     assert header["n_samples"] == N
+
+
+def test_version_1_files_still_load(ds, tmp_path):
+    """A PUMA set written by rlwpr 0.2 (format version 1: no source, no defaults) loads
+    with the same arrays, the PUMA defaults and the fields' provenance filled in."""
+    header = ds.header()
+    old = {"format": "rlwpr-dataset", "version": 1, "n_samples": N, "n_joints": 6,
+           "fields": {k: {kk: v[kk] for kk in ("description", "units", "shape", "dtype")}
+                      for k, v in header["fields"].items()},
+           "generation": dict(ds.generation), "rlwpr_version": "0.2.0"}
+    path = tmp_path / "v1.npz"
+    _write_npz(path, old, {k: np.asarray(v) for k, v in ds.data.items()})
+    back = load_dataset(path)
+    for k in FIELDS:
+        np.testing.assert_array_equal(back[k], ds[k], err_msg=k)
+    assert dict(back.defaults) == {"inputs": "q_d,qd_d,qdd_d", "target": "tau_ff"}
+    assert back.fields["qd"].source == "simulated"
 
 
 def _write_npz(path, header, arrays):
@@ -133,8 +152,8 @@ def test_corrupt_or_foreign_files_raise_value_error(ds, tmp_path):
     np.savez(foreign, x=np.arange(3))
     header = ds.header()
     arrays = {k: np.asarray(v) for k, v in ds.data.items()}
-    wrong_version = tmp_path / "v2.npz"
-    _write_npz(wrong_version, {**header, "version": 2}, arrays)
+    wrong_version = tmp_path / "v3.npz"
+    _write_npz(wrong_version, {**header, "version": 3}, arrays)
     wrong_format = tmp_path / "fmt.npz"
     _write_npz(wrong_format, {**header, "format": "other"}, arrays)
     missing = tmp_path / "missing_field.npz"
@@ -160,7 +179,7 @@ def test_corrupt_or_foreign_files_raise_value_error(ds, tmp_path):
         junk: r"not an \.npz \(zip\) archive",
         truncated: "corrupt|not a valid",
         foreign: "no 'header'",
-        wrong_version: "version 2 is not supported",
+        wrong_version: "version 3 is not supported",
         wrong_format: "format is 'other'",
         missing: r"missing \['tau'\]",
         bad_rows: "n_samples",

@@ -1,6 +1,7 @@
 """The ``rlwpr`` command line: one entry point, one module per subcommand.
 
-Each module listed in ``COMMANDS`` (under ``rlwpr.commands``) defines
+Each subcommand listed in ``COMMANDS`` has a module under ``rlwpr.commands`` (of the
+same name, or ``_MODULE[name]``) that defines
 ``register(subparsers)``, which adds its sub-parser and sets ``func`` to the
 callable that runs it. Subcommands import their optional dependencies when they
 run, so ``rlwpr --help`` works without the robot stack; :func:`main` turns a
@@ -23,6 +24,7 @@ from collections.abc import Sequence
 COMMANDS: list[str] = [
     "reproduce",
     "dataset",
+    "import",
     "train",
     "evaluate",
     "rules",
@@ -30,6 +32,8 @@ COMMANDS: list[str] = [
     "demo",
     "sweep",
 ]
+#: Subcommands whose module name differs (``import`` is a Python keyword).
+_MODULE = {"import": "import_"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         try:
-            mod = importlib.import_module(f"rlwpr.commands.{name}")
+            mod = importlib.import_module(f"rlwpr.commands.{_MODULE.get(name, name)}")
         except ModuleNotFoundError as exc:  # a missing module of ours is a bug: re-raise
             if exc.name and exc.name.startswith("rlwpr"):
                 raise

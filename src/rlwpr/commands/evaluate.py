@@ -44,7 +44,12 @@ def evaluate(model: Any, ds: Any, inputs: str | None = None, split: str = "both"
     """{split: {"nmse": mean, "nmse_per_joint": [...], "samples": N}} for a model and data set."""
     from ..experiments.e1 import _evaluate
 
-    names = inputs or _DEFAULT_INPUTS.get(model.n_in)
+    names = inputs
+    if names is None:  # the data set's own default inputs if they fit the model, else by size
+        own = ds.defaults["inputs"]
+        names = own if ds.n_joints * len(own.split(",")) == model.n_in else None
+    if names is None and ds.n_joints == 6:
+        names = _DEFAULT_INPUTS.get(model.n_in)
     if names is None:
         raise ValueError(f"model has {model.n_in} inputs: give --inputs")
     out = {}

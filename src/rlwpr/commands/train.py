@@ -25,6 +25,9 @@ from ._args import (
     seed_type,
 )
 
+#: Training presentations on an imported log, in epochs of its training split.
+EPOCHS_IMPORTED = 10
+
 
 def register(subparsers: Any) -> None:
     """Add the ``train`` sub-parser."""
@@ -91,23 +94,26 @@ def run(args: argparse.Namespace) -> int:
         unknown = set(params) - set(cls._PARAMETERS)
         if unknown:
             raise ValueError(f"unknown {cls.__name__} parameter(s): {', '.join(sorted(unknown))}")
-        inputs = args.inputs or spec["inputs"]
-        from ..datasets import FIELDS
-
-        fields = [f.strip() for f in inputs.split(",")]
-        bad = [f for f in fields if FIELDS.get(f, ("", "", ""))[2] != "joint"]
-        if bad:
-            raise UsageError(f"--inputs: unknown field(s) {bad}; known: "
-                             f"{', '.join(k for k, v in FIELDS.items() if v[2] == 'joint')}")
-        cls(6 * len(fields), 6, **params)  # every parameter value checked before the data
         ds = load_dataset(args.data)
+        imported = ds.generation.get("source") == "robot log"
+        # a simulated PUMA set: the config's inputs (the desired state); an imported
+        # log: the data set's own defaults (measured q, q̇, q̈ → τ)
+        inputs = args.inputs or (ds.defaults["inputs"] if imported else spec["inputs"])
+        try:
+            fields = ds.field_names(inputs)
+        except ValueError as exc:
+            raise UsageError(f"--inputs: {exc}") from None
+        cls(ds.n_joints * len(fields), ds.n_joints, **params)  # parameter values checked
         tr, te = ds.train, ds.test
         X, Y = tr.inputs(inputs), tr.targets()
         model = cls(X.shape[1], Y.shape[1], **params)
     except (UsageError, ConfigError, ValueError, TypeError, OSError, KeyError) as exc:
         print(f"rlwpr train: error: {exc}", file=sys.stderr)
         return 2
-    P = int(args.presentations or cfg["presentations"])
+    # an imported log: 10 shuffled epochs of its training split (the issue's protocol);
+    # a PUMA set: the config's presentations
+    P = int(args.presentations or (EPOCHS_IMPORTED * len(X) if imported else
+                                   cfg["presentations"]))
     if not 1 <= P <= MAX_PRESENTATIONS:
         print(f"rlwpr train: error: presentations {P} out of range [1, {MAX_PRESENTATIONS}]",
               file=sys.stderr)
