@@ -19,7 +19,6 @@ Data absent: one line saying so, exit 0. Single-threaded (set NUMBA_NUM_THREADS=
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import sys
@@ -35,22 +34,21 @@ def nmse_per_joint(P: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return np.mean((P - Y) ** 2, axis=0) / Y.var(axis=0)
 
 
-def read_kuka(folder: str) -> dict[int, dict[str, np.ndarray]]:
-    """The KUKA CSV by trajectory: q, qd, tau and qdd (Savitzky-Golay derivative of qd)."""
-    from scipy.signal import savgol_filter
+#: q̈ of the KUKA log: a zero-phase Savitzky-Golay derivative of q̇ (15 samples, cubic), the
+#: estimator of the issue's figures (rlwpr import's default is the causal Butterworth one).
+KUKA_ESTIMATOR = "savgol:window_s=0.15,polyorder=3"
 
-    with open(os.path.join(folder, "kuka_lwr_log.csv"), newline="") as fh:
-        rows = list(csv.reader(fh))
-    head, body = rows[0], np.array(rows[1:], dtype=np.float64)
-    col = {h: i for i, h in enumerate(head)}
+
+def read_kuka(folder: str, estimator: str = KUKA_ESTIMATOR) -> dict[int, dict[str, np.ndarray]]:
+    """The KUKA CSV imported by :func:`rlwpr.data.import_log` (stale rows dropped, q̈
+    estimated), by trajectory: q, qd, qdd, tau."""
+    from rlwpr.data import import_log
+
+    ds = import_log(os.path.join(folder, "kuka_lwr_log.csv"), estimator=estimator)
     out: dict[int, dict[str, np.ndarray]] = {}
-    for k in np.unique(body[:, col["traj"]]).astype(int):
-        b = body[body[:, col["traj"]] == k]
-        t = b[:, col["t"]]
-        dt = float(np.median(np.diff(t)))
-        cols = {p: b[:, [col[f"{p}{j}"] for j in range(1, 8)]] for p in ("q", "qd", "tau")}
-        cols["qdd"] = savgol_filter(cols["qd"], 15, 3, deriv=1, delta=dt, axis=0)
-        out[int(k)] = cols
+    for k in np.unique(ds.movement):
+        sel = ds.movement == k
+        out[int(k)] = {f: np.asarray(ds[f])[sel] for f in ("q", "qd", "qdd", "tau")}
     return out
 
 

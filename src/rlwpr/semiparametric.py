@@ -383,6 +383,12 @@ class SemiparametricDynamics:
         return out
 
     @property
+    def num_rfs(self) -> list[int]:
+        """The residual learner's receptive fields per joint (zeros without one)."""
+        rf = getattr(self._residual, "num_rfs", None)
+        return list(rf) if rf is not None else [0] * self.n
+
+    @property
     def n_data(self) -> int:
         """Number of updates so far."""
         return self._n_updates

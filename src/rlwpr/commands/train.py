@@ -43,7 +43,7 @@ def register(subparsers: Any) -> None:
         ),
     )
     p.add_argument("data", metavar="DATASET", help="data set file (.npz) from 'rlwpr dataset'")
-    p.add_argument("--model", choices=("lwpr", "rlwpr"), default="rlwpr",
+    p.add_argument("--model", choices=("lwpr", "rlwpr", "semiparametric"), default="rlwpr",
                    help="which network (default rlwpr)")
     p.add_argument("--out", required=True, metavar="FILE", help="output model file (.npz)")
     p.add_argument("--config", default=None, metavar="FILE",
@@ -59,6 +59,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=seed_type, default=0, metavar="S",
                    help=f"random seed, 0 to {MAX_SEED} (default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    p.add_argument("--urdf", default=None, metavar="FILE",
+                   help="--model semiparametric: the robot's URDF")
+    p.add_argument("--joints", default=None, metavar="NAME,NAME,...",
+                   help="--model semiparametric: the URDF joints to model (others locked)")
+    p.add_argument("--residual", default="lwpr",
+                   choices=("lwpr", "rfwr", "rlwpr", "ssgpr", "none"),
+                   help="--model semiparametric: the residual learner (default lwpr)")
     p.set_defaults(func=run)
 
 
@@ -84,6 +91,19 @@ def run(args: argparse.Namespace) -> int:
     from ..lwpr import LWPR
     from ..recurrent import RLWPR
 
+    if args.model == "semiparametric":
+        from . import train_semiparametric
+
+        try:
+            sp_params = _params(args.param)
+        except ValueError as exc:
+            print(f"rlwpr train: error: {exc}", file=sys.stderr)
+            return 2
+        return train_semiparametric.run(args, sp_params)
+    if args.urdf or args.joints:
+        print("rlwpr train: error: --urdf and --joints are for --model semiparametric",
+              file=sys.stderr)
+        return 2
     try:
         output_file(args.out)
         input_file(args.data, "dataset")
