@@ -4,6 +4,7 @@ and ``rules`` on its file; bad arguments: one line on stderr, exit 2, nothing wr
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +12,8 @@ import pytest
 
 pytest.importorskip("pinocchio")
 
-from rlwpr.cli import main  # noqa: E402
-from rlwpr.robots import from_urdf  # noqa: E402
+from rlwpr.cli import main
+from rlwpr.robots import from_urdf
 
 PLANAR = Path(__file__).resolve().parents[1] / "examples" / "planar2.urdf"
 
@@ -69,7 +70,7 @@ def test_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str], extra
                  *extra]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("rlwpr train: error:")
-    import re
+
 
     assert re.search(match, err[0]), err[0]
     assert not out.exists()
