@@ -133,26 +133,32 @@ def base_error(model: Any, X: np.ndarray) -> dict[str, float]:
 
 
 def e1_data(n_samples: int) -> Any:
-    from rlwpr.datasets import make_dataset
+    """The E1 set with Coulomb friction (seed 0); cached in the file $RLWPR_E1_CACHE if set."""
+    from rlwpr.datasets import load_dataset, make_dataset, save_dataset
 
+    cache = os.environ.get("RLWPR_E1_CACHE")
+    if cache and os.path.isfile(cache):
+        ds = load_dataset(cache)
+        if ds.n_samples == n_samples:
+            return ds
     t0 = time.perf_counter()
     ds = make_dataset(n_samples, seed=0, n_test=n_samples // 4, coulomb=True)
+    if cache:
+        save_dataset(cache, ds)
     print(f"E1 data set: {n_samples} samples (viscous + Coulomb friction in the plant), "
           f"{time.perf_counter() - t0:.0f} s", flush=True)
     return ds
 
 
 E1_CONFIGS = {
-    "default basis (viscous, coulomb tanh, offset), no residual": {"residual": None},
-    "default basis + LWPR residual": {"residual": "lwpr"},
-    "+ coulomb_even (asymmetric Coulomb), no residual": {
-        "residual": None, "friction": ("viscous", "coulomb", "coulomb_even", "offset")},
-    "+ coulomb_even + LWPR residual": {
-        "residual": "lwpr", "friction": ("viscous", "coulomb", "coulomb_even", "offset")},
-    "the plant's friction law (ramp sign, coulomb_even), no residual": {
-        "residual": None, "friction": ("viscous", "coulomb", "coulomb_even"),
-        "coulomb_shape": "ramp"},
-    "default basis, consistent=True, no residual": {"residual": None, "consistent": True},
+    "defaults (viscous, coulomb ramp, coulomb_even, offset), no residual": {"residual": None},
+    "defaults + LWPR residual": {"residual": "lwpr"},
+    "defaults + LWPR residual on q": {"residual": "lwpr", "residual_inputs": "q"},
+    "defaults, consistent=True, no residual": {"residual": None, "consistent": True},
+    "tanh sign, no residual": {"residual": None, "coulomb_shape": "tanh"},
+    "(viscous, coulomb tanh, offset), no residual": {
+        "residual": None, "friction": ("viscous", "coulomb", "offset"),
+        "coulomb_shape": "tanh"},
 }
 
 
@@ -221,7 +227,8 @@ def cost(args: argparse.Namespace) -> dict[str, Any]:
     trajs = read_kuka(args.data)
     X = np.vstack([np.hstack([d["q"], d["qd"], d["qdd"]]) for k, d in trajs.items() if k > 1])
     Y = np.vstack([d["tau"] for k, d in trajs.items() if k > 1])
-    m = SemiparametricDynamics(urdf, residual=args.residual, torque_scale="auto")
+    params = json.loads(args.params) if args.params else {}
+    m = SemiparametricDynamics(urdf, residual=args.residual, **params)
     m.fit(X, Y, epochs=1, shuffle=True)
     rf = None if m.residual is None else getattr(m.residual, "num_rfs", None)
 

@@ -96,7 +96,7 @@ def test_recursion_equals_the_batch_regularised_solution(lam: float) -> None:
         R += lam ** (N - 1 - s) * A.T @ (w[:, None] * A)
         b += lam ** (N - 1 - s) * A.T @ (w * Y[s])
     np.testing.assert_allclose(m.theta, np.linalg.solve(R, b), rtol=1e-8, atol=1e-10)
-    assert P == 20 + 2 * 4
+    assert P == 20 + 2 * 5
 
 
 def test_wrong_nominal_model_converges_on_e1_targets() -> None:
@@ -322,7 +322,7 @@ def test_kuka_urdf_model() -> None:
     np.testing.assert_allclose(m.physics(X), r.inverse_dynamics(X[:, :7], X[:, 7:14],
                                                                  X[:, 14:], viscous=False),
                                rtol=1e-9, atol=1e-9)
-    assert m.n_params == 70 + 7 * 4
+    assert m.n_params == 70 + 7 * 5  # 4 friction columns and the armature per joint
 
 
 def test_sklearn_wrapper() -> None:

@@ -23,9 +23,9 @@
 * ``r`` is any rlwpr learner (``"lwpr"``, ``"rfwr"``, ``"rlwpr"``, ``"ssgpr"``, an instance,
   or ``None``) learning the residual τ − Y·π − F·φ on-line.
 
-One :meth:`update` updates both, in the order ``order`` (default ``"physics_first"``: the
-parameters on τ, then the residual learner on τ minus the *updated* physics; measured
-against the alternatives in ``docs/semiparametric.md``).
+One :meth:`update` updates both, in the order ``order`` (default ``"residual_first"``: the
+residual learner on τ minus the physics *before* this sample — its out-of-sample error —
+then the parameters on τ; measured against the alternatives in ``docs/semiparametric.md``).
 
 Physical consistency of π: :meth:`physical_consistency` reports, per body, the mass, the
 smallest eigenvalue of the inertia about the centre of mass and of the pseudo-inertia;
@@ -110,10 +110,11 @@ class SemiparametricDynamics:
             mass [kg], moment [kg m], inertia [kg m²], viscous [N m s/rad], coulomb,
             coulomb_even, offset [N m], armature [kg m²]); missing keys take the defaults.
         coulomb_smoothing: v_s [rad/s] of the smooth sign σ(v).
-        coulomb_shape: ``"tanh"`` (σ = tanh(v/v_s)) or ``"ramp"`` (clip(v/v_s, −1, 1)).
+        coulomb_shape: ``"ramp"`` (σ = clip(v/v_s, −1, 1), default) or ``"tanh"``
+            (tanh(v/v_s)).
         consistent: predict with the parameters projected onto the physically consistent
             set (see the module docstring).
-        order: update order, one of :data:`ORDERS`.
+        order: update order, one of :data:`ORDERS` (default ``"residual_first"``).
         torque_scale: per-joint torque scale s (weights 1/s²) [N m]: None (1 N m), a number,
             an (n,) array, or ``"auto"`` (the standard deviations of the first batch
             :meth:`fit` sees, 1 N m until then).
@@ -127,11 +128,11 @@ class SemiparametricDynamics:
     def __init__(self, robot: Any, *, joints: Sequence[str] | None = None,
                  lock: Mapping[str, float] | Sequence[str] | None = None,
                  residual: Any = "lwpr", residual_params: Mapping[str, Any] | None = None,
-                 friction: Sequence[str] = ("viscous", "coulomb", "offset"),
+                 friction: Sequence[str] = ("viscous", "coulomb", "coulomb_even", "offset"),
                  armature: bool = True, gravity: bool = True, forgetting: float = 0.9999,
                  prior_std: float = 0.5, prior_floor: Mapping[str, float] | None = None,
-                 coulomb_smoothing: float = 0.01, coulomb_shape: str = "tanh",
-                 consistent: bool = False, order: str = "physics_first",
+                 coulomb_smoothing: float = 0.01, coulomb_shape: str = "ramp",
+                 consistent: bool = False, order: str = "residual_first",
                  torque_scale: Any = None, residual_inputs: str = "q,qd,qdd",
                  residual_start: int = 0) -> None:
         from .robots import Robot, from_urdf_string, to_urdf

@@ -414,10 +414,10 @@ class SemiparametricRegressor(RegressorMixin, BaseEstimator):
     def __init__(self, urdf: str | None = None, joints: Sequence[str] | None = None,
                  lock: Any = None, residual: str = "lwpr",
                  residual_params: Mapping[str, Any] | None = None,
-                 friction: Sequence[str] = ("viscous", "coulomb", "offset"),
+                 friction: Sequence[str] = ("viscous", "coulomb", "coulomb_even", "offset"),
                  armature: bool = True, gravity: bool = True, forgetting: float = 0.9999,
                  prior_std: float = 0.5, consistent: bool = False,
-                 order: str = "physics_first", torque_scale: Any = None, n_epochs: int = 1,
+                 order: str = "residual_first", torque_scale: Any = None, n_epochs: int = 1,
                  random_state: int = 0) -> None:
         _store_params(self, locals())
 
