@@ -78,6 +78,8 @@ def kuka(args: argparse.Namespace) -> dict[str, Any]:
         rows["rne"].append(nmse_per_joint(rne, Yt))
         rows["physics"].append(nmse_per_joint(m.physics(Xt), Yt))
         rows["model"].append(nmse_per_joint(m.predict(Xt), Yt))
+        if args.plot and f == folds[0]:
+            plot_fold(args.plot, te[0], m, robot, f)
         print(f"fold {f}: RNE {rows['rne'][-1].mean():.3f}  physics "
               f"{rows['physics'][-1].mean():.4f}  model {rows['model'][-1].mean():.4f}  "
               f"({dt:.0f} s, {1e6 * dt / (len(X) * args.epochs):.0f} us/update)", flush=True)
@@ -85,6 +87,35 @@ def kuka(args: argparse.Namespace) -> dict[str, Any]:
            for k, v in rows.items()}
     print(json.dumps(res))
     return res
+
+
+def plot_fold(path: str, d: dict[str, np.ndarray], m: Any, robot: Any, fold: int) -> None:
+    """Measured torque against the URDF's RNE, the physics part and the whole model on one
+    held-out trajectory, one panel per joint."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rlwpr._files import save_figure
+
+    X = np.hstack([d["q"], d["qd"], d["qdd"]])
+    rne = robot.inverse_dynamics(d["q"], d["qd"], d["qdd"], viscous=False)
+    phys, full = m.physics(X), m.predict(X)
+    t = np.arange(len(X)) * 0.0097
+    fig, axes = plt.subplots(7, 1, figsize=(9, 13), sharex=True)
+    for j, ax in enumerate(axes):
+        ax.plot(t, d["tau"][:, j], "k", lw=1.2, label="measured")
+        ax.plot(t, rne[:, j], color="0.6", lw=0.8, label="URDF RNE")
+        ax.plot(t, phys[:, j], "C0", lw=0.9, label="identified physics")
+        ax.plot(t, full[:, j], "C3", lw=0.9, label="physics + residual")
+        ax.set_ylabel(f"τ{j + 1} [N m]")
+    axes[0].legend(loc="upper right", fontsize=7, ncol=4)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"KUKA LWR, held-out trajectory {2 * fold} (fold {fold})")
+    fig.tight_layout()
+    save_figure(fig, path, dpi=90)
+    plt.close(fig)
 
 
 def scaled_puma(seed: int) -> tuple[Any, np.ndarray]:
@@ -252,7 +283,8 @@ def cost(args: argparse.Namespace) -> dict[str, Any]:
         "update us": timed(lambda i: m.update(X[i], Y[i]), X),
     }
     if m.residual is not None:
-        out["residual predict us"] = timed(lambda i: m.residual.predict(X[i]), X)
+        Xr = np.ascontiguousarray(X[:, :m._rk])
+        out["residual predict us"] = timed(lambda i: m.residual.predict(Xr[i]), X)
     print(json.dumps(out, indent=1))
     return out
 
@@ -266,6 +298,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--residual", default="lwpr")
     ap.add_argument("--params", default="", help="JSON of SemiparametricDynamics parameters")
     ap.add_argument("--n-samples", type=int, default=20_000, help="E1 data set size")
+    ap.add_argument("--plot", default=None, help="kuka: figure of the first fold's held-out "
+                    "trajectory (PNG)")
     ap.add_argument("--seed", type=int, default=3, help="seed of the wrong-model factors")
     args = ap.parse_args(argv)
     if args.what in ("kuka", "cost") and not os.path.isfile(

@@ -363,3 +363,16 @@ def test_residual_start() -> None:
     assert m.n_data == 80 and m.residual.n_data == 50
     with pytest.raises(ValueError, match="residual_start"):
         SemiparametricDynamics(PLANAR, residual_start=-1)
+
+
+def test_docs_page_code_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every python block of docs/semiparametric.md runs as written (from the repo root)."""
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "docs" / "semiparametric.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert blocks
+    monkeypatch.chdir(root)
+    for code in blocks:
+        exec(compile(code, "semiparametric.md", "exec"), {"__name__": "__doc__"})
