@@ -31,6 +31,10 @@ read member by member with every size known before anything is decompressed:
 from __future__ import annotations
 
 import contextlib
+import errno
+import hashlib
+import math
+import numbers
 import os
 import re
 import stat
@@ -75,9 +79,20 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def _temp_stem(base: str) -> str:
+    """The part of a destination's name its temporary files carry: the name itself, or
+    for a long name its first characters and a hash (a temporary name must stay within
+    the file system's 255 bytes however long the destination's name is)."""
+    if len(base.encode("utf-8", "surrogateescape")) <= 96:
+        return base
+    digest = hashlib.sha1(base.encode("utf-8", "surrogateescape")).hexdigest()[:12]
+    return base[:48].encode("utf-8", "surrogateescape")[:48].decode("utf-8", "ignore") \
+        + "~" + digest
+
+
 def _remove_stale(folder: str, base: str) -> None:
     """Remove temporary files of ``base`` left in ``folder`` by processes that are gone."""
-    pat = re.compile(r"^\." + re.escape(base) + r"\.(\d+)\.[^.]+\.tmp$")
+    pat = re.compile(r"^\." + re.escape(_temp_stem(base)) + r"\.(\d+)\.[^.]+\.tmp$")
     try:
         names = os.listdir(folder)
     except OSError:
@@ -89,20 +104,70 @@ def _remove_stale(folder: str, base: str) -> None:
                 os.unlink(os.path.join(folder, name))
 
 
+def _named(exc: OSError, path: str) -> OSError:
+    """``exc`` as the same kind of OSError, naming the destination (not a temporary file)."""
+    if exc.errno is None:
+        return exc
+    new = OSError(exc.errno, f"cannot save {path!r}: {exc.strerror}")
+    return new
+
+
+def destination(path: str | os.PathLike[str]) -> str:
+    """The file a save to ``path`` replaces, checked before anything is written.
+
+    A symbolic link is followed: the file it points to is replaced and the link kept
+    (as ``open(path, "w")`` would). Refused (``OSError`` naming the path): a folder, an
+    existing file that is not a regular file (a FIFO, a device, a socket: replacing it
+    would remove it), a read-only file, a folder that does not exist."""
+    p = os.fspath(path)
+    if not p:
+        raise FileNotFoundError(errno.ENOENT, "cannot save to an empty path")
+    if os.path.islink(p):
+        p = os.path.realpath(p)
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:
+        raise _named(exc, p) from None
+    if st is not None:
+        if stat.S_ISDIR(st.st_mode):
+            raise IsADirectoryError(errno.EISDIR, f"cannot save {p!r}: it is a folder, not a "
+                                                  "file name")
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else
+                    "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+                    else "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+            raise OSError(errno.EEXIST, f"cannot save {p!r}: it exists and is {kind}, not a "
+                                        "regular file (it would be replaced)")
+        if not st.st_mode & 0o222 or not os.access(p, os.W_OK):
+            raise PermissionError(errno.EACCES, f"cannot save {p!r}: the file is read-only")
+    folder = os.path.dirname(os.path.abspath(p))
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(errno.ENOENT, f"cannot save {p!r}: folder {folder!r} does "
+                                              "not exist")
+    return p
+
+
 def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], Any]) -> None:
     """Create or replace ``path`` atomically with what ``write(fileobj)`` writes.
 
     ``write`` gets a binary file object (for text: ``f.write(s.encode())``).
     On any failure (including KeyboardInterrupt) the destination is unchanged
-    and no temporary file is left.
+    and no temporary file is left. The destination is checked first
+    (:func:`destination`: a symlink is followed; a FIFO, device, folder or
+    read-only file is refused); an ``OSError`` (full disk, file size limit, …)
+    names the destination, not the temporary file.
     """
-    p = os.fspath(path)
-    if os.path.isdir(p):
-        raise IsADirectoryError(f"{p} is a directory, not a file name")
+    p = destination(path)
     folder = os.path.dirname(os.path.abspath(p))
     base = os.path.basename(p)
     _remove_stale(folder, base)
-    fd, tmp = tempfile.mkstemp(prefix=f".{base}.{os.getpid()}.", suffix=".tmp", dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{_temp_stem(base)}.{os.getpid()}.",
+                                   suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise _named(exc, p) from None
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
@@ -110,9 +175,11 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], Any]
             os.fsync(f.fileno())
         os.chmod(tmp, _file_mode())
         os.replace(tmp, p)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise _named(exc, p) from None
         raise
     with contextlib.suppress(OSError):  # make the rename itself durable (POSIX)
         dfd = os.open(folder, os.O_RDONLY)
@@ -142,6 +209,70 @@ def save_figure(fig: Any, path: str | os.PathLike[str], **kwargs: Any) -> None:
 _READ_ERRORS = (Exception,)
 
 
+def check_max_bytes(value: Any, name: str = "max_bytes") -> int:
+    """A read budget given by a caller: a positive integer number of bytes (``TypeError``
+    for anything else that is not a number, ``ValueError`` for a number that is not a
+    positive integer: inf, NaN, -1, 0.5)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be None or a positive integer number of bytes, got "
+                        f"{value!r}")
+    if not isinstance(value, numbers.Integral) and not (math.isfinite(value)
+                                                        and value == int(value)):
+        raise ValueError(f"{name} must be None or a positive integer number of bytes, got "
+                         f"{value!r}")
+    if int(value) < 1:
+        raise ValueError(f"{name} must be a positive number of bytes, got {value!r}")
+    return int(value)
+
+
+def open_regular(path: str | os.PathLike[str],
+                 error: Callable[[str], Exception]) -> tuple[IO[bytes], int]:
+    """Open ``path`` for reading if it is a regular file: (binary file object, size).
+
+    Opened without blocking (a FIFO would block the open for ever) and checked with
+    ``fstat`` on the open file (no race with a rename); a FIFO, device, socket or folder
+    is refused with ``error(message)``. A missing file is a ``FileNotFoundError``.
+    (Pseudo-files such as ``/proc/self/mem`` are regular files that cannot be read:
+    the reader's first read raises; callers turn that into ``error``.)"""
+    fd = -1
+    try:
+        fd = os.open(os.fspath(path), os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)
+                     | getattr(os, "O_CLOEXEC", 0))
+    except FileNotFoundError:
+        raise
+    except OSError as exc:
+        raise error(f"cannot open: {exc.strerror or exc}") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else
+                    "a directory" if stat.S_ISDIR(st.st_mode) else
+                    "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+                    else "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+            raise error(f"is {kind}, not a regular file")
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        fh = os.fdopen(fd, "rb")
+        fd = -1
+        return fh, int(st.st_size)
+    finally:
+        if fd >= 0:
+            os.close(fd)
+
+
+def read_head(path: str | os.PathLike[str], error: Callable[[str], Exception],
+              nbytes: int = 64) -> bytes:
+    """The first ``nbytes`` of a regular file (see :func:`open_regular`); a file that
+    cannot be read (EIO of ``/proc/self/mem``, …) is ``error``."""
+    fh, _ = open_regular(path, error)
+    with fh:
+        try:
+            return fh.read(nbytes)
+        except OSError as exc:
+            raise error(f"cannot read: {exc.strerror or exc} (not a readable regular "
+                        "file)") from None
+
+
 class NpzReader:
     """Bounded reading of one ``.npz`` archive (see the module docstring).
 
@@ -157,34 +288,19 @@ class NpzReader:
         self.what = what
         self._fh: IO[bytes] | None = None
         self._zf: zipfile.ZipFile | None = None
+        limit = None if budget is None else check_max_bytes(budget)
+        self._fh, self.size = open_regular(self.path, self.error)
         try:
-            fd = os.open(self.path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)
-                         | getattr(os, "O_CLOEXEC", 0))
-        except FileNotFoundError:
-            raise
-        except OSError as exc:
-            raise self.error(f"cannot open: {exc.strerror or exc}") from None
-        try:
-            st = os.fstat(fd)
-            if not stat.S_ISREG(st.st_mode):
-                kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else
-                        "a directory" if stat.S_ISDIR(st.st_mode) else
-                        "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
-                        else "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
-                raise self.error(f"is {kind}, not a regular file")
-            if hasattr(os, "set_blocking"):
-                os.set_blocking(fd, True)
-            self.size = int(st.st_size)
-            self._fh = os.fdopen(fd, "rb")
-            fd = -1
-            head = self._fh.read(4)
+            try:
+                head = self._fh.read(4)
+            except OSError as exc:
+                raise self.error(f"cannot read: {exc.strerror or exc}") from None
             if head != b"PK\x03\x04":
                 raise self.error("not an .npz (zip) archive" + (" (empty file)" if not head
                                                                  else ""))
             self._fh.seek(0)
             self._zf = zipfile.ZipFile(self._fh)
-            self.budget = BUDGET_BASE + BUDGET_RATIO * self.size if budget is None \
-                else int(budget)
+            self.budget = BUDGET_BASE + BUDGET_RATIO * self.size if limit is None else limit
             self._infos = self._check_directory(self._zf)
         except ValueError:
             self.close()
@@ -192,9 +308,6 @@ class NpzReader:
         except _READ_ERRORS as exc:
             self.close()
             raise self.error(f"corrupt archive: {type(exc).__name__}: {exc}") from None
-        finally:
-            if fd >= 0:
-                os.close(fd)
 
     # ------------------------------------------------------------------ plumbing
     def error(self, msg: str) -> ValueError:

@@ -59,7 +59,7 @@ import numpy as np
 from . import _kernels as K
 from . import _layout as L
 from . import lwpr_c
-from ._files import NpzReader, atomic_write
+from ._files import NpzReader, atomic_write, check_max_bytes, read_head
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
 from .network import NETWORK_CLASSES, Network
 from .ssgpr import SSGPR
@@ -173,12 +173,22 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
     :mod:`rlwpr.lwpr_c`).
     """
     where = repr(os.fspath(path))
-    if os.path.isfile(path):  # a regular file: sniff for the C library's formats (a FIFO
-        # or device is refused by NpzReader without being opened)
-        with open(path, "rb") as fh:
-            head = fh.read(64)
-        if lwpr_c.sniff(head) in ("lwpr-binary", "lwpr-xml", "gzip"):
-            return lwpr_c.load(path)
+    if max_bytes is not None:
+        max_bytes = check_max_bytes(max_bytes)
+
+    def error(msg: str) -> ValueError:
+        return ValueError(f"{where}: not a readable rlwpr model file: {msg}")
+
+    # what the file is, from its first bytes (a FIFO or device is refused without being
+    # opened for reading; an unreadable pseudo-file such as /proc/self/mem is an error)
+    head = read_head(path, error)
+    kind = lwpr_c.sniff(head)
+    if kind in ("lwpr-binary", "lwpr-xml", "gzip"):
+        return lwpr_c.load(path, max_bytes=max_bytes)
+    if kind != "npz":
+        raise error("not recognised: neither an .npz (zip) archive nor a model file of the "
+                    "LWPR C library (binary, XML or gzip)" + (" (empty file)" if not head else
+                                                             f"; it starts with {head[:8]!r}"))
     with NpzReader(path, "rlwpr model file", budget=max_bytes) as z:
         if "header" not in z.names:
             missing = sorted(set(_NEED) - z.names)
@@ -201,7 +211,7 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
                              f"library reads ({FORMAT_VERSION}); upgrade rlwpr")
         if header.get("class") == "SSGPR":  # another learner's arrays: its own reader
             z.close()
-            return SSGPR.load(path)
+            return SSGPR.load(path, max_bytes=max_bytes)
         missing = sorted(set(_NEED) - z.names)
         if missing:
             raise ValueError(f"{where} is not a complete rlwpr model file: missing entries "
@@ -314,10 +324,20 @@ def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -
         if not np.isfinite(a).all():
             raise ValueError(f"state array {name} in {where} has NaN or inf")
     o = L.prm_slice("norm_in", n, model.n_out).start  # the parameters before the normalisation
-    if not np.allclose(prm[:o], model._prm[:o], rtol=1e-12, atol=0.0):
-        bad = int(np.argmax(~np.isclose(prm[:o], model._prm[:o], rtol=1e-12, atol=0.0)))
+    # init_M may be the factor a C library file held (to_lwpr keeps its bits): a Cholesky
+    # factor of init_D to that file's precision (XML: 7 digits), not necessarily ours
+    im = L.prm_slice("init_m", n, model.n_out)
+    same = np.isclose(prm[:o], model._prm[:o], rtol=1e-12, atol=0.0)
+    same[im] = True
+    if not same.all():
         raise ValueError(f"the parameter vector in {where} differs from the header's "
-                         f"parameters (first at index {bad})")
+                         f"parameters (first at index {int(np.argmax(~same))})")
+    M0 = prm[im].reshape(n, n)
+    D0 = model._prm[L.prm_slice("init_d", n, model.n_out)].reshape(n, n)
+    if np.any(np.tril(M0, -1) != 0.0) or not np.all(np.diag(M0) > 0) or not np.allclose(
+            M0.T @ M0, D0, rtol=0.0, atol=1e-4 * np.abs(D0).max()):
+        raise ValueError(f"the parameter vector in {where}: init_M is not the Cholesky "
+                         "factor of the header's init_D")
     for key, sl, size in (("norm_in", slice(o, o + n), n), ("norm_out", slice(o + n, None),
                                                              n_out)):
         v = prm[sl]

@@ -34,8 +34,9 @@ The per-RF count ``n_seen`` of rlwpr is not in the C formats and restarts at 0.
 
 from __future__ import annotations
 
-import gzip
-import io
+import contextlib
+import copy
+import mmap
 import os
 import struct
 import warnings
@@ -47,7 +48,7 @@ from xml.parsers import expat
 import numpy as np
 
 from . import _layout as L
-from ._files import atomic_write
+from ._files import atomic_write, check_max_bytes, open_regular
 from .network import NETWORK_CLASSES
 
 BINARY_MAGIC = b"LWPR"
@@ -67,10 +68,11 @@ _KERNEL_XML = {0: "Gaussian", 1: "BiSquare"}
 _INT32 = (-(2 ** 31), 2 ** 31 - 1)
 _MiB = 1 << 20
 
-#: Bounds on what a file may make the reader allocate: a gzip file decompresses to at
-#: most max(floor, ratio × its size); the loaded model's state arrays may need at most
-#: max(floor, ratio × the (decompressed) file size).
-GZIP_FLOOR, GZIP_RATIO = 64 * _MiB, 100
+#: Bounds on what a file may make the reader allocate (unless the caller gives max_bytes):
+#: a gzip file decompresses to at most max(floor, ratio × its size) (the C library's files
+#: compress 7-9×); parsing and the loaded model's state arrays may need at most
+#: max(floor, ratio × the file size).
+GZIP_FLOOR, GZIP_RATIO = 64 * _MiB, 16
 MODEL_FLOOR, MODEL_RATIO = 256 * _MiB, 16
 
 #: Per-RF fields, in the order of the binary format, with their shapes:
@@ -141,16 +143,30 @@ def _capacity_for(count: int) -> int:
     return cap
 
 
-def check_model_budget(n: int, n_out: int, max_rfs: int, file_bytes: int) -> None:
-    """Refuse a file whose model would need far more memory than the file's size suggests."""
+def _size(nbytes: int) -> str:
+    return f"{nbytes / _MiB:.0f} MiB" if nbytes >= 10 * _MiB else f"{nbytes} bytes"
+
+
+def default_budget(file_bytes: int) -> int:
+    """Most bytes loading a C file of ``file_bytes`` bytes may allocate (decompressed text,
+    the parsed record, the model) unless the caller gives ``max_bytes``."""
+    return max(MODEL_FLOOR, MODEL_RATIO * file_bytes)
+
+
+def check_model_budget(n: int, n_out: int, max_rfs: int, file_bytes: int,
+                       budget: int | None = None) -> None:
+    """Refuse a file whose model would need far more memory than the file's size suggests
+    (or than ``budget`` bytes, when given)."""
     lay = L.make_layout(n, n_out, 0, L.LM_PLS)
     need = 8 * n_out * _capacity_for(max_rfs) * int(lay[L.L_STRIDE] + lay[L.L_GW])
-    budget = max(MODEL_FLOOR, MODEL_RATIO * file_bytes)
+    if budget is None:
+        budget = default_budget(file_bytes)
     if need > budget:
         raise ValueError(
             f"LWPR C model file declares a model ({n} inputs, {n_out} outputs, up to {max_rfs} "
-            f"RFs per output) that would need {need / _MiB:.0f} MiB, more than "
-            f"{budget / _MiB:.0f} MiB allowed for a file of {file_bytes} bytes")
+            f"RFs per output) that would need {_size(need)}, more than "
+            f"{_size(budget)} allowed for a file of {file_bytes} bytes (pass "
+            f"max_bytes= to allow more)")
 
 
 # ============================================================================ binary
@@ -205,8 +221,16 @@ def _read_value(cur: _Cursor, kind: str, n: int, R: int, n_out: int, what: str) 
     return a
 
 
-def parse_binary(buf: bytes) -> CModel:
-    """Parse the bytes of a file written by ``lwpr_write_binary``."""
+#: Estimated bytes of Python objects (a dict, its arrays) per parsed RF, beyond its numbers.
+_RF_PY_COST = 5000
+
+
+def parse_binary(buf: Any, budget: int | None = None) -> CModel:
+    """Parse the bytes (any buffer: bytes, mmap) of a file written by ``lwpr_write_binary``.
+
+    budget: most bytes the parsed record may take (default from the size of ``buf``)."""
+    if budget is None:
+        budget = default_budget(len(buf))
     cur = _Cursor(buf)
     if buf[:4] != BINARY_MAGIC:
         raise ValueError(f"not an LWPR C binary file (starts with {buf[:4]!r}, not b'LWPR')")
@@ -240,6 +264,7 @@ def parse_binary(buf: bytes) -> CModel:
     fields = {f: _read_value(cur, k, n, 0, n_out, f) for f, k in MODEL_FIELDS}
     subs = []
     min_rf = _rf_bytes(n, 1)
+    used = 0
     for dim in range(n_out):
         cur.tag(BINARY_SUB, f"start of sub-model {dim}")
         got = cur.int(f"sub-model {dim} index")
@@ -251,6 +276,11 @@ def parse_binary(buf: bytes) -> CModel:
             raise ValueError(f"corrupt LWPR C binary file: sub-model {dim} has numRFS={num}, "
                              f"n_pruned={n_pruned}")
         cur.need(num * min_rf, f"sub-model {dim} with {num} RFs")
+        used += num * (_RF_PY_COST + min_rf)
+        if used > budget:
+            raise ValueError(f"LWPR C binary file: sub-model {dim} with {num} RFs needs more "
+                             f"than the {budget} bytes allowed (pass max_bytes= to allow "
+                             "more)")
         sub = CSubModel(n_pruned)
         for k in range(num):
             where = f"RF {k} of sub-model {dim}"
@@ -379,36 +409,92 @@ def format_xml(cm: CModel) -> str:
 
 
 class _Node:
-    __slots__ = ("attrs", "children", "line", "tag", "text")
+    __slots__ = ("attrs", "children", "line", "nchars", "tag", "text")
 
     def __init__(self, tag: str, attrs: dict[str, str], line: int) -> None:
         self.tag, self.attrs, self.line = tag, attrs, line
         self.children: list[_Node] = []
-        self.text: list[str] = []
+        self.text: list[str] | None = []
+        self.nchars = 0
 
 
-def _xml_tree(data: bytes) -> _Node:
+#: Which elements may appear inside which (the C library's XML); any other is refused as
+#: it opens, before a tree of it is built.
+_XML_FIELD_TAGS = frozenset(("integer", "scalar", "vector", "matrix"))
+_XML_CHILDREN: dict[str, frozenset[str]] = {
+    "": frozenset(("LWPR",)), "LWPR": _XML_FIELD_TAGS | {"SubModel"},
+    "SubModel": frozenset(("integer", "ReceptiveField")), "ReceptiveField": _XML_FIELD_TAGS,
+}
+#: Estimated bytes of Python objects per element of the tree and per piece of text.
+_XML_NODE_COST, _XML_TEXT_COST = 600, 64
+_XML_CHUNK = 1 << 20
+
+
+def _xml_tree(data: Any, budget: int | None = None) -> _Node:
     """Parse XML with expat into a small tree; DOCTYPE and entity declarations are refused,
-    so no entity can be defined, let alone expanded (no billion laughs, no external files)."""
-    p = expat.ParserCreate()
+    so no entity can be defined, let alone expanded (no billion laughs, no external files).
+
+    Bounded: the text is fed to expat in chunks; an element the C library's format does
+    not have where it appears is refused as it opens; the text of one field may not be
+    longer than its largest possible value (from the root's nIn / nOut); the memory of
+    the tree (estimated per element and per character) may not exceed ``budget`` (default
+    from the text's size). So no tree is built beyond what a model of that size holds."""
+    size = len(data)
+    if budget is None:
+        budget = max(MODEL_FLOOR, MODEL_RATIO * size)
+    # a UTF-16 file (byte order mark) is read as UTF-16 whatever its declaration says
+    # (a file converted from the library's US-ASCII keeps that declaration)
+    p = expat.ParserCreate("UTF-16" if bytes(data[:2]) in _UTF16_BOMS else None)
     root = _Node("", {}, 0)
     stack = [root]
+    cost = [0, 1 << 62]  # bytes used, longest field text (set from the root's attributes)
 
     def refuse(*_: Any) -> None:
         raise ValueError(f"LWPR XML file has a DOCTYPE or entity declaration (line "
                          f"{p.CurrentLineNumber}); the C library never writes one, and it "
                          f"is refused for safety")
 
+    def charge(nbytes: int) -> None:
+        cost[0] += nbytes
+        if cost[0] > budget:
+            raise ValueError(f"LWPR XML file needs more than {budget} bytes to parse (line "
+                             f"{p.CurrentLineNumber}; pass max_bytes= to allow more)")
+
     def start(tag: str, attrs: dict[str, str]) -> None:
+        parent = stack[-1].tag
+        if not parent and tag != "LWPR":
+            raise ValueError(f"XML file whose root element is <{tag}>, not an LWPR model")
+        if tag not in _XML_CHILDREN.get(parent, ()):
+            raise ValueError(f"LWPR XML file: unexpected <{tag}> in "
+                             f"{'<' + parent + '>' if parent else 'the document'} (line "
+                             f"{p.CurrentLineNumber})")
+        if tag == "LWPR":  # the largest field it can have: n×n numbers (or n_out)
+            try:
+                n, n_out = int(attrs.get("nIn", "1")), int(attrs.get("nOut", "1"))
+            except ValueError:
+                n = n_out = 1  # reported by parse_xml
+            if n >= 1 and n_out >= 1:
+                check_model_budget(n, n_out, 0, size, budget)
+                cost[1] = 48 * max(n * n, n_out) + 4096
         node = _Node(tag, attrs, p.CurrentLineNumber)
+        charge(_XML_NODE_COST + sum(len(k) + len(v) for k, v in attrs.items()))
         stack[-1].children.append(node)
         stack.append(node)
+        node.text = [] if tag in _XML_FIELD_TAGS else None  # type: ignore[assignment]
 
     def end(tag: str) -> None:
         stack.pop()
 
     def chars(s: str) -> None:
-        stack[-1].text.append(s)
+        node = stack[-1]
+        if node.text is None:  # text between elements: only layout whitespace is read
+            return
+        node.text.append(s)
+        node.nchars += len(s)
+        if node.nchars > cost[1]:
+            raise ValueError(f"LWPR XML file: the text of <{node.tag}> at line {node.line} "
+                             f"is longer than any value of the model can be")
+        charge(_XML_TEXT_COST + len(s))
 
     p.StartDoctypeDeclHandler = refuse
     p.EntityDeclHandler = refuse
@@ -416,8 +502,12 @@ def _xml_tree(data: bytes) -> _Node:
     p.StartElementHandler = start
     p.EndElementHandler = end
     p.CharacterDataHandler = chars
+    p.buffer_text = True
     try:
-        p.Parse(data, True)
+        view = memoryview(data)
+        for pos in range(0, size, _XML_CHUNK):
+            p.Parse(bytes(view[pos:pos + _XML_CHUNK]), False)
+        p.Parse(b"", True)
     except expat.ExpatError as exc:
         raise ValueError(f"malformed LWPR XML file: {exc}") from None
     if len(root.children) != 1:
@@ -507,9 +597,10 @@ def _xml_fields(node: _Node, spec: tuple[tuple[str, str], ...], n: int, R: int, 
     return got
 
 
-def parse_xml(data: bytes) -> CModel:
-    """Parse the text of a file written by ``lwpr_write_xml``."""
-    root = _xml_tree(data)
+def parse_xml(data: Any, budget: int | None = None) -> CModel:
+    """Parse the text (bytes or any buffer) of a file written by ``lwpr_write_xml``;
+    budget: most bytes the parse may take (default from the text's size)."""
+    root = _xml_tree(data, budget)
     if root.tag != "LWPR":
         raise ValueError(f"XML file whose root element is <{root.tag}>, not an LWPR model")
     n = _attr_int(root, "nIn", "input dimension")
@@ -522,7 +613,7 @@ def parse_xml(data: bytes) -> CModel:
         raise ValueError(f"LWPR XML file has unknown kernel {kname!r} (Gaussian, BiSquare)")
     # Every field may be left out (the library then uses its defaults), so the declared
     # sizes alone must be affordable before anything of that size is made.
-    check_model_budget(n, n_out, 0, len(data))
+    check_model_budget(n, n_out, 0, len(data), budget)
     # The C reader's defaults (lwpr_init_model) for model fields the file leaves out.
     defaults: dict[str, Any] = {
         "n_data": 0, "mean_x": lambda: np.zeros(n), "var_x": lambda: np.zeros(n),
@@ -548,6 +639,9 @@ def parse_xml(data: bytes) -> CModel:
         nprune = [c for c in node.children if c.tag == "integer"
                   and c.attrs.get("name") == "n_pruned"]
         n_pruned = _xml_field(nprune[0], "i", n, 0, n_out, f"SubModel {dim}: ") if nprune else 0
+        if not 0 <= n_pruned <= _INT32[1]:
+            raise ValueError(f"LWPR XML file: SubModel {dim} has n_pruned={n_pruned} (must be "
+                             f"0..{_INT32[1]})")
         sub = CSubModel(n_pruned)
         for ch in node.children:
             if ch.tag == "integer" and ch.attrs.get("name") == "n_pruned":
@@ -583,7 +677,10 @@ def parse_xml(data: bytes) -> CModel:
 def _check(cm: CModel, tol: float) -> None:
     """Consistency of a parsed model: finiteness, flags, metric factors, divisors.
 
-    tol: relative tolerance of D = MᵀM (1e-9 for binary files, looser for XML text).
+    tol: relative tolerance of D = MᵀM (1e-6 for binary files, as rlwpr's own .npz
+    reader; looser for XML text). init_M is checked at the XML tolerance (1e-4) in
+    every format: a model read from XML keeps its factor's bits, and a binary (or
+    .npz) file written from it must load again.
     """
     f = cm.fields
     for name in ("diag_only", "update_D", "meta"):
@@ -594,7 +691,7 @@ def _check(cm: CModel, tol: float) -> None:
             raise ValueError(f"inconsistent LWPR C model: {name} has NaN or inf")
     M0 = f["init_M"]
     if np.any(np.tril(M0, -1) != 0.0) or not np.allclose(M0.T @ M0, f["init_D"], rtol=0,
-                                                         atol=tol * np.abs(f["init_D"]).max()):
+                                                         atol=max(tol, 1e-4) * np.abs(f["init_D"]).max()):
         raise ValueError("inconsistent LWPR C model: init_M is not the upper triangular "
                          "Cholesky factor of init_D")
     diag = f["diag_only"] == 1
@@ -814,70 +911,152 @@ def from_lwpr(model: Any) -> CModel:
 
 
 # ============================================================================ files
+_UTF16_BOMS = (b"\xff\xfe", b"\xfe\xff")
+
+
 def sniff(head: bytes) -> str | None:
     """What a file's first bytes say it is: "lwpr-binary", "gzip", "lwpr-xml" (an XML
-    document; its root element is checked on parsing), "npz" or None."""
+    document, UTF-8 or UTF-16 (with a byte order mark); its root element is checked on
+    parsing), "npz" or None."""
     if head.startswith(BINARY_MAGIC):
         return "lwpr-binary"
     if head.startswith(GZIP_MAGIC):
         return "gzip"
     if head.startswith(b"PK\x03\x04") or head.startswith(b"PK\x05\x06"):
         return "npz"
+    if head[:2] in _UTF16_BOMS:  # expat reads UTF-16 itself
+        codec = "utf-16-le" if head[:2] == b"\xff\xfe" else "utf-16-be"
+        text = head[2:len(head) - len(head) % 2].decode(codec, errors="replace")
+        return "lwpr-xml" if text.lstrip().startswith(("<?xml", "<LWPR")) else None
     h = head.lstrip(b"\xef\xbb\xbf").lstrip()
     if h.startswith(b"<?xml") or h.startswith(b"<LWPR"):
         return "lwpr-xml"
     return None
 
 
-def _gunzip(raw: bytes, limit: int) -> bytes:
+def _gunzip(raw: Any, limit: int) -> bytes:
+    """The decompressed contents of gzip data ``raw`` (any buffer), inflated in chunks:
+    refused as soon as more than ``limit`` bytes come out (nothing of that size is
+    reserved up front). Several members are read one after the other, as gzip does."""
+    view = memoryview(raw)
+    out = bytearray()
+    d = zlib.decompressobj(16 + zlib.MAX_WBITS)
+    pos, chunk, pending = 0, 1 << 20, b""
     try:
-        with gzip.GzipFile(fileobj=io.BytesIO(raw)) as g:
-            data = g.read(limit + 1)
-    except (OSError, EOFError, zlib.error) as exc:
+        while True:
+            if not pending:
+                if pos >= len(view):
+                    break
+                pending = bytes(view[pos:pos + chunk])
+                pos += len(pending)
+            if d.eof:  # one member ended: another follows, or zero padding (as gzip reads)
+                if not pending.strip(b"\0"):
+                    pending = b""
+                    continue
+                d = zlib.decompressobj(16 + zlib.MAX_WBITS)
+            out += d.decompress(pending, limit + 1 - len(out))
+            if len(out) > limit:
+                raise ValueError(f"gzip file decompresses to more than {limit} bytes (the "
+                                 f"limit for a compressed file of {len(view)} bytes; pass "
+                                 "max_bytes= to allow more); refused")
+            pending = d.unused_data if d.eof else d.unconsumed_tail
+        if not d.eof:
+            raise ValueError("corrupt gzip data: truncated (the compressed stream ends early)")
+    except zlib.error as exc:
         raise ValueError(f"corrupt gzip data: {exc}") from None
-    if len(data) > limit:
-        raise ValueError(f"gzip file decompresses to more than {limit} bytes (the limit for a "
-                         f"compressed file of {len(raw)} bytes); refused")
-    return data
+    return bytes(out)
 
 
-def parse_bytes(data: bytes) -> tuple[CModel, str]:
-    """Parse a C model file's contents (binary, XML, or either gzip-compressed).
+def gzip_limit(compressed_bytes: int, budget: int | None = None) -> int:
+    """Most bytes a gzip file of ``compressed_bytes`` may inflate to: ``budget`` when the
+    caller gives one, else max(GZIP_FLOOR, GZIP_RATIO × its size)."""
+    if budget is not None:
+        return budget
+    return max(GZIP_FLOOR, GZIP_RATIO * compressed_bytes)
 
+
+def parse_bytes(data: Any, budget: int | None = None) -> tuple[CModel, str]:
+    """Parse a C model file's contents (binary, XML, or either gzip-compressed; bytes or
+    any buffer, e.g. an mmap of the file).
+
+    budget: most bytes decompressing and parsing may take (default from the size).
     Returns the model and which format it was in ("lwpr-binary" | "lwpr-xml").
     """
-    kind = sniff(data[:64])
+    kind = sniff(bytes(data[:64]))
     if kind == "gzip":
-        data = _gunzip(data, max(GZIP_FLOOR, GZIP_RATIO * len(data)))
+        data = _gunzip(data, gzip_limit(len(data), budget))
         kind = sniff(data[:64])
         if kind not in ("lwpr-binary", "lwpr-xml"):
             raise ValueError("gzip file that holds no LWPR C model (binary or XML)")
     if kind == "lwpr-binary":
-        cm, tol = parse_binary(data), 1e-9
+        cm, tol = parse_binary(data, budget), 1e-6
     elif kind == "lwpr-xml":
-        cm, tol = parse_xml(data), 1e-4
+        cm, tol = parse_xml(data, budget), 1e-4
+        _unround_divisors(cm)
     else:
-        raise ValueError(f"not an LWPR C model file (starts with {data[:8]!r})")
-    check_model_budget(cm.n_in, cm.n_out, max([len(s.rfs) for s in cm.subs] + [0]), len(data))
+        raise ValueError(f"not an LWPR C model file (starts with {bytes(data[:8])!r})")
+    check_model_budget(cm.n_in, cm.n_out, max([len(s.rfs) for s in cm.subs] + [0]), len(data),
+                       budget)
     _check(cm, tol)
     return cm, kind
 
 
-def load(path: str | os.PathLike[str]) -> Any:
-    """Read an LWPR C library model file (binary, XML, or gzip of either) as an ``LWPR``."""
-    with open(path, "rb") as fh:
-        data = fh.read()
-    try:
-        cm, _ = parse_bytes(data)
-        return to_lwpr(cm)
-    except ValueError as exc:
-        raise ValueError(f"{os.fspath(path)!r}: {exc}") from None
+def _unround_divisors(cm: CModel) -> None:
+    """XML text keeps 6 decimals where a vector's first element is in [0.01, 1000) (the C
+    library's "%12.6f"): an RF's SSs2 / sum_w below 5e-7 is then written as 0, which
+    would be a division by zero. Read such an exact 0 as what a new projection holds
+    (init_S2, 1e-10), so that a model's own XML file loads again."""
+    init_s2 = float(cm.fields["init_S2"])
+    for sub in cm.subs:
+        for rf in sub.rfs:
+            for name, fill in (("SSs2", init_s2), ("sum_w", 1e-10)):
+                v = rf[name]
+                if np.any(v == 0.0):
+                    rf[name] = np.where(v == 0.0, fill, v)
+
+
+def load(path: str | os.PathLike[str], max_bytes: int | None = None) -> Any:
+    """Read an LWPR C library model file (binary, XML, or gzip of either) as an ``LWPR``.
+
+    Only a regular file is read (a FIFO, device or unreadable pseudo-file is refused), and
+    never whole up front: it is mapped into memory and parsed where its declared sizes
+    say; gzip data are inflated in chunks up to the limit. ``max_bytes``: most bytes the
+    call may allocate (decompressed data, the parsed record, the model); default
+    max(256 MB, 16 × the file size) (a gzip file: its inflated size at most
+    max(64 MB, 16 × its size))."""
+    where = os.fspath(path)
+    limit = None if max_bytes is None else check_max_bytes(max_bytes)
+
+    def error(msg: str) -> ValueError:
+        return ValueError(f"{where!r}: not a readable LWPR C model file: {msg}")
+
+    fh, size = open_regular(path, error)
+    with fh:
+        try:
+            fh.read(1)
+            buf: Any = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) if size else b""
+        except (OSError, ValueError) as exc:
+            raise error(f"cannot read: {getattr(exc, 'strerror', None) or exc} (not a "
+                        "readable regular file)") from None
+        try:
+            cm, _ = parse_bytes(buf, limit if limit is not None else default_budget(size))
+            return to_lwpr(cm)
+        except ValueError as exc:
+            raise ValueError(f"{where!r}: {exc}") from None
+        finally:
+            if isinstance(buf, mmap.mmap):
+                with contextlib.suppress(BufferError):
+                    buf.close()
 
 
 def save(model: Any, path: str | os.PathLike[str], fmt: str) -> None:
-    """Write ``model`` as the C library would (fmt "lwpr-binary" or "lwpr-xml")."""
+    """Write ``model`` as the C library would (fmt "lwpr-binary" or "lwpr-xml").
+
+    The record is taken under the model's lock and holds copies of its arrays, so an
+    update in another thread cannot change what is written (the text is formatted
+    after the lock is released, from the snapshot)."""
     with model._lock:  # one consistent state, not one half-way through an update
-        cm = from_lwpr(model)
+        cm = copy.deepcopy(from_lwpr(model))
     data = format_binary(cm) if fmt == "lwpr-binary" else \
         format_xml(cm).encode("ascii", errors="xmlcharrefreplace")
     atomic_write(path, lambda fh: fh.write(data))  # as the project's own files

@@ -248,6 +248,10 @@ class Network:
         D = _square_param(p["init_D"], n, "init_D", True)
         if p["diag_only"] and not np.allclose(D, np.diag(np.diag(D))):
             raise _bad("init_D must be diagonal when diag_only=True")
+        if np.diag(D).max() > K.M_MAX ** 2:  # |M| <= M_MAX is kept by learning and loading
+            raise _bad(f"init_D must be at most {K.M_MAX ** 2:g} on its diagonal (RFs at "
+                       f"least 1/M_MAX = {1 / K.M_MAX:g} normalised units wide), got "
+                       f"{np.diag(D).max():g}")
         M = np.linalg.cholesky(D).T  # upper triangular, D = MᵀM
         alpha = _square_param(p["init_alpha"], n, "init_alpha", False)
         prm[L.prm_slice("init_d", n, n_out)] = D.ravel()

@@ -445,14 +445,20 @@ class SSGPR:
         atomic_write(path, lambda fh: np.savez_compressed(fh, header=text, **arrays))
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> SSGPR:
-        """Read a file written by :meth:`save` (also reached through :func:`rlwpr.load`)."""
+    def load(cls, path: str | os.PathLike[str], *, max_bytes: int | None = None) -> SSGPR:
+        """Read a file written by :meth:`save` (also reached through :func:`rlwpr.load`).
+
+        ``max_bytes``: the most memory (arrays read and the model's own) the file may
+        make this call allocate (default: the read budget of :class:`rlwpr._files.NpzReader`,
+        64 MB + 256 × the file size)."""
         where = repr(os.fspath(path))
         need = ("Om", "Rp", "W", "B", "ratio", "st")
         # bounded reading (rlwpr._files.NpzReader: regular files only, sizes checked before
-        # decompressing); every array is read, within the budget, before the model is built,
-        # and the model's own arrays have the sizes of the arrays read (checked below)
-        with NpzReader(path, "rlwpr SSGPR model file") as z:
+        # decompressing). The shapes of every array follow from the header; they are
+        # checked against the arrays' own headers, and the memory the model needs against
+        # the budget, before any array is read or the model (whose Cholesky factor is
+        # O(n_features²)) is built.
+        with NpzReader(path, "rlwpr SSGPR model file", budget=max_bytes) as z:
             missing = sorted({"header", *need} - z.names)
             if missing:
                 raise ValueError(f"{where} is not a readable SSGPR model file: missing "
@@ -461,21 +467,27 @@ class SSGPR:
                 header = json.loads(z.read_text("header"))
             except (json.JSONDecodeError, RecursionError) as exc:
                 raise ValueError(f"corrupt model header in {where}: {exc}") from None
-            arrays = {k: z.read(k, np.float64) for k in need}
-        if not isinstance(header, dict) or header.get("format") != MODEL_FORMAT \
-                or header.get("class") != "SSGPR":
-            raise ValueError(f"{where} is not an rlwpr SSGPR model file")
-        ver = header.get("format_version")
-        if not isinstance(ver, int) or not 1 <= ver <= MODEL_FORMAT_VERSION:
-            raise ValueError(f"{where} has format version {ver!r}; this library reads "
-                             f"1..{MODEL_FORMAT_VERSION}")
-        om = arrays["Om"].shape
-        p = header.get("params")
-        wsh = arrays["W"].shape
-        if (len(om) != 3 or len(wsh) != 3 or not isinstance(p, dict)
-                or header.get("n_in") != om[2] or p.get("n_features") != om[1]
-                or header.get("n_out") != om[0] * wsh[2]):
-            raise ValueError(f"{where}: the header's sizes do not match its arrays (Om {om})")
+            if not isinstance(header, dict) or header.get("format") != MODEL_FORMAT \
+                    or header.get("class") != "SSGPR":
+                raise ValueError(f"{where} is not an rlwpr SSGPR model file")
+            ver = header.get("format_version")
+            if not isinstance(ver, int) or not 1 <= ver <= MODEL_FORMAT_VERSION:
+                raise ValueError(f"{where} has format version {ver!r}; this library reads "
+                                 f"1..{MODEL_FORMAT_VERSION}")
+            shapes = _file_shapes(header, where)
+            for k in need:
+                shp, dt = z.info(k)
+                if shp != shapes[k] or dt != np.float64:
+                    raise ValueError(f"{where}: the header's sizes do not match its arrays "
+                                     f"(entry {k} is {shp} {dt}, the header gives "
+                                     f"{shapes[k]} float64)")
+            nbytes = 2 * 8 * sum(math.prod(v) for v in shapes.values())  # read + model
+            if nbytes > z.budget:
+                raise ValueError(f"{where}: an SSGPR of this header needs {nbytes} bytes, "
+                                 f"more than the {z.budget} allowed for a file of {z.size} "
+                                 "bytes (pass max_bytes= to allow more)")
+            arrays = {k: z.read(k, np.float64, shapes[k]) for k in need}
+        p = header["params"]
         try:
             model = cls(header["n_in"], header["n_out"], **p)
         except (KeyError, TypeError, ValueError, OverflowError, MemoryError) as exc:
@@ -510,6 +522,31 @@ class SSGPR:
         return (f"SSGPR(n_in={self.n_in}, n_out={self.n_out}, n_features="
                 f"{self._params['n_features']}, groups={self.n_groups}, n_data={self.n_data})")
 
+
+
+def _file_shapes(header: dict[str, Any], where: str) -> dict[str, tuple[int, ...]]:
+    """The shapes of an SSGPR file's arrays as its header's sizes and parameters give them
+    (without building the model); ValueError for a header that gives none."""
+    n_in, n_out, p = header.get("n_in"), header.get("n_out"), header.get("params")
+    for name, v in (("n_in", n_in), ("n_out", n_out)):
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 100_000:
+            raise ValueError(f"{where}: header field {name!r} must be an integer in "
+                             f"[1, 100000], got {v!r}")
+    if not isinstance(p, dict):
+        raise ValueError(f"{where}: header field 'params' must be an object")
+    nf = p.get("n_features", DEFAULTS["n_features"])
+    if isinstance(nf, bool) or not isinstance(nf, int) or not 1 <= nf <= 20000:
+        raise ValueError(f"{where}: invalid n_features {nf!r}")
+    try:
+        ell_shape = np.shape(p.get("length_scales", DEFAULTS["length_scales"]))
+    except (TypeError, ValueError):
+        ell_shape = (-1,)
+    G = n_out if len(ell_shape) == 2 else 1
+    lin = p.get("linear", DEFAULTS["linear"])
+    n = 2 * nf + (n_in + 1 if lin is True else 0)
+    m = n_out // G
+    return {"Om": (G, nf, n_in), "Rp": (G, n * (n + 1) // 2), "W": (G, n, m), "B": (G, n, m),
+            "ratio": (G,), "st": (2,)}
 
 
 def _blas_limit(n: int | None) -> Any:
