@@ -228,9 +228,11 @@ BASE: dict[str, Param] = {
     "update_D": Param(True, Boolean(), "learn the distance metric (False: RFs keep init_D)"),
     "meta": Param(False, Boolean(), "meta-learning of the distance-metric learning rates"),
     "meta_rate": Param(250.0, Real(0.0), "learning rate of the meta-learning"),
-    "init_lambda": Param(0.999, Real(0.0, 1.0, lo_open=True, hi_open=True),
+    # at least 0.5 (a memory of two samples): 1e-100 put NaN into the statistics
+    # (divisions by λ), 1e-3 … 0.5 stayed finite on 5,000 samples of a constant input
+    "init_lambda": Param(0.999, Real(0.5, 1.0, hi_open=True),
                          "forgetting factor of a new RF"),
-    "final_lambda": Param(0.99999, Real(0.0, 1.0, lo_open=True, hi_open=True),
+    "final_lambda": Param(0.99999, Real(0.5, 1.0, hi_open=True),
                           "forgetting factor the RFs anneal towards"),
     "tau_lambda": Param(0.9999, Real(0.0, 1.0, hi_open=True),
                         "annealing rate from init_lambda to final_lambda"),

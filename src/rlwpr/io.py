@@ -268,6 +268,17 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         }
         # LWPR(linear=True): the global linear part (shapes checked by the model)
         extra = {k: z.read(k, np.float64, (None, None)) for k in ("LW", "LP") if k in z.names}
+    return _assemble(cls, n_in, n_out, params, auto, arrays, extra, lay, ver, where)
+
+
+def _assemble(cls: type[Network], n_in: int, n_out: int, params: dict[str, Any],
+              auto: list[bool], arrays: dict[str, np.ndarray], extra: dict[str, np.ndarray],
+              lay: np.ndarray, ver: int, where: str) -> Network:
+    """A model of ``cls`` from state arrays trimmed to the RFs in use (``lay``: the layout
+    of this version the header gives; ``ver`` 1: the arrays of rlwpr 0.1, converted),
+    validated (:func:`_validate_state`) before anything is set."""
+    cname = cls.__name__
+    k = arrays["F"].shape[1]
     if ver == 1:
         _upgrade_v1(arrays, lay, where)
     if not np.array_equal(arrays["lay"], lay):
@@ -281,9 +292,18 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         raise ValueError(f"state layout in {where} does not match its parameters")
     if ver == 1:  # the parameter slots version 1 did not have, from the header's parameters
         prm = arrays["prm"]
+        if prm.shape != (model._prm.size - (L.N_PARAMS - _V1_N_PARAMS),):
+            raise ValueError(f"parameter vector in {where} is not that of file format 1")
         arrays["prm"] = np.concatenate([prm[:_V1_N_PARAMS],
                                         model._prm[_V1_N_PARAMS:L.N_PARAMS],
                                         prm[_V1_N_PARAMS:]])
+    for name, want in (("G", model._G.shape[2]), ("S", model._S.shape[1])):
+        a = arrays[name]
+        if a.ndim != (3 if name == "G" else 2) or a.shape[-1] != want or a.shape[0] != n_out:
+            raise ValueError(f"state array {name} in {where} has an unexpected shape "
+                             f"{a.shape}")
+    if arrays["G"].shape[1] != k or arrays["prm"].shape != model._prm.shape:
+        raise ValueError(f"state arrays in {where} have inconsistent shapes")
     _validate_state(model, arrays, where)
     F, G, S, prm = arrays["F"], arrays["G"], arrays["S"], arrays["prm"]
     model._ensure_capacity(k)
@@ -291,12 +311,54 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
     model._G[:, :k] = G
     model._S[:] = S
     model._prm[:] = prm
-    model._norm_auto = (auto[0], auto[1])
+    model._norm_auto = (bool(auto[0]), bool(auto[1]))
     if hasattr(model, "_set_extra_state"):
         model._set_extra_state(extra, where)
     elif extra:
         raise ValueError(f"{where} has entries {sorted(extra)} a {cname} does not have")
     return model
+
+
+def from_pickled_state(cls: type[Network], state: dict[str, Any]) -> Network:
+    """A model from the ``__dict__`` of a pickled network of an earlier version (rlwpr
+    0.1: the state layout of file format 1, no linear part), converted and validated as
+    a file of that version would be (``ValueError`` saying why not: an RLWPR of 0.1 is
+    refused, as its file would be)."""
+    where = f"a pickled {cls.__name__}"
+    try:
+        n_in, n_out, params = state["n_in"], state["n_out"], dict(state["_params"])
+        lay_old = np.asarray(state["_lay"], dtype=np.int64)
+        F, G, S = (np.asarray(state[k], dtype=np.float64) for k in ("_F", "_G", "_S"))
+        prm = np.asarray(state["_prm"], dtype=np.float64)
+        auto = list(state.get("_norm_auto", (False, False)))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{where} of an unknown version: {type(exc).__name__}: {exc}") \
+            from None
+    if lay_old.shape == (_V1_N_LAYOUT,):
+        ver = 1
+    elif lay_old.shape == (L.N_LAYOUT,):
+        ver = 2
+    else:
+        raise ValueError(f"{where} has a state layout of {lay_old.size} entries, of no "
+                         "version this library knows")
+    if ver == 1 and cls.__name__ == "RLWPR":
+        raise ValueError(f"{where} is from rlwpr 0.1: its recurrent weights were learned by "
+                         "the former rule, which this version replaced (docs/rlwpr-e1.md); "
+                         "retrain the network")
+    if ver == 1:
+        params.setdefault("template_projections", False)
+    if not isinstance(n_in, int) or not isinstance(n_out, int) or F.ndim != 3 or S.ndim != 2:
+        raise ValueError(f"{where} has state arrays of unexpected shapes")
+    counts = S[:, L.S_NUM_RFS]
+    if not np.all((counts >= 0) & (counts <= F.shape[1]) & (counts == np.round(counts))):
+        raise ValueError(f"{where} has inconsistent RF counts")
+    k = int(counts.max()) if counts.size else 0
+    lay = _expected_layout(cls, n_in, n_out, params, where)
+    arrays = {"lay": lay_old, "F": F[:, :k].copy(), "G": G[:, :k].copy(), "S": S.copy(),
+              "prm": prm.copy()}
+    extra = {name: np.asarray(state[attr], dtype=np.float64)
+             for name, attr in (("LW", "_LW"), ("LP", "_LP")) if state.get(attr) is not None}
+    return _assemble(cls, n_in, n_out, params, auto, arrays, extra, lay, ver, where)
 
 
 def _upgrade_v1(arrays: dict[str, np.ndarray], lay: np.ndarray, where: str) -> None:

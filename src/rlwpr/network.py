@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 import threading
+import weakref
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -81,6 +83,54 @@ class _Writer:
         if net._depth == 0:
             net._ver += 1
         net._lock.release()
+
+
+# ---------------------------------------------------------------------------- fork
+# os.fork() copies only the calling thread: a model's lock held by another thread at that
+# moment (an update in progress) would stay held for ever in the child, and its state be
+# half-updated. Before a fork, the forking thread therefore takes every live model's lock
+# (waiting for updates in progress to finish; models in id order, so two forking threads
+# cannot deadlock), releases them in the parent afterwards, and gives the child fresh
+# locks (and scratch). Applies to os.fork and to multiprocessing's "fork" context.
+_LIVE: weakref.WeakSet[Any] = weakref.WeakSet()
+_LIVE_LOCK = threading.Lock()
+_FORK_HELD: list[Any] = []
+
+
+def fork_safe(obj: Any) -> None:
+    """Track ``obj`` (an object with a re-entrant ``_lock`` and an ``_init_sync()`` that
+    makes fresh locks) so that forking never copies its lock held (see above)."""
+    with _LIVE_LOCK:
+        _LIVE.add(obj)
+
+
+def _before_fork() -> None:
+    _LIVE_LOCK.acquire()
+    held = sorted(_LIVE, key=id)
+    for obj in held:
+        obj._lock.acquire()
+    _FORK_HELD[:] = held
+
+
+def _after_fork_parent() -> None:
+    for obj in reversed(_FORK_HELD):
+        obj._lock.release()
+    _FORK_HELD.clear()
+    _LIVE_LOCK.release()
+
+
+def _after_fork_child() -> None:
+    global _PARALLEL, _LIVE_LOCK
+    _PARALLEL = threading.Lock()  # a parallel batch of another thread is not in the child
+    _LIVE_LOCK = threading.Lock()
+    for obj in _FORK_HELD:
+        obj._init_sync()
+    _FORK_HELD.clear()
+
+
+if hasattr(os, "register_at_fork"):  # POSIX
+    os.register_at_fork(before=_before_fork, after_in_parent=_after_fork_parent,
+                        after_in_child=_after_fork_child)
 
 
 def _as_batch(a: ArrayLike, size: int, name: str) -> np.ndarray:
@@ -202,6 +252,7 @@ class Network:
         self._ver = 0
         self._writer = _Writer(self)
         self._tls = _Scratch()
+        fork_safe(self)
 
     def _scratch(self, F: Array) -> tuple[Array, Array]:
         """This thread's workspace for kernels on the state arrays whose F is ``F``,
@@ -783,18 +834,32 @@ class Network:
 
     _UNPICKLED: ClassVar[tuple[str, ...]] = ("_lock", "_depth", "_ver", "_writer", "_tls")
 
+    #: Version of the pickled state (``__getstate__``); a pickle without it or with another
+    #: is converted through the file loader's checks (rlwpr.io.from_pickled_state).
+    _PICKLE_VERSION: ClassVar[int] = 2
+
     def __getstate__(self) -> dict[str, Any]:
         with self._lock:  # a consistent copy, not one taken half-way through an update
             d = {k: v for k, v in self.__dict__.items() if k not in self._UNPICKLED}
-            return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in d.items()}
+            d = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in d.items()}
+        d["_pickle_version"] = self._PICKLE_VERSION
+        return d
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         # pickling is supported (joblib, multiprocessing), but is not the file format
         # (see save/load). Unpickled arrays may be read-only (memory maps): copy them.
+        # A pickle of another version (rlwpr 0.1 has none: its 59-entry layout and
+        # shorter F rows crashed the kernels) is converted and validated as a file of
+        # that version, or refused (ValueError).
+        if state.get("_pickle_version") != self._PICKLE_VERSION:
+            from . import io  # io imports this module
+
+            state = io.from_pickled_state(type(self), state).__dict__
         for k, v in state.items():
             if isinstance(v, np.ndarray) and not v.flags.writeable:
                 state[k] = v.copy()
-        state = {k: v for k, v in state.items() if k not in self._UNPICKLED}
+        state = {k: v for k, v in state.items()
+                 if k not in self._UNPICKLED and k != "_pickle_version"}
         self.__dict__.update(state)
         self._init_sync()
 

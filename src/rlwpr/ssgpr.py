@@ -60,6 +60,14 @@ SELECT_SCALES = (0.4, 0.5, 0.6, 0.7, 0.85, 1.0)
 SELECT_RATIOS = tuple(float(r) for r in np.logspace(-7, -1, 13))
 
 
+#: Smallest forgetting**n_basis (see _check_params), range of signal_var / noise_var and of
+#: their ratio: measured, noise_var=1e-300 or signal_var=1e300 gave non-finite weights;
+#: ratios of 1e-16 and variances of 1e±100 stayed finite and accurate.
+FORGET_MIN = 1e-16
+VAR_RANGE = (1e-100, 1e100)
+RATIO_RANGE = (1e-16, 1e16)
+
+
 def _bad(msg: str) -> ValueError:
     return ValueError(msg)
 
@@ -120,6 +128,16 @@ class SSGPR:
         lam = p["forgetting"]
         if isinstance(lam, bool) or not isinstance(lam, numbers.Real) or not 0.0 < lam <= 1.0:
             raise _bad(f"forgetting must be a number in (0, 1], got {lam!r}")
+        # the prior is refilled one coordinate per update, so each coordinate of A decays
+        # by λ^n_basis between refills; below FORGET_MIN (double precision's resolution)
+        # A loses positive definiteness: measured, forgetting=0.5 with 200 features gave
+        # NaN after ~100 samples, 0.8 with 100 features (λ^200 = 4e-20) stayed finite
+        nb = 2 * int(nf) + (self.n_in + 1 if p["linear"] is True else 0)
+        if lam ** nb < FORGET_MIN:
+            raise _bad(f"forgetting={lam!r} is too small for {nb} basis functions: the prior, "
+                       f"refilled once every {nb} updates, would decay by forgetting**{nb} "
+                       f"< {FORGET_MIN:g} in between (NaN); use forgetting >= "
+                       f"{FORGET_MIN ** (1 / nb):.6f} or fewer features")
         for name in ("linear", "orthogonal"):
             if not isinstance(p[name], (bool, np.bool_)):
                 raise _bad(f"{name} must be True or False, got {p[name]!r}")
@@ -143,10 +161,18 @@ class SSGPR:
                 a = np.full(self.n_out, float(a))
             if a.shape != (self.n_out,):
                 raise _bad(f"{name} must be a scalar or ({self.n_out},); got shape {a.shape}")
-            if not (np.isfinite(a).all() and (a > 0).all()):
-                raise _bad(f"{name} must be finite and positive")
+            if not (np.isfinite(a).all() and (a >= VAR_RANGE[0]).all()
+                    and (a <= VAR_RANGE[1]).all()):
+                raise _bad(f"{name} must be finite, in [{VAR_RANGE[0]:g}, {VAR_RANGE[1]:g}], "
+                           f"got {a.tolist()}")
             out.append(a.astype(np.float64))
         sf2, sn2 = out
+        r = sn2 / sf2
+        if not ((r >= RATIO_RANGE[0]) & (r <= RATIO_RANGE[1])).all():
+            raise _bad(f"noise_var / signal_var must be in [{RATIO_RANGE[0]:g}, "
+                       f"{RATIO_RANGE[1]:g}] (the prior's weight in the Cholesky factor; "
+                       f"beyond, the factor is singular to double precision), got "
+                       f"{r.tolist()}")
         G = ell.shape[0]
         ratio = (sn2 / sf2).reshape(G, -1)
         if not np.allclose(ratio, ratio[:, :1], rtol=1e-9, atol=0.0):
