@@ -12,7 +12,21 @@ imported on first use; the simulated robot lives in ``rlwpr.robots`` and
 
 from __future__ import annotations
 
+import os as _os
+import signal as _signal
+import sys as _sys
 from typing import Any
+
+if _os.path.basename(_sys.argv[0] if _sys.argv else "") == "rlwpr" and \
+        _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
+    # the ``rlwpr`` command: Ctrl-C while the imports below run (seconds: numba, numpy)
+    # exits 130 with one line instead of a traceback; rlwpr.cli.main restores Python's
+    # handler once it runs (and reports interrupts of the commands itself)
+    def _interrupted_at_start(*_: Any) -> None:
+        _os.write(2, b"rlwpr: interrupted\n")
+        _os._exit(130)
+
+    _signal.signal(_signal.SIGINT, _interrupted_at_start)
 
 from ._version import __version__ as __version__
 from .fuzzy import from_rules

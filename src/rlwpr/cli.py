@@ -72,6 +72,11 @@ def _missing(pkg: str):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the process exit code."""
+    import signal
+
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler and getattr(
+            signal.getsignal(signal.SIGINT), "__name__", "") == "_interrupted_at_start":
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # see rlwpr/__init__.py
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

@@ -690,8 +690,9 @@ def _check(cm: CModel, tol: float) -> None:
         if kind != "i" and not np.all(np.isfinite(f[name])):
             raise ValueError(f"inconsistent LWPR C model: {name} has NaN or inf")
     M0 = f["init_M"]
+    m_tol = max(tol, 1e-4) * np.abs(f["init_D"]).max()
     if np.any(np.tril(M0, -1) != 0.0) or not np.allclose(M0.T @ M0, f["init_D"], rtol=0,
-                                                         atol=max(tol, 1e-4) * np.abs(f["init_D"]).max()):
+                                                         atol=m_tol):
         raise ValueError("inconsistent LWPR C model: init_M is not the upper triangular "
                          "Cholesky factor of init_D")
     diag = f["diag_only"] == 1

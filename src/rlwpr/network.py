@@ -147,11 +147,26 @@ def _as_batch(a: ArrayLike, size: int, name: str) -> np.ndarray:
     bad = ~np.isfinite(arr).all(axis=1)
     if bad.any():
         raise _bad(f"{name} contains NaN or inf (first in row {int(np.argmax(bad))})")
-    return np.ascontiguousarray(arr)
+    return _kernel_ready(arr)
+
+
+def _kernel_ready(arr: np.ndarray) -> np.ndarray:
+    """``arr`` as the kernels are compiled for: C-contiguous, aligned and writable
+    float64 (a read-only or strided array would make numba compile, and cache, a new
+    specialisation: 8.5 s on the first call). A copy only when needed."""
+    if arr.flags.carray:
+        return arr
+    return np.array(arr, dtype=np.float64, order="C", copy=True)
 
 
 def _as_float_array(a: ArrayLike, name: str) -> np.ndarray:
-    """Convert to a float64 array, raising TypeError on non-numeric data."""
+    """Convert to a float64 array, raising TypeError on non-numeric data (and ValueError
+    on a masked array with masked entries: the kernels would read the values beneath)."""
+    if isinstance(a, np.ma.MaskedArray):
+        if np.ma.getmaskarray(a).any():
+            raise _bad(f"{name} is a masked array with masked entries: fill or drop them "
+                       "first (the values beneath the mask would be learned)")
+        a = np.ma.getdata(a)
     if isinstance(a, np.ndarray):
         if a.dtype.kind not in "fiub":
             raise TypeError(f"{name} must be numeric, got an array of dtype {a.dtype}")
@@ -368,14 +383,15 @@ class Network:
     # ------------------------------------------------------------------ validation
     def _vec(self, a: ArrayLike, size: int, name: str) -> Array:
         """One sample as a float64 vector of `size` (finiteness is checked by the kernel)."""
-        if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,):
+        if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,) \
+                and a.flags.carray:
             return a
         arr = _as_float_array(a, name)
         if arr.ndim == 0 and size == 1:
             arr = arr.reshape(1)
         if arr.shape != (size,):
             raise _bad(f"{name} must have shape ({size},), got {arr.shape}")
-        return np.ascontiguousarray(arr)
+        return _kernel_ready(arr)
 
     def _batch(self, a: ArrayLike, size: int, name: str) -> Array:
         return _as_batch(a, size, name)
@@ -544,9 +560,13 @@ class Network:
 
     @staticmethod
     def _spread(A: Array) -> Array:
+        """Standard deviation per column; 1 for a column that is constant to rounding (its
+        spread at most 1e-12 of its magnitude: relative, so that data of any scale, even
+        × 1e-13, is normalised by its own spread)."""
         with np.errstate(over="ignore", invalid="ignore"):
             s = A.std(axis=0)
-        return np.where(s > 1e-12, s, 1.0)
+            scale = np.abs(A).max(axis=0)
+        return np.where((s > 0) & (s > 1e-12 * scale), s, 1.0)
 
     @staticmethod
     def _robust_spread(A: Array) -> Array:
@@ -554,7 +574,9 @@ class Network:
         (the standard deviation for normal data, unmoved by a few outliers)."""
         with np.errstate(over="ignore", invalid="ignore"):
             mad = 1.4826 * np.median(np.abs(A - np.median(A, axis=0)), axis=0)
-        return np.where(mad > 1e-12, mad, Network._spread(A))
+        with np.errstate(over="ignore", invalid="ignore"):
+            scale = np.abs(A).max(axis=0)
+        return np.where((mad > 0) & (mad > 1e-12 * scale), mad, Network._spread(A))
 
     def partial_fit(self, X: ArrayLike, Y: ArrayLike) -> Array:
         """Learn from the rows of (X, Y) once each, in the given order; returns the

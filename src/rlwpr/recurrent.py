@@ -185,6 +185,8 @@ class RLWPR(SaveAndRules, Network):
             self._check_x(x)
             self._check_cutoff(cutoff)
             K.reset_recurrence(self._S, self._lay, h)
+        if not isinstance(advance, bool | np.bool_):  # "no" would be truthy: advancing
+            raise TypeError(f"advance must be True or False, got {advance!r}")
         return self._predict(x, cutoff, return_conf, advance=bool(advance), out=out)
 
     def _check_x(self, x: ArrayLike) -> None:

@@ -129,9 +129,14 @@ class _RegressorBase(RegressorMixin, BaseEstimator):
             if not hasattr(self, "feature_names_one_"):
                 self.feature_names_one_ = list(x)
             try:
-                x = [x[k] for k in self.feature_names_one_]
+                vals = [x[k] for k in self.feature_names_one_]
             except KeyError as exc:
                 raise ValueError(f"feature {exc} missing from x") from None
+            if len(x) != len(vals):
+                extra = [k for k in x if k not in set(self.feature_names_one_)]
+                raise ValueError(f"unknown feature(s) {extra} in x: the model learns the "
+                                 f"features of the first sample, {self.feature_names_one_}")
+            x = vals
         return np.asarray(x, dtype=float).reshape(1, -1)
 
     def learn_one(self, x: Mapping[Any, float] | Sequence[float], y: float | Sequence[float]

@@ -19,6 +19,8 @@ import sys
 import zipfile
 from collections.abc import Callable
 
+from .._files import destination
+
 #: Largest random seed accepted (numpy's SeedSequence takes any non-negative
 #: integer; 2³²−1 keeps seeds portable to other tools).
 MAX_SEED = 2**32 - 1
@@ -79,6 +81,17 @@ def output_file(path: str, option: str = "--out") -> str:
         raise UsageError(f"{option} {path}: folder {parent} does not exist")
     if not os.access(parent, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
         raise UsageError(f"{option} {path}: not writable")
+    try:  # what the save will check (a symlink followed; FIFOs, devices, read-only refused)
+        dest = destination(path)
+    except OSError as exc:
+        raise UsageError(f"{option}: {exc.strerror or exc}") from None
+    try:
+        name_max = os.pathconf(os.path.dirname(os.path.abspath(dest)), "PC_NAME_MAX")
+    except (OSError, ValueError):
+        name_max = 255
+    if len(os.path.basename(dest).encode("utf-8", "surrogateescape")) > name_max:
+        raise UsageError(f"{option}: file name is longer than the {name_max} bytes the file "
+                         f"system allows ({len(os.path.basename(dest))} characters)")
     return path
 
 

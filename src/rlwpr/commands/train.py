@@ -91,10 +91,15 @@ def run(args: argparse.Namespace) -> int:
         unknown = set(params) - set(cls._PARAMETERS)
         if unknown:
             raise ValueError(f"unknown {cls.__name__} parameter(s): {', '.join(sorted(unknown))}")
-        inputs = args.inputs or spec["inputs"]
+        inputs = spec["inputs"] if args.inputs is None else args.inputs
         from ..datasets import FIELDS
 
         fields = [f.strip() for f in inputs.split(",")]
+        if not inputs.strip() or "" in fields:
+            raise UsageError(f"--inputs {inputs!r}: empty field name; give comma-separated "
+                             "fields, e.g. q,qd,qdd")
+        if "tau_ff" in fields:
+            raise UsageError("--inputs: tau_ff is the learning target; it cannot be an input")
         bad = [f for f in fields if FIELDS.get(f, ("", "", ""))[2] != "joint"]
         if bad:
             raise UsageError(f"--inputs: unknown field(s) {bad}; known: "
@@ -127,6 +132,10 @@ def run(args: argparse.Namespace) -> int:
         model.save(args.out)
     except KeyboardInterrupt:
         return interrupted(f"rlwpr train: interrupted; no model written ({args.out} unchanged)")
+    except OSError as exc:  # a full disk, a file size limit, the folder removed meanwhile
+        print(f"rlwpr train: error: {exc.strerror or exc}; no model written ({args.out} "
+              "unchanged)", file=sys.stderr)
+        return 1
     if not args.quiet:
         test = f"{curve.test_nmse[-1]:.4f}" if len(te) else "— (no test split)"
         done = curve.presentations[-1]
