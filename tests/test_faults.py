@@ -391,7 +391,7 @@ def test_rules_with_tiny_widths_are_refused():
         from_fis(bad)
     rules = {"centre": [[0.0, 0.0]], "sigma": [[1e-12, 1.0]], "slope": [[0.0, 0.0]],
              "intercept": [0.0]}
-    with pytest.raises(ValueError, match="narrower than the network holds"):
+    with pytest.raises(ValueError, match="narrower than"):
         from_rules(rules, strength=10.0, norm_in=[1.0, 1.0])
     snap = state_snapshot(m)
     params = m.params

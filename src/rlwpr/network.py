@@ -315,8 +315,8 @@ class Network:
         if p["diag_only"] and not np.allclose(D, np.diag(np.diag(D))):
             raise _bad("init_D must be diagonal when diag_only=True")
         if np.diag(D).max() > K.M_MAX ** 2:  # |M| <= M_MAX is kept by learning and loading
-            raise _bad(f"init_D must be at most {K.M_MAX ** 2:g} on its diagonal (RFs at "
-                       f"least 1/M_MAX = {1 / K.M_MAX:g} normalised units wide), got "
+            raise _bad(f"init_D must be at most {K.M_MAX ** 2:g} on its diagonal (RFs no "
+                       f"narrower than 1/M_MAX = {1 / K.M_MAX:g} normalised units), got "
                        f"{np.diag(D).max():g}")
         M = np.linalg.cholesky(D).T  # upper triangular, D = MᵀM
         alpha = _square_param(p["init_alpha"], n, "init_alpha", False)
@@ -668,7 +668,9 @@ class Network:
     def _predict(self, X: ArrayLike, cutoff: float, return_conf: bool, advance: bool,
                  out: Array | None = None):
         if not (type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (self.n_in,)
-                and type(cutoff) is float and 0.0 <= cutoff < 1.0):
+                and type(cutoff) is float and 0.0 <= cutoff < 1.0 and X.flags.carray):
+            # (carray: a read-only or strided sample is copied by _vec; passed as it is it
+            # would make numba compile a new specialisation, 8.5 s)
             # the control loop's call (one float64 sample, a float cut-off) skips these checks
             cutoff = self._check_cutoff(cutoff)
             arr = _as_float_array(X, "X")

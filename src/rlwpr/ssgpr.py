@@ -37,7 +37,7 @@ from . import _ssgpr_kernels as K
 from ._files import NpzReader, atomic_write
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
 from .gp_hyper import fit_gp_hyperparameters  # scipy only when called
-from .network import _as_batch, _as_float_array
+from .network import _as_batch, _as_float_array, _kernel_ready
 
 Array = NDArray[np.float64]
 
@@ -248,13 +248,14 @@ class SSGPR:
 
     # ------------------------------------------------------------------ validation
     def _vec(self, a: ArrayLike, size: int, name: str) -> Array:
-        if not (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,)):
+        if not (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,)
+                and a.flags.carray):  # read-only / strided: copied (no new compilation)
             arr = _as_float_array(a, name)
             if arr.ndim == 0 and size == 1:
                 arr = arr.reshape(1)
             if arr.shape != (size,):
                 raise _bad(f"{name} must have shape ({size},), got {arr.shape}")
-            a = np.ascontiguousarray(arr)
+            a = _kernel_ready(arr)
         if not np.isfinite(a).all():
             raise _bad(f"{name} contains NaN or inf; the model was not changed")
         return a
@@ -321,7 +322,8 @@ class SSGPR:
         (same shape; an extra O(n²) triangular solve per sample and group).
         ``cutoff`` is accepted for the networks' call signature ``predict(x, cutoff)``
         (the feed-forward modules use it) and ignored: there are no activations here."""
-        if not (type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (self.n_in,)):
+        if not (type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (self.n_in,)
+                and X.flags.carray):
             arr = _as_float_array(X, "X")
             if arr.ndim > 1:
                 if out is not None:
