@@ -445,6 +445,55 @@ def test_the_extremes_still_allowed_stay_finite():
         assert np.isfinite(p).all() and np.isfinite(g._W).all() and np.isfinite(g._Rp).all()
 
 
+def _predicts_and_learns(m, X, y):
+    """The loader's promise: finite predictions at RF centres and data points, and 4
+    updates that are accepted and leave a finite state. Returns what broke, or None."""
+    pts = np.vstack([m._G[0, :m.num_rfs[0], :2][:8] * m.norm_in, X[:8]])
+    rec = isinstance(m, RLWPR)
+    try:
+        for x in pts:
+            if not np.isfinite(m.predict_one(x, advance=False) if rec else m.predict(x)).all():
+                return "predicts inf/NaN"
+        for i in range(4):
+            m.update(pts[i], y[i])
+    except ValueError:
+        return "refuses an update"
+    if not all(np.isfinite(a).all() for a in m._state().values()):
+        return "NaN after 4 updates"
+    return None
+
+
+@pytest.mark.parametrize("cls", [LWPR, RFWR, RLWPR])
+def test_mutated_files_load_into_a_model_that_learns_or_are_refused(cls, tmp_path):
+    """0.2.0: 185 of 2,345 mutated files that loaded predicted ±inf, reached NaN within 4
+    updates or refused every update (an F entry of 1e300 or 1e-310, norm_in ≈ 1e-320).
+    Here 80 single-value mutations per class with such values: each one refused or a
+    model that predicts and learns."""
+    X, y = _data()
+    m = _trained(cls)
+    m.save(tmp_path / "base.npz")
+    z = dict(np.load(tmp_path / "base.npz"))
+    rng = np.random.default_rng(7)
+    broken, refused = [], 0
+    for trial in range(80):
+        zz = {k: v.copy() for k, v in z.items()}
+        val = [1e300, -1e300, 1e-310, -1e-310, 1e200, 0.0, 1e-300, 1e-320][trial % 8]
+        name = ("F", "G", "prm")[rng.integers(3)]
+        a = zz[name]
+        a.reshape(-1)[rng.integers(a.size)] = val
+        np.savez(tmp_path / "mut.npz", **zz)
+        try:
+            m2 = load(tmp_path / "mut.npz")
+        except ValueError:
+            refused += 1
+            continue
+        why = _predicts_and_learns(m2, X, y)
+        if why:
+            broken.append((name, val, why))
+    assert broken == []
+    assert 0 < refused < 80
+
+
 # ============================================================== files
 def test_save_refuses_what_it_would_destroy_and_follows_links(tmp_path):
     """0.2.0: save() onto a FIFO or device replaced it with a regular file; onto a 0444
@@ -552,6 +601,32 @@ def test_learn_one_refuses_unknown_keys():
     r.learn_one({"a": 0.1, "b": 0.2}, 1.0)
     with pytest.raises(ValueError, match=r"unknown feature\(s\) \['c'\]"):
         r.learn_one({"a": 0.1, "b": 0.2, "c": 3.0}, 1.0)
+
+
+class _Table:
+    """What rlwpr reads of a pandas DataFrame: ``columns`` and ``__array__`` (pandas is not
+    a dependency of the tests)."""
+
+    def __init__(self, data, columns):
+        self._a, self.columns = np.asarray(data, dtype=float), list(columns)
+
+    def __array__(self, dtype=None, copy=None):
+        return self._a if dtype is None else self._a.astype(dtype)
+
+    def __getitem__(self, cols):
+        return _Table(self._a[:, [self.columns.index(c) for c in cols]], cols)
+
+
+def test_fit_on_a_table_then_predict_with_reordered_columns_is_refused():
+    """0.2.0: LWPR.fit(DataFrame), then predict with the columns reordered, gave
+    positional results without a warning (the scikit-learn wrappers do raise)."""
+    X, y = _data()
+    t = _Table(X, ["a", "b"])
+    m = LWPR(2, 1).fit(t, y, seed=0)
+    np.testing.assert_array_equal(m.predict(t[["a", "b"]]), m.predict(X))
+    with pytest.raises(ValueError, match="feature names"):
+        m.predict(t[["b", "a"]])
+    m.predict(X)  # plain arrays: positional, as before
 
 
 def test_read_only_and_strided_inputs_compile_nothing_new():

@@ -316,7 +316,48 @@ def _assemble(cls: type[Network], n_in: int, n_out: int, params: dict[str, Any],
         model._set_extra_state(extra, where)
     elif extra:
         raise ValueError(f"{where} has entries {sorted(extra)} a {cname} does not have")
+    _trial(model, where)
     return model
+
+
+#: Largest magnitude a loaded state value may have: learning keeps normalised values
+#: below VALUE_MAX (1e20) and the statistics products of a few of them; 1e300 in an F
+#: entry (a mutated file) predicted ±inf.
+VALUE_BOUND = 1e200
+#: RF centres at which a loaded model is tried (see _trial).
+_TRIAL_POINTS = 8
+
+
+def _trial(model: Network, where: str) -> None:
+    """The loader's promise is a ValueError or a model that predicts and learns with a
+    finite state: checked by predicting at the first RF centres of every output and
+    learning 4 of those samples (their own predictions as targets) on a copy. A state
+    that passes every range check and still turns non-finite (or refuses to learn) is
+    refused here, naming the step."""
+    import copy
+
+    n = model.n_in
+    pts = [model._G[j, k, :n] * model.norm_in
+           for j in range(model.n_out) for k in range(min(model.num_rfs[j], _TRIAL_POINTS))]
+    if not pts:
+        return
+    trial = copy.deepcopy(model)
+    recurrent = hasattr(trial, "predict_one")
+    try:
+        with np.errstate(all="ignore"):
+            preds = []
+            for x in pts:
+                p = trial.predict_one(x, advance=False) if recurrent else trial.predict(x)
+                if not np.isfinite(p).all():
+                    raise ValueError("a prediction at an RF centre is not finite")
+                preds.append(np.asarray(p, dtype=np.float64).reshape(-1))
+            for x, p in list(zip(pts, preds, strict=True))[:4]:
+                trial.update(x, p)
+            st = trial._state()
+            if not all(np.isfinite(a).all() for a in st.values()):
+                raise ValueError("learning one sample makes the state non-finite")
+    except (ValueError, FloatingPointError, ZeroDivisionError) as exc:
+        raise ValueError(f"the state in {where} does not predict and learn: {exc}") from None
 
 
 def from_pickled_state(cls: type[Network], state: dict[str, Any]) -> Network:
@@ -385,6 +426,15 @@ def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -
     for name, a in (("F", F), ("G", G), ("S", S), ("prm", prm)):
         if not np.isfinite(a).all():
             raise ValueError(f"state array {name} in {where} has NaN or inf")
+        # ranges, not only finiteness: a value near the overflow bound makes the first
+        # prediction or update overflow; a subnormal one is a division by ~0 waiting
+        big = np.abs(a).max() if a.size else 0.0
+        if big > VALUE_BOUND:
+            raise ValueError(f"state array {name} in {where} has a value of {big:.3g}, beyond "
+                             f"the {VALUE_BOUND:g} a model's state can reach")
+        if np.any((a != 0.0) & (np.abs(a) < np.finfo(np.float64).tiny)):
+            raise ValueError(f"state array {name} in {where} has a subnormal value (below "
+                             f"{np.finfo(np.float64).tiny:.3g} in magnitude)")
     o = L.prm_slice("norm_in", n, model.n_out).start  # the parameters before the normalisation
     # init_M may be the factor a C library file held (to_lwpr keeps its bits): a Cholesky
     # factor of init_D to that file's precision (XML: 7 digits), not necessarily ours
@@ -405,6 +455,8 @@ def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -
         v = prm[sl]
         if v.shape != (size,) or not np.all(v > 0):
             raise ValueError(f"{key} in {where} must be positive")
+        if not np.all((v >= 1e-300) & (v <= 1e300)):
+            raise ValueError(f"{key} in {where} must be in [1e-300, 1e300]")
         if model._params.get(key) is not None and not np.allclose(v, model._prm[sl],
                                                                  rtol=1e-12, atol=0.0):
             raise ValueError(f"{key} in {where} differs from the header's parameters")
@@ -438,6 +490,13 @@ def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -
         if not integral(nreg, 1, n if lm == L.LM_PLS else 1):
             raise ValueError(f"output {j} in {where}: an RF has an invalid number of "
                              "projections")
+        used = np.arange(n)[None, :] < nreg[:, None]  # the projections in use, per RF
+        for slot, what, ok in ((L.L_SUM_W, "sum_w", lambda v: v > 0),
+                               (L.L_LAMBDA, "forgetting factor", lambda v: (v > 0) & (v <= 1))):
+            o = int(lay[slot])
+            if not np.all(ok(rows[:, o:o + n]) | ~used):
+                raise ValueError(f"output {j} in {where}: an RF has an invalid {what} (a "
+                                 "divisor of its statistics)")
         D = rows[:, od:od + n * n].reshape(c, n, n)
         M = rows[:, om:om + n * n].reshape(c, n, n)
         if np.abs(M).max() > K.M_MAX * (1 + 1e-12):

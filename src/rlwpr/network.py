@@ -150,6 +150,15 @@ def _as_batch(a: ArrayLike, size: int, name: str) -> np.ndarray:
     return _kernel_ready(arr)
 
 
+def _feature_names(X: Any) -> np.ndarray | None:
+    """The column names of a table (a pandas DataFrame: string names only), else None."""
+    cols = getattr(X, "columns", None)
+    if cols is None or isinstance(X, np.ndarray):
+        return None
+    names = [c for c in cols]
+    return np.asarray(names, dtype=object) if all(isinstance(c, str) for c in names) else None
+
+
 def _kernel_ready(arr: np.ndarray) -> np.ndarray:
     """``arr`` as the kernels are compiled for: C-contiguous, aligned and writable
     float64 (a read-only or strided array would make numba compile, and cache, a new
@@ -637,8 +646,11 @@ class Network:
                        f"{Yv.shape[0]})")
         epochs = self._check_epochs(epochs)
         rng = self._rng(seed)
+        names = _feature_names(X)
         with self._writer:
             self._estimate_norms(Xv, Yv)
+            if names is not None or self.n_data == 0:  # as scikit-learn: from the first fit
+                self.feature_names_in_ = names
             for _ in range(epochs):
                 if shuffle:
                     idx = rng.permutation(Xv.shape[0])
@@ -673,6 +685,7 @@ class Network:
             # would make numba compile a new specialisation, 8.5 s)
             # the control loop's call (one float64 sample, a float cut-off) skips these checks
             cutoff = self._check_cutoff(cutoff)
+            self._check_feature_names(X)
             arr = _as_float_array(X, "X")
             if arr.ndim > 1:
                 if out is not None:
@@ -704,6 +717,18 @@ class Network:
         if r < 0:
             self._raise_status(r)
         return (buf, conf.copy()) if want else buf
+
+    def _check_feature_names(self, X: Any) -> None:
+        """A table (pandas DataFrame) whose column names differ from those ``fit`` saw —
+        e.g. the same columns reordered — is refused (positional results would be
+        wrong without a sign), as scikit-learn does."""
+        want = getattr(self, "feature_names_in_", None)
+        if want is None:
+            return
+        got = _feature_names(X)
+        if got is not None and list(got) != list(want):
+            raise _bad(f"the feature names of X, {list(got)}, differ from those seen by fit, "
+                       f"{list(want)} (same names, same order)")
 
     def _predict_batch(self, arr: np.ndarray, cut: float, return_conf: bool, advance: bool):
         Xv = self._batch(arr, self.n_in, "X")
