@@ -722,3 +722,37 @@ def test_ctrl_c_during_start_up_exits_130_quietly():
     _, err = p.communicate(timeout=30)
     assert p.returncode == 130 and "Traceback" not in err and err.strip() == \
         "rlwpr: interrupted"
+
+
+# ============================================================== robot logs (rlwpr import)
+def test_hostile_logs_are_refused_fast_and_bounded(tmp_path):
+    """The new log reader (rlwpr.data.read_log, `rlwpr import`) inside the same contract:
+    a FIFO named .csv blocked the open for ever, a symlink to /dev/zero read without
+    end, /proc/self/mem raised OSError (EIO), a CSV without line breaks was read whole
+    as its header. Each is now a one-line LogError (a ValueError), in a capped child."""
+    os.mkfifo(tmp_path / "fifo.csv")
+    (tmp_path / "zero.csv").symlink_to("/dev/zero")
+    if os.path.exists("/proc/self/mem"):
+        (tmp_path / "mem.csv").symlink_to("/proc/self/mem")
+    (tmp_path / "long.csv").write_text("t" * (3 << 20))
+    (tmp_path / "u16.csv").write_bytes("t,q1,tau1\n0,1,2\n".encode("utf-16"))
+    for name, match in (("fifo.csv", "is a FIFO"), ("zero.csv", "is a device"),
+                        ("mem.csv", "cannot read"), ("long.csv", "longer than"),
+                        ("u16.csv", "UTF-16")):
+        path = tmp_path / name
+        if not os.path.lexists(path):
+            continue
+        msg, dt, peak = _peak_child(f"""
+            from rlwpr.data.logs import read_log
+            read_log({str(path)!r})""", mem_mb=400, timeout=30)
+        assert msg.startswith("ValueError") and match in msg, (name, msg)
+        assert dt < 5 and peak < 100
+
+
+def test_import_of_a_fifo_is_one_line_exit_2(tmp_path):
+    os.mkfifo(tmp_path / "log.csv")
+    r = _cli(["import", str(tmp_path / "log.csv"), "--out", str(tmp_path / "d.npz")],
+             timeout=60)
+    assert r.returncode == 2 and "is a FIFO" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "d.npz").exists()

@@ -56,6 +56,8 @@ JOINT_FIELDS: dict[str, tuple[str, ...]] = {
 _TIME = ("t", "time")
 _TRAJ = ("traj", "trajectory")
 _MAX_BYTES = 4 << 30
+#: Longest header line of a CSV log (characters).
+_MAX_HEADER = 1 << 20
 
 
 class LogError(ValueError):
@@ -116,6 +118,11 @@ def read_log(
     if not os.path.exists(p):
         raise LogError(f"{p}: no such file")
     kind = _kind(p)
+    if not os.path.isdir(p):  # a FIFO would block the open, /dev/zero stream for ever,
+        # /proc/self/mem fail with EIO: regular, readable files only
+        from .._files import read_head
+
+        read_head(p, lambda msg: LogError(f"{p}: cannot be read as a log: {msg}"))
     if kind in ("csv", "npz") and os.path.getsize(p) > _MAX_BYTES:
         raise LogError(f"{p}: larger than {_MAX_BYTES >> 30} GiB")
     names = {"q": q, "qd": qd, "qdd": qdd, "tau": tau, "time": time, "trajectory": trajectory}
@@ -191,7 +198,15 @@ def _read_csv(p: str, names: dict[str, str | None]) -> Log:
     import csv
 
     with open(p, newline="", encoding="utf-8", errors="replace") as f:
-        head = f.readline()
+        head = f.readline(_MAX_HEADER + 1)  # bounded: a file without line breaks is refused
+    if len(head) > _MAX_HEADER:
+        raise LogError(f"{p}: the first line (the header) is longer than {_MAX_HEADER} "
+                       "characters; not a CSV log")
+    if head.startswith("\ufeff"):
+        head = head[1:]
+    if "\x00" in head:
+        raise LogError(f"{p}: the header holds NUL characters (a binary file, or a CSV in "
+                       "UTF-16: save it as UTF-8)")
     if not head.strip():
         raise LogError(f"{p}: empty file, or no header row")
     columns = [c.strip() for c in next(csv.reader([head]))]
