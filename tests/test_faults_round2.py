@@ -174,7 +174,10 @@ def test_fork_while_another_thread_updates_does_not_deadlock():
         print(res)
     """, timeout=240)
     assert r.returncode == 0, r.stderr[-2000:]
-    assert "{'LWPR': 8, 'RFWR': 8, 'RLWPR': 8}" in r.stdout
+    res = eval(r.stdout.strip().splitlines()[-1])
+    _tally("fork while updating (children finishing)", 24, 0, sum(res.values()),
+           24 - sum(res.values()))
+    assert res == {"LWPR": 8, "RFWR": 8, "RLWPR": 8}
 
 
 # ============================================================== consistency of saves
@@ -227,6 +230,7 @@ def test_xml_models_save_to_every_format_and_load_again(tmp_path):
                 failed += 1
                 continue
             np.testing.assert_allclose(m3.predict(X[:20]), m2.predict(X[:20]), atol=1e-4)
+    _tally("XML round trips (npz, binary, XML)", 24, 0, 24 - failed, failed)
     assert failed == 0
 
 
@@ -283,6 +287,34 @@ def test_ssgpr_file_declaring_huge_sizes_is_refused_before_building(tmp_path):
     assert float(r.stdout.split("seconds")[1]) < 5.0
 
 
+#: hostile loads measured in capped children: name -> (seconds, peak MB above baseline)
+LOADS: dict[str, tuple[float, float]] = {}
+#: cases of the round: name -> [tried, clear errors, valid results, crashes/hangs/lost]
+ROUND: dict[str, list[int]] = {}
+
+
+def _tally(name: str, tried: int, errors: int, valid: int, bad: int = 0) -> None:
+    c = ROUND.setdefault(name, [0, 0, 0, 0])
+    for i, v in enumerate((tried, errors, valid, bad)):
+        c[i] += v
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _report_round():
+    yield
+    if LOADS:
+        print("\nhostile files (seconds, peak MB above the baseline after import):")
+        for k, (dt, peak) in LOADS.items():
+            print(f"  {k}: {dt:.2f} s, {peak:.0f} MB")
+        print(f"  worst: {max(v[0] for v in LOADS.values()):.2f} s, "
+              f"{max(v[1] for v in LOADS.values()):.0f} MB")
+    if ROUND:
+        print("round 2 cases (tried, clear errors, valid results, crash/hang/lost):")
+        for k, v in ROUND.items():
+            print(f"  {k}: {v}")
+        print("  total:", [sum(v[i] for v in ROUND.values()) for i in range(4)])
+
+
 def _peak_child(code, mem_mb=600, timeout=60):
     """Run ``code`` (which sets ``msg``) in a capped child; returns (msg, seconds, peak MB
     of resident memory above the baseline after importing rlwpr)."""
@@ -303,6 +335,8 @@ def _peak_child(code, mem_mb=600, timeout=60):
     """, mem_mb=mem_mb, timeout=timeout)
     assert r.returncode == 0, r.stderr[-1500:]
     msg, dt, peak = r.stdout.strip().splitlines()[-3:]
+    name = os.environ.get("PYTEST_CURRENT_TEST", "?").split("::")[-1].split(" ")[0]
+    LOADS[f"{name} #{sum(k.startswith(name) for k in LOADS)}"] = (float(dt), float(peak))
     return eval(msg), float(dt), float(peak)
 
 
@@ -490,6 +524,8 @@ def test_mutated_files_load_into_a_model_that_learns_or_are_refused(cls, tmp_pat
         why = _predicts_and_learns(m2, X, y)
         if why:
             broken.append((name, val, why))
+    _tally(f"mutated {cls.__name__} files", 80, refused, 80 - refused - len(broken),
+           len(broken))
     assert broken == []
     assert 0 < refused < 80
 
@@ -756,3 +792,32 @@ def test_import_of_a_fifo_is_one_line_exit_2(tmp_path):
     assert r.returncode == 2 and "is a FIFO" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "d.npz").exists()
+
+
+@pytest.mark.slow
+def test_sweep_interrupted_while_its_cluster_starts_prints_one_line(tmp_path):
+    """0.2.0: Ctrl-C while the local Dask cluster started exited 130 followed by 28 lines
+    of "AssertionError: Status.init" (distributed's exit hook closing the cluster whose
+    constructor was interrupted). Interrupted at several moments of the start."""
+    pytest.importorskip("distributed")
+    import signal
+
+    from rlwpr.datasets import save_dataset
+    from test_sweep import GRID, _synthetic
+
+    save_dataset(tmp_path / "d.npz", _synthetic())
+    (tmp_path / "grid.json").write_text(json.dumps(GRID))
+    e = {**os.environ, "PYTHONPATH": SRC}
+    for delay in (8.0, 12.0, 16.0, 20.0):
+        out = tmp_path / f"out{delay:.0f}"
+        p = subprocess.Popen([sys.executable, "-c", "import sys; sys.argv[0] = 'rlwpr'; "
+                              "from rlwpr.cli import main; sys.exit(main())", "sweep",
+                              str(tmp_path / "d.npz"), "--grid", str(tmp_path / "grid.json"),
+                              "--out", str(out), "--workers", "1"],
+                             stderr=subprocess.PIPE, text=True, env=e)
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+        assert p.returncode in (0, 130), err[-1500:]
+        assert "Traceback" not in err and "AssertionError" not in err, err[-1500:]
+        assert len(err.strip().splitlines()) <= 1, err[-1500:]

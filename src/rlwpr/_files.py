@@ -1,7 +1,10 @@
 """Safe file handling shared by every rlwpr file format: atomic writes, bounded reads.
 
-Writing (:func:`atomic_write`, :func:`save_figure`): the content goes to a
-temporary file in the destination's folder (``.NAME.PID.RANDOM.tmp``), is
+Writing (:func:`atomic_write`, :func:`save_figure`): the destination is checked
+first (:func:`destination`: a symlink is followed, an existing FIFO, device,
+folder or read-only file refused); the content goes to a temporary file in the
+destination's folder (``.NAME.PID.RANDOM.tmp``, NAME shortened to 48 characters
+and a hash when longer than 96 bytes), is
 flushed and ``fsync``-ed, then renamed over the destination with
 ``os.replace`` (atomic on POSIX and Windows). A reader therefore sees the old
 file or the new one, never a mix; concurrent writers leave one complete file
@@ -104,12 +107,18 @@ def _remove_stale(folder: str, base: str) -> None:
                 os.unlink(os.path.join(folder, name))
 
 
+def _kind_of(mode: int) -> str:
+    """What a file that is not a regular file is, for messages ("a FIFO", …)."""
+    return ("a FIFO" if stat.S_ISFIFO(mode) else "a directory" if stat.S_ISDIR(mode) else
+            "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else
+            "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
+
+
 def _named(exc: OSError, path: str) -> OSError:
     """``exc`` as the same kind of OSError, naming the destination (not a temporary file)."""
     if exc.errno is None:
         return exc
-    new = OSError(exc.errno, f"cannot save {path!r}: {exc.strerror}")
-    return new
+    return OSError(exc.errno, f"cannot save {path!r}: {exc.strerror}")
 
 
 def destination(path: str | os.PathLike[str]) -> str:
@@ -135,11 +144,9 @@ def destination(path: str | os.PathLike[str]) -> str:
             raise IsADirectoryError(errno.EISDIR, f"cannot save {p!r}: it is a folder, not a "
                                                   "file name")
         if not stat.S_ISREG(st.st_mode):
-            kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else
-                    "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
-                    else "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
-            raise OSError(errno.EEXIST, f"cannot save {p!r}: it exists and is {kind}, not a "
-                                        "regular file (it would be replaced)")
+            raise OSError(errno.EEXIST, f"cannot save {p!r}: it exists and is "
+                                        f"{_kind_of(st.st_mode)}, not a regular file (it "
+                                        "would be replaced)")
         if not st.st_mode & 0o222 or not os.access(p, os.W_OK):
             raise PermissionError(errno.EACCES, f"cannot save {p!r}: the file is read-only")
     folder = os.path.dirname(os.path.abspath(p))
@@ -245,11 +252,7 @@ def open_regular(path: str | os.PathLike[str],
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
-            kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else
-                    "a directory" if stat.S_ISDIR(st.st_mode) else
-                    "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
-                    else "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
-            raise error(f"is {kind}, not a regular file")
+            raise error(f"is {_kind_of(st.st_mode)}, not a regular file")
         if hasattr(os, "set_blocking"):
             os.set_blocking(fd, True)
         fh = os.fdopen(fd, "rb")

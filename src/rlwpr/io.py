@@ -43,7 +43,7 @@ same bounded reader); an LWPR/RFWR with ``linear=True`` adds ``LW``, ``LP``
 
 :func:`load` also reads the model files of the reference LWPR C library
 (binary, XML, or gzip of either; recognised by their content, not by the file
-name) and :func:`save` writes them with ``format="lwpr-binary"`` or
+name; ``max_bytes`` bounds them too) and :func:`save` writes them with ``format="lwpr-binary"`` or
 ``format="lwpr-xml"``; see :mod:`rlwpr.lwpr_c` and ``docs/formats.md``.
 """
 

@@ -13,12 +13,15 @@ directions as rows), so the byte layout (:func:`parse_binary`,
 the mapping onto rlwpr's flat state (:func:`to_lwpr`, :func:`from_lwpr`) are
 separate steps.
 
-Safety: every count and size a file declares is checked against the bytes that
-are actually left before anything is allocated; gzip input is decompressed up to
-a bound only; XML is parsed with expat with any DOCTYPE (and so any entity
-declaration) refused; the memory the resulting model needs (from the declared
-sizes alone, before the XML defaults are made) is checked against a
-budget proportional to the file size. A truncated, foreign or inconsistent file
+Safety: a file is memory-mapped, never read whole up front; every count and size
+it declares is checked against the bytes that are actually left before anything
+is allocated; gzip input is inflated in chunks up to a bound only; XML is fed to
+expat in chunks with any DOCTYPE (and so any entity declaration) refused, any
+element the format does not have where it appears refused as it opens, and the
+tree's memory counted against the budget as it is built; the memory the
+resulting model needs (from the declared sizes alone, before the XML defaults
+are made) is checked against a budget proportional to the file size, or
+``max_bytes``. A truncated, foreign or inconsistent file
 raises ``ValueError`` naming the problem (and where it is).
 
 What the C formats cannot hold: rlwpr's own options (``w_cutoff`` other than the

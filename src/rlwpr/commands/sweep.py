@@ -9,6 +9,7 @@ grid file, the output directory and the resume rules are described in
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import time
@@ -111,12 +112,14 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as exc:  # GridError, SweepError, a bad data file, a full disk
         return _fail(str(exc))
     except KeyboardInterrupt:
+        _close_half_started_clusters()
         print(f"\nrlwpr sweep: interrupted; the finished rows are in {args.out}/rows — run "
               "the same command again to resume", file=sys.stderr)
         return 130
     finally:
         for obj in reversed(opened):
-            obj.close()
+            with contextlib.suppress(Exception):
+                obj.close()
     if not args.quiet:
         rows = res.rows
         best = min(rows, key=lambda r: r["test_nmse_full"]) if rows else None
@@ -132,3 +135,22 @@ def run(args: argparse.Namespace) -> int:
               "run the same command again to retry them", file=sys.stderr)
         return 1
     return 0
+
+
+def _close_half_started_clusters() -> None:
+    """Ctrl-C while the local cluster starts leaves a cluster object the command never
+    got (its constructor was interrupted): distributed's exit hook then closes it and
+    prints ~28 lines of "AssertionError: Status.init". Close such clusters here, quietly,
+    and drop that hook (every cluster of this process has been closed by then)."""
+    import atexit
+    import logging
+
+    try:
+        from distributed.deploy import spec
+    except ImportError:  # pragma: no cover - the command needs distributed
+        return
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+    for cluster in list(spec.SpecCluster._instances):
+        with contextlib.suppress(BaseException):
+            cluster.close(timeout=5)
+    atexit.unregister(spec.close_clusters)
