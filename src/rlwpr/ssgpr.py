@@ -37,7 +37,7 @@ from . import _ssgpr_kernels as K
 from ._files import NpzReader, atomic_write
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
 from .gp_hyper import fit_gp_hyperparameters  # scipy only when called
-from .network import _as_batch, _as_float_array
+from .network import _as_batch, _as_float_array, _kernel_ready
 
 Array = NDArray[np.float64]
 
@@ -58,6 +58,14 @@ DEFAULTS: dict[str, Any] = {
 SELECT_SCALES = (0.4, 0.5, 0.6, 0.7, 0.85, 1.0)
 #: noise/signal ratios tried by ``fit_hyperparameters(..., holdout=...)`` (besides the GP's)
 SELECT_RATIOS = tuple(float(r) for r in np.logspace(-7, -1, 13))
+
+
+#: Smallest forgetting**n_basis (see _check_params), range of signal_var / noise_var and of
+#: their ratio: measured, noise_var=1e-300 or signal_var=1e300 gave non-finite weights;
+#: ratios of 1e-16 and variances of 1e±100 stayed finite and accurate.
+FORGET_MIN = 1e-16
+VAR_RANGE = (1e-100, 1e100)
+RATIO_RANGE = (1e-16, 1e16)
 
 
 def _bad(msg: str) -> ValueError:
@@ -120,6 +128,16 @@ class SSGPR:
         lam = p["forgetting"]
         if isinstance(lam, bool) or not isinstance(lam, numbers.Real) or not 0.0 < lam <= 1.0:
             raise _bad(f"forgetting must be a number in (0, 1], got {lam!r}")
+        # the prior is refilled one coordinate per update, so each coordinate of A decays
+        # by λ^n_basis between refills; below FORGET_MIN (double precision's resolution)
+        # A loses positive definiteness: measured, forgetting=0.5 with 200 features gave
+        # NaN after ~100 samples, 0.8 with 100 features (λ^200 = 4e-20) stayed finite
+        nb = 2 * int(nf) + (self.n_in + 1 if p["linear"] is True else 0)
+        if lam ** nb < FORGET_MIN:
+            raise _bad(f"forgetting={lam!r} is too small for {nb} basis functions: the prior, "
+                       f"refilled once every {nb} updates, would decay by forgetting**{nb} "
+                       f"< {FORGET_MIN:g} in between (NaN); use forgetting >= "
+                       f"{FORGET_MIN ** (1 / nb):.6f} or fewer features")
         for name in ("linear", "orthogonal"):
             if not isinstance(p[name], (bool, np.bool_)):
                 raise _bad(f"{name} must be True or False, got {p[name]!r}")
@@ -143,10 +161,18 @@ class SSGPR:
                 a = np.full(self.n_out, float(a))
             if a.shape != (self.n_out,):
                 raise _bad(f"{name} must be a scalar or ({self.n_out},); got shape {a.shape}")
-            if not (np.isfinite(a).all() and (a > 0).all()):
-                raise _bad(f"{name} must be finite and positive")
+            if not (np.isfinite(a).all() and (a >= VAR_RANGE[0]).all()
+                    and (a <= VAR_RANGE[1]).all()):
+                raise _bad(f"{name} must be finite, in [{VAR_RANGE[0]:g}, {VAR_RANGE[1]:g}], "
+                           f"got {a.tolist()}")
             out.append(a.astype(np.float64))
         sf2, sn2 = out
+        r = sn2 / sf2
+        if not ((r >= RATIO_RANGE[0]) & (r <= RATIO_RANGE[1])).all():
+            raise _bad(f"noise_var / signal_var must be in [{RATIO_RANGE[0]:g}, "
+                       f"{RATIO_RANGE[1]:g}] (the prior's weight in the Cholesky factor; "
+                       f"beyond, the factor is singular to double precision), got "
+                       f"{r.tolist()}")
         G = ell.shape[0]
         ratio = (sn2 / sf2).reshape(G, -1)
         if not np.allclose(ratio, ratio[:, :1], rtol=1e-9, atol=0.0):
@@ -222,13 +248,14 @@ class SSGPR:
 
     # ------------------------------------------------------------------ validation
     def _vec(self, a: ArrayLike, size: int, name: str) -> Array:
-        if not (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,)):
+        if not (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,)
+                and a.flags.carray):  # read-only / strided: copied (no new compilation)
             arr = _as_float_array(a, name)
             if arr.ndim == 0 and size == 1:
                 arr = arr.reshape(1)
             if arr.shape != (size,):
                 raise _bad(f"{name} must have shape ({size},), got {arr.shape}")
-            a = np.ascontiguousarray(arr)
+            a = _kernel_ready(arr)
         if not np.isfinite(a).all():
             raise _bad(f"{name} contains NaN or inf; the model was not changed")
         return a
@@ -295,7 +322,8 @@ class SSGPR:
         (same shape; an extra O(n²) triangular solve per sample and group).
         ``cutoff`` is accepted for the networks' call signature ``predict(x, cutoff)``
         (the feed-forward modules use it) and ignored: there are no activations here."""
-        if not (type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (self.n_in,)):
+        if not (type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (self.n_in,)
+                and X.flags.carray):
             arr = _as_float_array(X, "X")
             if arr.ndim > 1:
                 if out is not None:
@@ -445,14 +473,20 @@ class SSGPR:
         atomic_write(path, lambda fh: np.savez_compressed(fh, header=text, **arrays))
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> SSGPR:
-        """Read a file written by :meth:`save` (also reached through :func:`rlwpr.load`)."""
+    def load(cls, path: str | os.PathLike[str], *, max_bytes: int | None = None) -> SSGPR:
+        """Read a file written by :meth:`save` (also reached through :func:`rlwpr.load`).
+
+        ``max_bytes``: the most memory (arrays read and the model's own) the file may
+        make this call allocate (default: the read budget of :class:`rlwpr._files.NpzReader`,
+        64 MB + 256 × the file size)."""
         where = repr(os.fspath(path))
         need = ("Om", "Rp", "W", "B", "ratio", "st")
         # bounded reading (rlwpr._files.NpzReader: regular files only, sizes checked before
-        # decompressing); every array is read, within the budget, before the model is built,
-        # and the model's own arrays have the sizes of the arrays read (checked below)
-        with NpzReader(path, "rlwpr SSGPR model file") as z:
+        # decompressing). The shapes of every array follow from the header; they are
+        # checked against the arrays' own headers, and the memory the model needs against
+        # the budget, before any array is read or the model (whose Cholesky factor is
+        # O(n_features²)) is built.
+        with NpzReader(path, "rlwpr SSGPR model file", budget=max_bytes) as z:
             missing = sorted({"header", *need} - z.names)
             if missing:
                 raise ValueError(f"{where} is not a readable SSGPR model file: missing "
@@ -461,21 +495,27 @@ class SSGPR:
                 header = json.loads(z.read_text("header"))
             except (json.JSONDecodeError, RecursionError) as exc:
                 raise ValueError(f"corrupt model header in {where}: {exc}") from None
-            arrays = {k: z.read(k, np.float64) for k in need}
-        if not isinstance(header, dict) or header.get("format") != MODEL_FORMAT \
-                or header.get("class") != "SSGPR":
-            raise ValueError(f"{where} is not an rlwpr SSGPR model file")
-        ver = header.get("format_version")
-        if not isinstance(ver, int) or not 1 <= ver <= MODEL_FORMAT_VERSION:
-            raise ValueError(f"{where} has format version {ver!r}; this library reads "
-                             f"1..{MODEL_FORMAT_VERSION}")
-        om = arrays["Om"].shape
-        p = header.get("params")
-        wsh = arrays["W"].shape
-        if (len(om) != 3 or len(wsh) != 3 or not isinstance(p, dict)
-                or header.get("n_in") != om[2] or p.get("n_features") != om[1]
-                or header.get("n_out") != om[0] * wsh[2]):
-            raise ValueError(f"{where}: the header's sizes do not match its arrays (Om {om})")
+            if not isinstance(header, dict) or header.get("format") != MODEL_FORMAT \
+                    or header.get("class") != "SSGPR":
+                raise ValueError(f"{where} is not an rlwpr SSGPR model file")
+            ver = header.get("format_version")
+            if not isinstance(ver, int) or not 1 <= ver <= MODEL_FORMAT_VERSION:
+                raise ValueError(f"{where} has format version {ver!r}; this library reads "
+                                 f"1..{MODEL_FORMAT_VERSION}")
+            shapes = _file_shapes(header, where)
+            for k in need:
+                shp, dt = z.info(k)
+                if shp != shapes[k] or dt != np.float64:
+                    raise ValueError(f"{where}: the header's sizes do not match its arrays "
+                                     f"(entry {k} is {shp} {dt}, the header gives "
+                                     f"{shapes[k]} float64)")
+            nbytes = 2 * 8 * sum(math.prod(v) for v in shapes.values())  # read + model
+            if nbytes > z.budget:
+                raise ValueError(f"{where}: an SSGPR of this header needs {nbytes} bytes, "
+                                 f"more than the {z.budget} allowed for a file of {z.size} "
+                                 "bytes (pass max_bytes= to allow more)")
+            arrays = {k: z.read(k, np.float64, shapes[k]) for k in need}
+        p = header["params"]
         try:
             model = cls(header["n_in"], header["n_out"], **p)
         except (KeyError, TypeError, ValueError, OverflowError, MemoryError) as exc:
@@ -510,6 +550,31 @@ class SSGPR:
         return (f"SSGPR(n_in={self.n_in}, n_out={self.n_out}, n_features="
                 f"{self._params['n_features']}, groups={self.n_groups}, n_data={self.n_data})")
 
+
+
+def _file_shapes(header: dict[str, Any], where: str) -> dict[str, tuple[int, ...]]:
+    """The shapes of an SSGPR file's arrays as its header's sizes and parameters give them
+    (without building the model); ValueError for a header that gives none."""
+    n_in, n_out, p = header.get("n_in"), header.get("n_out"), header.get("params")
+    for name, v in (("n_in", n_in), ("n_out", n_out)):
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 100_000:
+            raise ValueError(f"{where}: header field {name!r} must be an integer in "
+                             f"[1, 100000], got {v!r}")
+    if not isinstance(p, dict):
+        raise ValueError(f"{where}: header field 'params' must be an object")
+    nf = p.get("n_features", DEFAULTS["n_features"])
+    if isinstance(nf, bool) or not isinstance(nf, int) or not 1 <= nf <= 20000:
+        raise ValueError(f"{where}: invalid n_features {nf!r}")
+    try:
+        ell_shape = np.shape(p.get("length_scales", DEFAULTS["length_scales"]))
+    except (TypeError, ValueError):
+        ell_shape = (-1,)
+    G = n_out if len(ell_shape) == 2 else 1
+    lin = p.get("linear", DEFAULTS["linear"])
+    n = 2 * nf + (n_in + 1 if lin is True else 0)
+    m = n_out // G
+    return {"Om": (G, nf, n_in), "Rp": (G, n * (n + 1) // 2), "W": (G, n, m), "B": (G, n, m),
+            "ratio": (G,), "st": (2,)}
 
 
 def _blas_limit(n: int | None) -> Any:
