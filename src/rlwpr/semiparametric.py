@@ -629,13 +629,15 @@ class SemiparametricDynamics:
                                                           **arrays))
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> SemiparametricDynamics:
-        """Read a file written by :meth:`save` (also reached through :func:`rlwpr.load`).
-        Every array is checked (shapes against the URDF's model, finite, R symmetric
-        positive definite, the prior equal to the URDF's) before the model is used."""
+    def load(cls, path: str | os.PathLike[str], *, max_bytes: int | None = None
+             ) -> SemiparametricDynamics:
+        """Read a file written by :meth:`save` (also reached through :func:`rlwpr.load`;
+        ``max_bytes`` as there: the read budget of the file's arrays). Every array is
+        checked (shapes against the URDF's model, finite, R symmetric positive definite,
+        the prior equal to the URDF's) before the model is used."""
         where = repr(os.fspath(path))
         need = ("header", "urdf", "R", "b", "theta0", "prior_sd", "w")
-        with NpzReader(path, "rlwpr semiparametric model file") as z:
+        with NpzReader(path, "rlwpr semiparametric model file", budget=max_bytes) as z:
             missing = sorted(set(need) - z.names)
             if missing:
                 raise ValueError(f"{where} is not a readable semiparametric model file: "
