@@ -34,9 +34,8 @@ from .io import load, save
 from .lwpr import LWPR, RFWR
 from .network import Network, suggest_init_D
 from .recurrent import RLWPR, split_sequences
+from .semiparametric import SemiparametricDynamics
 from .ssgpr import SSGPR
-
-_LAZY = {"SemiparametricDynamics": ".semiparametric"}  # needs Pinocchio: imported on use
 
 __all__ = [
     "LWPR",
@@ -62,10 +61,6 @@ _SKLEARN_NAMES = {"LWPRRegressor", "RFWRRegressor", "RLWPRRegressor", "SSGPRRegr
 
 
 def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name], __name__), name)
     if name in _SKLEARN_NAMES:
         try:
             from . import sklearn as _sk

@@ -66,6 +66,7 @@ from . import lwpr_c
 from ._files import NpzReader, atomic_write, check_max_bytes, read_head
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
 from .network import NETWORK_CLASSES, Network
+from .semiparametric import SemiparametricDynamics
 from .ssgpr import SSGPR
 
 FORMAT_NAME = MODEL_FORMAT
@@ -220,8 +221,6 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
             return SSGPR.load(path, max_bytes=max_bytes)
         if header.get("class") == "SemiparametricDynamics":
             z.close()
-            from .semiparametric import SemiparametricDynamics
-
             return SemiparametricDynamics.load(  # type: ignore[return-value]
                 path, max_bytes=max_bytes)
         missing = sorted(set(_NEED) - z.names)
