@@ -121,18 +121,11 @@ def plot_fold(path: str, d: dict[str, np.ndarray], m: Any, robot: Any, fold: int
 def scaled_puma(seed: int) -> tuple[Any, np.ndarray]:
     """The PUMA 560 with link i's mass and inertia scaled by f_i ~ U(0.8, 1.25) (seeded),
     and no friction: the wrong nominal model the learner starts from."""
-    import pinocchio as pin
-
     from rlwpr.robots import puma560
 
-    r = puma560()
-    m = pin.Model(r.pin_model)
     f = np.random.default_rng(seed).uniform(0.8, 1.25, size=6)
-    for i in range(1, m.njoints):
-        inert = m.inertias[i]
-        m.inertias[i] = pin.Inertia(f[i - 1] * inert.mass, inert.lever, f[i - 1] * inert.inertia)
     zero = np.zeros(6)
-    return r._replace(pin_model=m, viscous=zero, coulomb_pos=zero, coulomb_neg=zero), f
+    return puma560().with_scaled_inertias(f).with_friction(zero, zero, zero), f
 
 
 def true_theta(model: Any) -> np.ndarray:

@@ -41,14 +41,9 @@ def _e1_like(n_mov: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
 def _scaled_puma(seed: int) -> tuple[object, np.ndarray]:
     """The PUMA with every link's mass and inertia scaled by a factor in [0.8, 1.25] and no
     friction: the wrong nominal model."""
-    r = puma560()
-    m = pin.Model(r.pin_model)
     f = np.random.default_rng(seed).uniform(0.8, 1.25, size=6)
-    for i in range(1, m.njoints):
-        inert = m.inertias[i]
-        m.inertias[i] = pin.Inertia(f[i - 1] * inert.mass, inert.lever, f[i - 1] * inert.inertia)
     zero = np.zeros(6)
-    return r._replace(pin_model=m, viscous=zero, coulomb_pos=zero, coulomb_neg=zero), f
+    return puma560().with_scaled_inertias(f).with_friction(zero, zero, zero), f
 
 
 def _true_theta(model: SemiparametricDynamics) -> np.ndarray:
@@ -376,3 +371,13 @@ def test_docs_page_code_runs(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(root)
     for code in blocks:
         exec(compile(code, "semiparametric.md", "exec"), {"__name__": "__doc__"})
+
+
+def test_with_scaled_inertias() -> None:
+    r = puma560()
+    q = np.random.default_rng(8).normal(size=6)
+    arm = np.diag(r.armature)
+    M2 = r.with_scaled_inertias(np.full(6, 2.0)).mass_matrix(q)
+    np.testing.assert_allclose(M2 - arm, 2 * (r.mass_matrix(q) - arm), rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="positive"):
+        r.with_scaled_inertias(np.zeros(6))

@@ -267,6 +267,19 @@ class Robot:
         m.inertias[frame.parentJoint] = m.inertias[frame.parentJoint] + body
         return self._replace(pin_model=m, name=f"{self.name} + {mass:g} kg payload")
 
+    def with_scaled_inertias(self, factors: ArrayLike) -> Robot:
+        """A copy with body i's mass and rotational inertia scaled by ``factors[i]`` (n,),
+        the centre of mass kept (e.g. a deliberately wrong nominal model)."""
+        f = _readonly(factors, (self.n,), "factors")
+        if not np.all(f > 0):
+            raise ValueError("inertia scale factors must be positive")
+        m = pin.Model(self.pin_model)
+        for i in range(1, m.njoints):
+            inert = m.inertias[i]
+            m.inertias[i] = pin.Inertia(f[i - 1] * inert.mass, inert.lever,
+                                        f[i - 1] * inert.inertia)
+        return self._replace(pin_model=m)
+
     def with_friction(
         self,
         viscous: ArrayLike | None = None,
