@@ -487,17 +487,19 @@ class SemiparametricDynamics:
             before = phys + r_pre
             order = self._params["order"]
             target = yv - r_pre if order == "joint" else yv
-            if order == "residual_first" and learn_res:
-                res.update(xr, yv - phys)
+            # the parameters' update goes to the spare buffers first; the current state is
+            # replaced only once the residual learner has learned too (its range checks may
+            # raise): a failure anywhere leaves the model as it was
             sp = self._spare
             if not K.rls_step(cur[0], cur[1], A, target, self._w, self._params["forgetting"],
                               self._lam0, self.theta0, sp[0], sp[1], sp[2], sp[3]):
                 raise _bad("the parameter update lost positive definiteness (values too "
                            "large?); the model is unchanged")
             self._consistent_copy(sp[3], sp[4])
-            if order != "residual_first" and learn_res:
-                K.apply(A, sp[4], phys)
-                res.update(xr, yv - phys)  # may raise (range checks): then nothing changed
+            if learn_res:
+                if order != "residual_first":  # the error left by the updated parameters
+                    K.apply(A, sp[4], phys)
+                res.update(xr, yv - phys)
             self._cur, self._spare = sp, cur
             self._n_updates += 1
             return before
