@@ -533,8 +533,13 @@ class SemiparametricDynamics:
     partial_fit = fit
 
     # ------------------------------------------------------------------ prediction
-    def predict(self, X: ArrayLike, return_conf: bool = False) -> Any:
+    def predict(self, X: ArrayLike, cutoff: float | None = None, return_conf: bool = False
+                ) -> Any:
         """τ̂ for one x (3n,) → (n,) or a batch (N, 3n) → (N, n).
+
+        ``cutoff`` is accepted for the networks' call signature ``predict(x, cutoff)`` (the
+        feed-forward modules of :mod:`rlwpr.control` use it) and ignored: a named residual
+        learner uses its own default.
 
         ``return_conf``: also a one-sigma confidence (same shape): the root sum of squares
         of the parameters' part, √(a_j R⁻¹ a_jᵀ) (for torque noise of scale

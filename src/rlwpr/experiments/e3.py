@@ -98,6 +98,7 @@ from ..control import (
     RNEFeedForward,
 )
 from ..robots import puma560
+from ..semiparametric import SemiparametricDynamics
 from ..sim import MinimumJerk, Plant, Trajectory, simulate
 
 __all__ = [
@@ -125,7 +126,7 @@ FloatArray = NDArray[np.float64]
 RUNS: tuple[str, ...] = ("RNE", "RLWPR_OFF", "RLWPR_FEL")
 #: Optional further runs: SSGPR_FEL, an :class:`rlwpr.SSGPR` feed-forward learning by FEL
 #: (see :func:`train_offline_ssgpr`).
-EXTRA_RUNS: tuple[str, ...] = ("SSGPR_FEL",)
+EXTRA_RUNS: tuple[str, ...] = ("SSGPR_FEL", "SEMIPARAMETRIC_FEL")
 #: The paper's joint-tracking nMSE after 50 repetitions.
 PAPER_NMSE: dict[str, float] = {"RLWPR_FEL": 0.0461, "RLWPR_OFF": 0.1596, "RNE": 0.1667}
 
@@ -164,6 +165,9 @@ class E3Config:
     ssgpr_features: int = 200
     ssgpr_forgetting: float = 0.999
     ssgpr_subsample: int = 600
+    # the optional SEMIPARAMETRIC_FEL row: rlwpr.SemiparametricDynamics from the nominal
+    # PUMA (no residual), its parameters adapted by FEL; forgetting per 100 Hz update
+    semiparametric_forgetting: float = 0.999
 
     def replace(self, **changes: Any) -> E3Config:
         """A copy with some fields changed."""
@@ -369,6 +373,11 @@ def _feedforward(run: str, nominal: Any, network: Any, config: E3Config,
     if run == "SSGPR_FEL":
         return FELFeedForward(copy.deepcopy(ssgpr), "q_d,qd_d,qdd_d",
                               period=config.network_period, gain=config.fel_gain)
+    if run == "SEMIPARAMETRIC_FEL":  # the nominal model's parameters, adapted on-line
+        model = SemiparametricDynamics(nominal, residual=None, gravity=False,
+                                       forgetting=config.semiparametric_forgetting)
+        return FELFeedForward(model, "q_d,qd_d,qdd_d", period=config.network_period,
+                              gain=config.fel_gain)
     if run == "RNE":
         return RNEFeedForward(nominal, viscous=True, coulomb=False)
     if run == "RLWPR_OFF":
