@@ -381,3 +381,14 @@ def test_with_scaled_inertias() -> None:
     np.testing.assert_allclose(M2 - arm, 2 * (r.mass_matrix(q) - arm), rtol=1e-12, atol=1e-12)
     with pytest.raises(ValueError, match="positive"):
         r.with_scaled_inertias(np.zeros(6))
+
+
+def test_e3_semiparametric_feedforward_beats_rne() -> None:
+    """E3 (reduced): the nominal model's parameters adapted by feedback error learning
+    track better than the nominal RNE from the first repetition on."""
+    from rlwpr.experiments import e3
+
+    cfg = e3.quick_config(repetitions=3)
+    res = e3.run_e3(cfg, runs=("RNE", "SEMIPARAMETRIC_FEL"))
+    semi, rne = np.asarray(res.nmse["SEMIPARAMETRIC_FEL"]), np.asarray(res.nmse["RNE"])
+    assert np.all(semi < 0.3 * rne), (semi, rne)
