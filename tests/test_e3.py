@@ -139,7 +139,7 @@ def test_ssgpr_fel_row_runs():
     from rlwpr import SSGPR
     from rlwpr.datasets import make_dataset
 
-    assert EXTRA_RUNS == ("SSGPR_FEL",)
+    assert EXTRA_RUNS == ("SSGPR_FEL", "SEMIPARAMETRIC_FEL")
     cfg = quick_config(repetitions=1, hold=0.1)
     ds = make_dataset(n_samples=800, seed=1, n_test=0)
     X, Y = ds.inputs("q_d,qd_d,qdd_d"), ds.targets()
