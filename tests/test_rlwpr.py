@@ -123,7 +123,7 @@ def test_covariance_windup_prevented_by_regulariser(order):
     n_steps = 1_000_000
     peaks = {}
     for alpha in (0.1, 0.0):
-        m = RLWPR(1, 1, order=2, lambda_rec=0.999, alpha_reg=alpha, p0=100.0)
+        m = RLWPR(1, 1, order=2, lambda_rec=0.999, alpha_reg=alpha, p0=100.0, norm_warmup=0)
         m.update([0.0], [0.0])  # creates one RF with P_rec = p0 I
         row = m._F[0, 0]
         # order 1: rho = 0 (no excitation at all); order 2: rho along (1, 1)

@@ -84,7 +84,7 @@ def test_rlwpr_streaming_keeps_the_trajectory():
     rng = np.random.default_rng(3)
     X = rng.uniform(-1, 1, (120, 2))
     y = np.convolve(X[:, 0] + 0.5 * X[:, 1], [1.0, 0.6], mode="full")[:120]  # has memory
-    params = dict(init_D=4.0, w_gen=0.2, recurrence="local")
+    params = dict(init_D=4.0, w_gen=0.2, recurrence="local", norm_warmup=0)  # learn at once
     est = RLWPRRegressor(**params)
     ref = RLWPR(2, 1, **params)
     ref.reset()

@@ -41,7 +41,7 @@ import numpy as np
 
 from ._kernels.weights import KERNEL_IDS
 
-__all__ = ["BASE", "LINEAR", "RECURRENT", "RFWR_ONLY", "Boolean", "Integer", "Matrix",
+__all__ = ["BASE", "LINEAR", "RECURRENT", "RFWR_ONLY", "Boolean", "Indices", "Integer", "Matrix",
            "Options", "Param", "Real", "Scales", "check", "check_names", "defaults", "markdown",
            "write_markdown"]
 
@@ -142,6 +142,29 @@ class Options:
 
     def range_text(self) -> str:
         return ", ".join(f'"{c}"' for c in self.choices)
+
+
+@dataclass(frozen=True)
+class Indices:
+    """A sequence of distinct non-negative integers (input indices), stored as a tuple;
+    checked against n_in by the network."""
+
+    kind = "tuple of int"
+
+    def check(self, name: str, v: Any) -> tuple[int, ...]:
+        try:
+            t = tuple(v)
+        except TypeError:
+            raise ValueError(f"{name} must be a sequence of input indices, got {v!r}") from None
+        for i in t:
+            if isinstance(i, bool) or not isinstance(i, numbers.Integral) or i < 0:
+                raise ValueError(f"{name} must hold non-negative integers, got {v!r}")
+        if len(set(t)) != len(t):
+            raise ValueError(f"{name} must not repeat an index, got {v!r}")
+        return tuple(int(i) for i in t)
+
+    def range_text(self) -> str:
+        return "distinct input indices"
 
 
 @dataclass(frozen=True)
@@ -313,6 +336,13 @@ RECURRENT: dict[str, Param] = {
                            "an RF feeds back its own previous output only if its activation "
                            "was at least this (else the network's; rlwpr.md §1)"),
     "nonneg_recurrence": Param(False, Boolean(), "keep β_rec ≥ 0"),
+    "input_history": Param((), Indices(),
+                           "inputs whose one-step difference x_i(n) − x_i(n−1) is appended "
+                           "to the local models' inputs (input history; rlwpr.md §1b)"),
+    "norm_warmup": Param(1000, Integer(0),
+                         "streamed update() on a fresh network with norm_in / norm_out None: "
+                         "the first this many samples are held back, the norms set to their "
+                         "standard deviations, then all of them learned (0: norms 1)"),
     "gate_margin": Param(0.2, Real(0.0, 1.0, hi_open=True, none=True),
                          "an RF uses its recurrent term only while it lowers the RF's "
                          "error by this fraction (None: always)"),

@@ -264,7 +264,11 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         raise ValueError(f"state layout in {where} does not match a "
                          f"{cname}({n_in}, {n_out}) of this version")
     try:
-        model = cls(n_in, n_out, **params)
+        n_arg = n_in
+        if cname == "RLWPR":  # n_in counts the input-history differences (rlwpr.md §1b)
+            taps = params.get("input_history") or ()
+            n_arg = n_in - (len(taps) if isinstance(taps, (list, tuple)) else 0)
+        model = cls(n_arg, n_out, **params)
     except (KeyError, TypeError, ValueError, OverflowError, np.linalg.LinAlgError) as exc:
         raise ValueError(f"invalid parameters in {where}: {exc}") from None
     if not np.array_equal(model._lay, lay):

@@ -103,7 +103,27 @@ class RLWPR(SaveAndRules, Network):
         lm = T["local_model"].constraint.check("local_model", params.get("local_model", "pls"))
         self._m = int(T["order"].constraint.check("order", params.get("order", 1)))
         self._LM = _LOCAL_MODELS[lm]  # instance attribute: the local-model type of this network
-        super().__init__(n_in, n_out, **params)
+        taps = T["input_history"].constraint.check("input_history",
+                                                   params.get("input_history", ()))
+        if not isinstance(n_in, numbers.Integral) or isinstance(n_in, bool) or n_in < 1:
+            raise _bad(f"n_in must be a positive integer, got {n_in!r}")
+        if any(i >= n_in for i in taps):
+            raise _bad(f"input_history indices must be < n_in = {n_in}, got {taps}")
+        if taps:
+            params = {**params, "input_history": taps}
+        #: inputs the caller gives (x(n)); ``n_in`` is what the local models see: these
+        #: plus one difference per ``input_history`` index (rlwpr.md §1b)
+        self.n_in_raw = int(n_in)
+        self._taps = np.array(taps, dtype=np.int64)
+        self._xprev = np.zeros(len(taps))
+        self._have_prev = False
+        super().__init__(int(n_in) + len(taps), n_out, **params)
+        self._xa = np.zeros(self.n_in)
+        # streamed warm-up (rlwpr.md §1, "Streaming and the norms"): held-back samples
+        # and resets of a fresh network whose norms are still to be estimated
+        self._warm: list[tuple[Array, Array] | tuple[None, Array | None]] | None = (
+            [] if any(self._norm_auto) and self._params["norm_warmup"] > 0 else None)
+        self._warm_n = 0
 
     def _order(self) -> int:
         return self._m
@@ -128,6 +148,144 @@ class RLWPR(SaveAndRules, Network):
         """Recurrence order m."""
         return self._m
 
+    # ------------------------------------------------------------------ input history
+    @property
+    def input_history(self) -> tuple[int, ...]:
+        """Indices of the inputs whose one-step difference the local models also see."""
+        return tuple(int(i) for i in self._taps)
+
+    def with_input_history(self, X: ArrayLike) -> Array:
+        """One trajectory's network inputs (N, n_in): X (N, n_in_raw) followed by the
+        difference x_i(n) − x_i(n−1) of every ``input_history`` input i, 0 at the first
+        row (the input taken as constant before the trajectory, as after :meth:`reset`).
+        What the local models and the rules (``rlwpr.fuzzy``) see."""
+        Xv = self._batch(X, self.n_in_raw, "X")
+        if not len(self._taps):
+            return Xv
+        D = np.zeros((Xv.shape[0], len(self._taps)))
+        D[1:] = np.diff(Xv[:, self._taps], axis=0)
+        return np.hstack([Xv, D])
+
+    def _x_net(self, x: ArrayLike, advance: bool) -> Array:
+        """One sample's network input (validated), from the stream's previous input;
+        ``advance``: this sample becomes the previous input."""
+        xv = self._vec(x, self.n_in_raw, "x")
+        xa, t, r = self._xa, self._taps, self.n_in_raw
+        xa[:r] = xv
+        for k in range(len(t)):
+            xa[r + k] = xv[t[k]] - self._xprev[k] if self._have_prev else 0.0
+        if advance:
+            self._xprev[:] = xv[t]
+            self._have_prev = True
+        return xa
+
+    # ------------------------------------------------------------------ streaming warm-up
+    @property
+    def warming_up(self) -> bool:
+        """True while streamed samples are held back to estimate the norms (``norm_warmup``)."""
+        return self._warm is not None and self._warm_n > 0
+
+    def update(self, x: ArrayLike, y: ArrayLike, out: Array | None = None) -> Array:
+        """Learn one sample, one time step (rlwpr.md §1); returns the prediction made
+        while learning.
+
+        On a fresh network with ``norm_in`` or ``norm_out`` None (estimate them), the
+        first ``norm_warmup`` samples (default 1000) are held back, with the
+        :meth:`reset` calls between them: the prediction returned is that of the
+        empty network (0). At the ``norm_warmup``-th sample the norms left None
+        become those samples' standard deviations (as :meth:`fit` sets them from its
+        data) and every held-back sample is learned, in order, with its resets; from
+        then on each update learns at once. :meth:`end_warmup` ends it early. Why:
+        streamed with norms of 1 the output's and inputs' scales set the receptive
+        fields' widths and the recurrent rule's prior (``docs/algorithm/rlwpr.md``
+        §6). ``norm_warmup=0``: norms of 1, as LWPR.
+        """
+        if len(self._taps):
+            x = self._x_net(x, advance=False)
+            self._vec(y, self.n_out, "y")  # bad y: refused before the input state moves
+        r = self._update_net(x, y, out)
+        if len(self._taps):
+            self._x_net(x[:self.n_in_raw], advance=True)
+        return r
+
+    def _update_net(self, x: ArrayLike, y: ArrayLike, out: Array | None) -> Array:
+        if self._warm is None:
+            return super().update(x, y, out)
+        xv = self._vec(x, self.n_in, "x").copy()
+        yv = self._vec(y, self.n_out, "y").copy()
+        buf = np.empty(self.n_out) if out is None else self._check_out(out)
+        with self._writer:
+            if self._warm_n == 0 and not (self.n_data == 0 and not any(self.num_rfs)):
+                self._warm = None  # not fresh (loaded, or fitted): nothing to estimate
+                return super().update(xv, yv, buf)
+            for v, name in ((xv, "x"), (yv, "y")):  # held back: refused now, not at replay
+                if not np.isfinite(v).all():
+                    raise _bad(f"{name} contains NaN or inf")
+                if not (np.abs(v) <= K.VALUE_MAX).all():
+                    raise _bad(f"{name} is too large: |{name}| must be <= {K.VALUE_MAX:g}")
+            self._warm.append((xv, yv))
+            self._warm_n += 1
+            if self._warm_n < int(self._params["norm_warmup"]):
+                self._predict(xv, 0.001, False, advance=True, out=buf)
+                return buf
+            p = self._end_warmup()
+            buf[:] = p
+        return buf
+
+    def end_warmup(self) -> None:
+        """End the streamed warm-up now: estimate the norms from the samples held back
+        so far and learn them (nothing happens if none are held back)."""
+        with self._writer:
+            if self._warm is not None and self._warm_n > 0:
+                self._end_warmup()
+            self._warm = None
+
+    def _end_warmup(self, X_more: Array | None = None, Y_more: Array | None = None) -> Array:
+        """Norms from the held-back samples (and X_more, Y_more: the data of a ``fit``
+        that follows a streamed start), then learn the held-back samples in order with
+        their resets; returns the last prediction made while learning."""
+        assert self._warm is not None
+        items = self._warm
+        X = np.array([x for x, _ in items if x is not None])
+        Y = np.array([y for x, y in items if x is not None])
+        if X_more is not None and Y_more is not None:
+            X, Y = np.vstack([X, X_more]), np.vstack([Y, Y_more])
+        Network._estimate_norms(self, X, Y)  # raises having changed nothing (buffer kept)
+        self._warm = None
+        self._warm_n = 0
+        last = np.zeros(self.n_out)
+        run_x: list[Array] = []
+        run_y: list[Array] = []
+
+        def flush() -> None:
+            nonlocal last
+            if run_x:
+                last = self._learn_batch(np.array(run_x), np.array(run_y))[-1]
+                run_x.clear()
+                run_y.clear()
+
+        K.reset_recurrence(self._S, self._lay, np.zeros((self.n_out, self._m)))
+        for xi, yi in items:
+            if xi is None:
+                flush()
+                K.reset_recurrence(self._S, self._lay, self._history(yi, "y_prev"))
+            else:
+                run_x.append(xi)
+                run_y.append(yi)
+        flush()
+        return last
+
+    def _estimate_norms(self, X: Array, Y: Array) -> None:
+        if len(self._taps) and X.ndim == 2 and X.shape[1] == self.n_in_raw:
+            # rows of several trajectories: the differences across their boundaries are
+            # wrong, a negligible share of the standard deviation
+            X = self.with_input_history(X)
+        if self._warm is not None and self._warm_n > 0:  # fit after a streamed start
+            with self._writer:
+                self._end_warmup(X, Y)
+        self._warm = None
+        super()._estimate_norms(X, Y)
+
     # ------------------------------------------------------------------ time
     def reset(self, y_prev: ArrayLike | None = None) -> None:
         """Start a new trajectory.
@@ -138,7 +296,11 @@ class RLWPR(SaveAndRules, Network):
         from rest the torque of eq. 3 is 0). Every RF takes this history.
         """
         y0 = self._history(y_prev, "y_prev")
+        self._have_prev = False  # the input is taken as constant before the trajectory
         with self._writer:
+            if self._warm is not None:  # replayed at the warm-up's end
+                self._warm.append((None, None if y_prev is None else
+                                   np.array(y_prev, dtype=float)))
             K.reset_recurrence(self._S, self._lay, y0)
 
     def _history(self, h: ArrayLike | None, name: str) -> Array:
@@ -180,12 +342,17 @@ class RLWPR(SaveAndRules, Network):
             arr = np.asarray(x) if not isinstance(x, np.ndarray) else x
             if arr.ndim > 1:
                 raise _bad(f"x must be one sample of shape ({self.n_in},), got {arr.shape}")
+        if len(self._taps):
+            x = self._x_net(x, advance=False)
         if history is not None:
             h = self._history(history, "history")
             self._check_x(x)
             self._check_cutoff(cutoff)
             K.reset_recurrence(self._S, self._lay, h)
-        return self._predict(x, cutoff, return_conf, advance=bool(advance), out=out)
+        r = self._predict(x, cutoff, return_conf, advance=bool(advance), out=out)
+        if len(self._taps) and advance:
+            self._x_net(x[:self.n_in_raw], advance=True)
+        return r
 
     def _check_x(self, x: ArrayLike) -> None:
         a = np.asarray(x, dtype=float)
@@ -210,6 +377,17 @@ class RLWPR(SaveAndRules, Network):
         Leaves the network at the end of the trajectory (call :meth:`reset`
         before starting another one with :meth:`predict_one`).
         """
+        Xv = self.with_input_history(X)
+        r = self._predict_seq(Xv, cutoff, return_conf, y_prev, history)
+        if len(self._taps) and len(Xv):
+            self._xprev[:] = Xv[-1, self._taps]
+            self._have_prev = True
+        return r
+
+    def _predict_seq(self, X: Array, cutoff: float, return_conf: bool,
+                     y_prev: ArrayLike | None, history: ArrayLike | None
+                     ) -> Array | tuple[Array, Array]:
+        """:meth:`predict_sequence` on network inputs (with their input history)."""
         Xv = self._batch(X, self.n_in, "X")
         if history is None:
             with self._writer:  # reset and trajectory as one call: no other update in between
@@ -258,7 +436,7 @@ class RLWPR(SaveAndRules, Network):
                 Xs, Ys = item
             except (TypeError, ValueError):
                 raise _bad(f"sequence {i} must be a pair (X, Y)") from None
-            Xv = self._batch(Xs, self.n_in, f"X of sequence {i}")
+            Xv = self._net_batch(Xs, f"X of sequence {i}")
             Yv = self._batch(Ys, self.n_out, f"Y of sequence {i}")
             if Xv.shape[0] != Yv.shape[0]:
                 raise _bad(f"sequence {i}: X and Y lengths differ ({Xv.shape[0]} != "
@@ -267,6 +445,15 @@ class RLWPR(SaveAndRules, Network):
         if not seqs:
             raise _bad("no sequences given")
         return seqs
+
+    def _net_batch(self, X: ArrayLike, name: str) -> Array:
+        """One trajectory's inputs (N, n_in_raw) → its network inputs (N, n_in)."""
+        if not len(self._taps):
+            return self._batch(X, self.n_in, name)
+        try:
+            return self.with_input_history(X)
+        except ValueError as exc:
+            raise _bad(f"{name}: {exc}") from None
 
     def fit(self, sequences: Iterable[tuple[ArrayLike, ArrayLike]], epochs: int = 1,  # type: ignore[override]
             shuffle: bool = True, seed: int | None = 0, presentation: str = "sequences",
@@ -288,7 +475,7 @@ class RLWPR(SaveAndRules, Network):
         if presentation == "samples":
             so = SampleOrder(self, sequences, burn_in=burn_in, seed=seed, shuffle=shuffle)
             so.learn(self._check_epochs(epochs) * so.n_samples)
-            self.guard_recurrence(so.sequences)
+            self._guard([(X, Y, None) for X, Y in so.sequences])
             return self
         seqs = self._check_sequences(sequences)
         epochs = self._check_epochs(epochs)
@@ -301,7 +488,7 @@ class RLWPR(SaveAndRules, Network):
                 for i in order:
                     self.reset()
                     self._learn_batch(*seqs[i])
-        self.guard_recurrence(seqs)
+        self._guard([(X, Y, None) for X, Y in seqs])
         return self
 
     def guard_recurrence(self, sequences: Iterable[tuple[ArrayLike, ...]]) -> list[bool]:
@@ -332,7 +519,7 @@ class RLWPR(SaveAndRules, Network):
                 raise _bad(f"sequence {i} must be a pair (X, Y) or (X, Y, y_prev)") from None
             if len(rest) > 1:
                 raise _bad(f"sequence {i} must be a pair (X, Y) or (X, Y, y_prev)")
-            Xv = self._batch(Xs, self.n_in, f"X of sequence {i}")
+            Xv = self._net_batch(Xs, f"X of sequence {i}")
             Yv = self._batch(Ys, self.n_out, f"Y of sequence {i}")
             if Xv.shape[0] != Yv.shape[0]:
                 raise _bad(f"sequence {i}: X and Y lengths differ ({Xv.shape[0]} != "
@@ -343,6 +530,10 @@ class RLWPR(SaveAndRules, Network):
             seqs.append((Xv, Yv, y0))
         if not seqs:
             raise _bad("no sequences given")
+        return self._guard(seqs)
+
+    def _guard(self, seqs: list[tuple[Array, Array, ArrayLike | None]]) -> list[bool]:
+        """:meth:`guard_recurrence` on validated (network inputs, Y, y_prev) trajectories."""
         gm = self._params["gate_margin"]
         keep = [True] * self.n_out
         with self._writer:
@@ -353,7 +544,7 @@ class RLWPR(SaveAndRules, Network):
                 Y = np.concatenate([s[1] for s in seqs])
 
                 def err() -> Array:
-                    P = np.concatenate([self.predict_sequence(X, y_prev=y0)
+                    P = np.concatenate([self._predict_seq(X, 0.001, False, y0, None)
                                         for X, _, y0 in seqs])
                     return ((P - Y) ** 2).mean(0)
 
@@ -378,7 +569,7 @@ class RLWPR(SaveAndRules, Network):
         ``y_prev``: the outputs before the first step, e.g. the true previous
         targets when the trajectory is a piece cut out of a longer one.
         """
-        Xv = self._batch(X, self.n_in, "X")
+        Xv = self._net_batch(X, "X")
         Yv = self._batch(Y, self.n_out, "Y")
         if Xv.shape[0] != Yv.shape[0]:
             raise _bad(f"X and Y lengths differ ({Xv.shape[0]} != {Yv.shape[0]})")

@@ -211,7 +211,7 @@ class RLWPRRegressor(_RegressorBase):
                  kernel: str = "gaussian", max_rfs: int | None = None, norm_in: Any = None,
                  norm_out: Any = None, order: int = 1, recurrence: str = "local",
                  lambda_rec: float = 0.999, alpha_reg: float = 0.1, p0: float = 100.0,
-                 teacher_forcing: bool = False, n_epochs: int = 5,
+                 teacher_forcing: bool = False, norm_warmup: int = 1000, n_epochs: int = 5,
                  random_state: int | None = 0) -> None:
         _store_params(self, locals())
 
@@ -268,7 +268,8 @@ class RLWPRRegressor(_RegressorBase):
                   ) -> RLWPRRegressor:
         """Learn the next time step of the stream (River's API) and advance time; after
         ``predict_one(x)`` with the same x, learns that step. The first call creates the
-        model (``norm_in``/``norm_out`` as given, else 1)."""
+        model (``norm_in``/``norm_out`` as given, else estimated over the first
+        ``norm_warmup`` samples, :meth:`rlwpr.RLWPR.update`)."""
         xv = self._one(x)
         yv = np.atleast_1d(np.asarray(y, dtype=float)).reshape(1, -1)
         if not hasattr(self, "model_"):

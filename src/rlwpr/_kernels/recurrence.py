@@ -39,18 +39,6 @@ from .local_models import lm_rec_regressors
 # residual y − f_k on ρ̃): the recurrent term cannot cancel the local model. The
 # gate g_k is 1 only while the recurrent term lowers the RF's (forgetting-
 # discounted) error below that of f_k alone; otherwise the RF is plain LWPR.
-# The recurrent term of RF k (rlwpr.md §1-3 as changed by docs/rlwpr-e1.md):
-#
-#     ŷ_k = f_k(x) + g_k·β_recᵀ ρ̃_k,   ρ̃_k = ρ_k − μ_ρ,k − Γ_k s_k(x),
-#
-# f_k the LWPR local model (learns the target y itself), ρ_k the raw previous
-# outputs, μ_ρ their weighted mean and Γ_k s_k(x) their regression on the RF's
-# own PLS projections s_k (the same projections f_k uses). ρ̃ is the part of the
-# history that the local input cannot explain, so the joint least-squares fit of
-# y on [s, ρ] splits (Frisch-Waugh-Lovell) into f_k (on y) and β_rec (RLS of the
-# residual y − f_k on ρ̃): the recurrent term cannot cancel the local model. The
-# gate g_k is 1 only while the recurrent term lowers the RF's (forgetting-
-# discounted) error below that of f_k alone; otherwise the RF is plain LWPR.
 @jit(**_HOT)
 def _rec_input(row, S, L, prm, j, step, teacher, buf, bo):
     """The recurrent input rho (raw outputs) of one RF at this step, into buf[bo:bo + m]
@@ -148,15 +136,25 @@ def _rec_rls(row, lay, prm, w, e_cv, m, ws, phi, po):
     ob, op = L.b_rec, L.P_rec
     lam = prm[P_LAMBDA_REC]
     pr = ws[ot:ot + m]
-    rpr = 0.0
     rr = 0.0
+    for a in range(m):
+        rr += phi[po + a] * phi[po + a]
+    if row[F_SW] == 0.0 and rr > 0.0:
+        # scale-free start (rlwpr.md §2): P_rec = p0·I was set at creation; at the RF's
+        # first recurrent update it becomes p0·I / (‖ρ̃‖²/m), p0 relative to the power of
+        # the RF's first recurrent input, so that β_rec learns at the same pace whatever
+        # the output's normalisation (with P_rec = p0·I in absolute terms, norm_out 10×
+        # too large made the prior 100× stronger and β_rec learned 100× slower)
+        sc = m / rr
+        for a in range(m * m):
+            row[op + a] *= sc
+    rpr = 0.0
     for a in range(m):
         acc = 0.0
         for b in range(m):
             acc += row[op + a * m + b] * phi[po + b]
         pr[a] = acc
         rpr += acc * phi[po + a]
-        rr += phi[po + a] * phi[po + a]
     den = lam / w + rpr
     for a in range(m):
         k = pr[a] / den

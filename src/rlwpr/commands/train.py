@@ -103,6 +103,9 @@ def run(args: argparse.Namespace) -> int:
         ds = load_dataset(args.data)
         tr, te = ds.train, ds.test
         X, Y = tr.inputs(inputs), tr.targets()
+        if cls is RLWPR and "input_history" not in params:  # the config's fields → columns
+            params.update({k: v for k, v in e1.rlwpr_params(tr, spec, inputs).items()
+                           if k == "input_history"})
         model = cls(X.shape[1], Y.shape[1], **params)
     except (UsageError, ConfigError, ValueError, TypeError, OSError, KeyError) as exc:
         print(f"rlwpr train: error: {exc}", file=sys.stderr)

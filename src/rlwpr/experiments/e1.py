@@ -319,12 +319,12 @@ def run_e1(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
     curves, final, models = {}, {}, {}
     todo: list[tuple[str, type[Network], str, dict[str, Any]]] = [
         ("LWPR", LWPR, cfg["lwpr"]["inputs"], dict(cfg["lwpr"].get("params", {}))),
-        ("RLWPR", RLWPR, cfg["rlwpr"]["inputs"], dict(cfg["rlwpr"].get("params", {})))]
+        ("RLWPR", RLWPR, cfg["rlwpr"]["inputs"], rlwpr_params(ds.train, cfg["rlwpr"]))]
     for lname, lin in cfg.get("extra_lwpr", {}).items():  # LWPR on other inputs, same settings
         todo.append((lname, LWPR, lin, dict(cfg["lwpr"].get("params", {}))))
     for vname, over in cfg.get("rlwpr_variants", {}).items():
         todo.append((vname, RLWPR, cfg["rlwpr"]["inputs"],
-                     {**cfg["rlwpr"].get("params", {}), **over}))
+                     {**rlwpr_params(ds.train, cfg["rlwpr"]), **over}))
     for name, cls, inputs, params in todo:
         d = training_data(ds, inputs, cfg, seed)
         model = cls(d["X"].shape[1], d["Y"].shape[1], **params)
@@ -338,6 +338,35 @@ def run_e1(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
     res = E1Result(curves, final, models)
     res.table = table1_rows(res, ds, cfg)
     return res
+
+
+def history_indices(part: Any, inputs: str, fields: str | None) -> list[int]:
+    """Columns of ``inputs_of(part, inputs)`` that belong to the fields named in
+    ``fields`` (comma-separated, e.g. "qd_d"): RLWPR's ``input_history`` for them
+    (``e1.rlwpr.input_history``, docs/algorithm/rlwpr.md §1b); a named field that is not
+    among the inputs contributes nothing (``rlwpr train --inputs q_d`` then has none)."""
+    if not fields:
+        return []
+    names = [n.strip() for n in inputs.split(",")]
+    want = [f.strip() for f in fields.split(",")]
+    out, at = [], 0
+    for nm in names:
+        w = int(inputs_of(part, nm).shape[1])
+        if nm in want:
+            out.extend(range(at, at + w))
+        at += w
+    return out
+
+
+def rlwpr_params(part: Any, rcfg: Mapping[str, Any], inputs: str | None = None
+                 ) -> dict[str, Any]:
+    """RLWPR's parameters of an ``e1.rlwpr`` section: its ``params`` and, when the section
+    names ``input_history`` fields, their columns among the inputs."""
+    params = dict(rcfg.get("params", {}))
+    cols = history_indices(part, inputs or rcfg["inputs"], rcfg.get("input_history"))
+    if cols:
+        params["input_history"] = cols
+    return params
 
 
 def _order_of(cfg: Mapping[str, Any]) -> dict[str, Any]:
@@ -411,7 +440,7 @@ def ablation(ds: Any, cfg: Mapping[str, Any], seed: int = 0,
     """
     ab = cfg["ablation"]
     P = int(ab["presentations"])
-    base = dict(cfg["rlwpr"].get("params", {}))
+    base = rlwpr_params(ds.train, cfg["rlwpr"])
     inputs = cfg["rlwpr"]["inputs"]
     d = training_data(ds, inputs, cfg, seed)
     rows = []

@@ -50,3 +50,55 @@ def nmse(pred: np.ndarray, target: np.ndarray) -> float:
     """Mean squared error divided by the target's variance, averaged over outputs."""
     pred = np.asarray(pred).reshape(target.shape)
     return float(np.mean(np.mean((pred - target) ** 2, axis=0) / np.var(target, axis=0)))
+
+
+# ---------------------------------------------------------------------------------
+# Two-input autoregressive systems y(n) = f(x(n)) + a·y(n−1): the streamed-defaults
+# benchmark of the recurrence (docs/algorithm/rlwpr.md §6). "ar2" is the system the
+# recurrent rule is measured on; "ar2_heldout" (another f, another pole) only checks it
+# and was never used to choose anything.
+
+
+def f_ar2(x: np.ndarray) -> np.ndarray:
+    """f of the "ar2" system: sin(2·x1)·cos(x2) + 0.5·x2 (x: (N, 2))."""
+    return np.sin(2.0 * x[:, 0]) * np.cos(x[:, 1]) + 0.5 * x[:, 1]
+
+
+def f_ar2_heldout(x: np.ndarray) -> np.ndarray:
+    """f of the "ar2_heldout" system: tanh(2·x1 − x2) + 0.3·x1² (x: (N, 2))."""
+    return np.tanh(2.0 * x[:, 0] - x[:, 1]) + 0.3 * x[:, 0] ** 2
+
+
+#: name → (f, pole a)
+AR_SYSTEMS = {"ar2": (f_ar2, 0.7), "ar2_heldout": (f_ar2_heldout, 0.85)}
+
+
+def smooth_inputs(rng: np.random.Generator, length: int, n_in: int, dt: float = 0.02
+                  ) -> np.ndarray:
+    """Smooth random input paths (length, n_in): per input a sum of three sines with
+    random frequencies in 0.1-0.8 Hz, phases and amplitudes (range about ±1.5)."""
+    t = np.arange(length) * dt
+    freq = rng.uniform(0.1, 0.8, (n_in, 3))
+    phase = rng.uniform(0.0, 2.0 * np.pi, (n_in, 3))
+    amp = rng.uniform(0.3, 0.7, (n_in, 3))
+    arg = 2.0 * np.pi * freq[:, :, None] * t[None, None, :] + phase[:, :, None]
+    return (amp[:, :, None] * np.sin(arg)).sum(1).T.copy()
+
+
+def ar_sequences(system: str, n_seq: int, length: int = 400, seed: int = 0,
+                 dt: float = 0.02) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``n_seq`` trajectories (X (length, 2), Y (length, 1)) of the named system of
+    :data:`AR_SYSTEMS`, y(n) = f(x(n)) + a·y(n−1), each from rest (y(−1) = 0)."""
+    f, a = AR_SYSTEMS[system]
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n_seq):
+        x = smooth_inputs(rng, length, 2, dt)
+        fx = f(x)
+        y = np.empty(length)
+        prev = 0.0
+        for n in range(length):
+            prev = fx[n] + a * prev
+            y[n] = prev
+        out.append((x, y[:, None]))
+    return out

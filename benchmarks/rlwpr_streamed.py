@@ -1,0 +1,106 @@
+"""RLWPR streamed with ``update()`` and its defaults, against LWPR (prints markdown).
+
+    python benchmarks/rlwpr_streamed.py [--quick] [ar2] [ar2_heldout]
+
+The two-input autoregressive systems of :mod:`rlwpr.problems.dynamic`:
+``ar2`` (y(n) = sin(2x1)·cos(x2) + 0.5·x2 + 0.7·y(n−1)) and the held-out
+``ar2_heldout`` (tanh(2x1 − x2) + 0.3·x1² + 0.85·y(n−1), used only to check,
+never to choose a default). 60 training trajectories of 400 samples (test: 20),
+3 passes, ``init_D=10``, ``w_gen=0.2``, everything else default. RLWPR rows:
+``update()`` along each trajectory with ``reset()`` between them (the on-line
+situation, no ``fit``), unless the row says ``fit``; test nMSE free-running
+(the network's own past output fed back) and series-parallel (the true past
+output fed in). LWPR: ``fit`` on shuffled samples (its best presentation) with
+the same norms as the RLWPR row it stands beside (``norm_in``/``norm_out``
+None in a stream mean 1 unless the network estimates them, see the rows).
+
+"Scalings": norm_in / norm_out None (streamed: 1), the data's standard deviation,
+10× and 0.1× of it; ``init_D`` is given in normalised units, so it is scaled
+with norm_in² (``init_D = 10·norm_in²``) to keep the receptive fields the same
+in data units: what is compared is the recurrence, not LWPR's own dependence on
+the width of its receptive fields.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from rlwpr import LWPR, RLWPR
+from rlwpr.problems.dynamic import ar_sequences, nmse
+
+
+def stream(model: RLWPR, train, passes: int = 3) -> RLWPR:
+    """``update()`` sample by sample along every trajectory, ``reset()`` between them."""
+    for _ in range(passes):
+        for X, Y in train:
+            model.reset()
+            for i in range(len(X)):
+                model.update(X[i], Y[i])
+    return model
+
+
+def evaluate(model: RLWPR, test) -> tuple[float, float]:
+    """(free-running, series-parallel) test nMSE."""
+    Y = np.concatenate([s[1] for s in test])
+    P = np.concatenate([model.predict_sequence(s[0]) for s in test])
+    S = np.concatenate([model.predict_sequence(s[0], history=s[1]) for s in test])
+    return nmse(P, Y), nmse(S, Y)
+
+
+def scalings(X: np.ndarray, Y: np.ndarray) -> list[tuple[str, dict]]:
+    sx, sy = X.std(0), Y.std(0)
+    return [("None (streamed: 1)", {}),
+            ("std", dict(norm_in=list(sx), norm_out=list(sy))),
+            ("10 × std", dict(norm_in=list(10 * sx), norm_out=list(10 * sy))),
+            ("0.1 × std", dict(norm_in=list(0.1 * sx), norm_out=list(0.1 * sy))),
+            ("norm_out = std only", dict(norm_out=list(sy))),
+            ("norm_out = 10 × std only", dict(norm_out=list(10 * sy)))]
+
+
+def _d(kw: dict, D: float = 10.0) -> float:
+    ni = kw.get("norm_in")
+    return D if ni is None else D * float(np.mean(np.square(ni)))
+
+
+def table(system: str, n_train: int = 60, n_test: int = 20, passes: int = 3) -> None:
+    train = ar_sequences(system, n_train, seed=1)
+    test = ar_sequences(system, n_test, seed=2)
+    X = np.concatenate([s[0] for s in train])
+    Y = np.concatenate([s[1] for s in train])
+    Xte = np.concatenate([s[0] for s in test])
+    Yte = np.concatenate([s[1] for s in test])
+    print(f"\n### {system}: test nMSE (train std x {np.round(X.std(0), 2)}, y "
+          f"{np.round(Y.std(0), 2)})\n")
+    print("| norms | LWPR | RLWPR streamed, free-running | series-parallel | ratio LWPR / RLWPR "
+          "| RFs | s |")
+    print("|---|---|---|---|---|---|---|")
+    for name, kw in scalings(X, Y):
+        D = _d(kw)
+        lw = LWPR(2, 1, init_D=D, w_gen=0.2, **kw).fit(X, Y, epochs=passes)
+        e_lw = nmse(lw.predict(Xte), Yte)
+        t = time.perf_counter()
+        r = stream(RLWPR(2, 1, init_D=D, w_gen=0.2, **kw), train, passes)
+        fr, sp = evaluate(r, test)
+        print(f"| {name} | {e_lw:.2e} | {fr:.2e} | {sp:.2e} | {e_lw / fr:.1f} | "
+              f"{r.num_rfs[0]} | {time.perf_counter() - t:.1f} |", flush=True)
+    for name, kw in (("gate_margin=None", dict(gate_margin=None)),
+                     ("recurrence=global", dict(recurrence="global"))):
+        r = stream(RLWPR(2, 1, init_D=10.0, w_gen=0.2, **kw), train, passes)
+        fr, sp = evaluate(r, test)
+        print(f"| streamed, {name} | — | {fr:.2e} | {sp:.2e} | — | {r.num_rfs[0]} | — |")
+    for pres in ("sequences", "samples"):
+        t = time.perf_counter()
+        r = RLWPR(2, 1, init_D=10.0, w_gen=0.2).fit(train, epochs=passes, presentation=pres)
+        fr, sp = evaluate(r, test)
+        print(f"| fit(presentation={pres!r}), norms estimated | — | {fr:.2e} | {sp:.2e} | — | "
+              f"{r.num_rfs[0]} | {time.perf_counter() - t:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    quick = "--quick" in sys.argv
+    names = [a for a in sys.argv[1:] if not a.startswith("--")] or ["ar2", "ar2_heldout"]
+    for s in names:
+        table(s, *((20, 8, 2) if quick else (60, 20, 3)))
