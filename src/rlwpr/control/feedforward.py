@@ -226,16 +226,17 @@ class NetworkFeedForward:
         self.inputs = parse_inputs(inputs)
         self.n = int(model.n_out)
         n_joint = self.n
-        if model.n_in != n_joint * len(self.inputs):
+        n_in = int(getattr(model, "n_in_raw", model.n_in))  # RLWPR: before its input history
+        if n_in != n_joint * len(self.inputs):
             raise ValueError(
-                f"the network has {model.n_in} inputs but {len(self.inputs)} input field(s) of "
+                f"the network has {n_in} inputs but {len(self.inputs)} input field(s) of "
                 f"{n_joint} joints make {n_joint * len(self.inputs)}"
             )
         self.recurrent = is_recurrent(model)
         self.cutoff = float(cutoff)
         self._clock = TickClock(period)
         self._held = np.zeros(self.n)
-        self._x = np.zeros(model.n_in)
+        self._x = np.zeros(n_in)
         self.n_ticks = 0
 
     @property

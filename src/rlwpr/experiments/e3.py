@@ -322,7 +322,7 @@ def train_offline_network(
     target ``tau_ff``.
     """
     if model is not None:
-        if model.n_in != 12 or model.n_out != 6:
+        if getattr(model, "n_in_raw", model.n_in) != 12 or model.n_out != 6:
             raise ValueError(f"E3 needs a 12-input 6-output network, got {model!r}")
         return model
     from .. import RLWPR, split_sequences, suggest_init_D
