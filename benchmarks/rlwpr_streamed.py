@@ -29,17 +29,7 @@ import time
 import numpy as np
 
 from rlwpr import LWPR, RLWPR
-from rlwpr.problems.dynamic import ar_sequences, nmse
-
-
-def stream(model: RLWPR, train, passes: int = 3) -> RLWPR:
-    """``update()`` sample by sample along every trajectory, ``reset()`` between them."""
-    for _ in range(passes):
-        for X, Y in train:
-            model.reset()
-            for i in range(len(X)):
-                model.update(X[i], Y[i])
-    return model
+from rlwpr.problems.dynamic import ar_sequences, nmse, stream
 
 
 def evaluate(model: RLWPR, test) -> tuple[float, float]:

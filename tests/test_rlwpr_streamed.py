@@ -13,16 +13,7 @@ import pytest
 from rlwpr import LWPR, RLWPR
 from rlwpr import io as rio
 from rlwpr.fuzzy import tsk_predict_sequence
-from rlwpr.problems.dynamic import ar_sequences, nmse, smooth_inputs
-
-
-def _stream(model, seqs, passes):
-    for _ in range(passes):
-        for X, Y in seqs:
-            model.reset()
-            for i in range(len(X)):
-                model.update(X[i], Y[i])
-    return model
+from rlwpr.problems.dynamic import ar_sequences, nmse, smooth_inputs, stream
 
 
 def _free(model, seqs):
@@ -55,7 +46,7 @@ def test_warmup_is_a_stream_with_the_first_samples_norms():
     Yw = np.concatenate([s[1] for s in seqs])[:W]
     b = RLWPR(2, 1, init_D=10.0, w_gen=0.2, norm_warmup=0, norm_in=list(Xw.std(0)),
               norm_out=list(Yw.std(0)))
-    _stream(b, seqs, 1)
+    stream(b, seqs, 1)
     np.testing.assert_array_equal(a.norm_in, b.norm_in)
     assert a.num_rfs == b.num_rfs
     np.testing.assert_allclose(_free(a, seqs[:1]), _free(b, seqs[:1]), rtol=0, atol=1e-12)
@@ -64,7 +55,7 @@ def test_warmup_is_a_stream_with_the_first_samples_norms():
 
 def test_warmup_off_fit_and_bad_input():
     seqs = ar_sequences("ar2", 2, length=100, seed=6)
-    a = _stream(RLWPR(2, 1, norm_warmup=0), seqs, 1)  # norms of 1, learns at once
+    a = stream(RLWPR(2, 1, norm_warmup=0), seqs, 1)  # norms of 1, learns at once
     np.testing.assert_array_equal(a.norm_in, [1.0, 1.0])
     assert sum(a.num_rfs) > 0
     b = RLWPR(2, 1)
@@ -97,7 +88,7 @@ def test_recurrent_prior_is_scale_free():
     for no in (sd, 10 * sd, 0.1 * sd):
         m = RLWPR(2, 1, init_D=1e-3, update_D=False, norm_in=[0.6, 0.6], norm_out=[no],
                   norm_warmup=0, gate_margin=None)
-        _stream(m, seqs, 2)
+        stream(m, seqs, 2)
         assert m.num_rfs == [1]
         betas.append(float(m.receptive_fields()["beta_rec"][0, 0]))
     assert max(betas) - min(betas) < 0.02, betas
@@ -109,7 +100,7 @@ def test_streamed_defaults_beat_lwpr_3x(system):
     """Streamed update() with defaults (init_D 10, w_gen 0.2 as the issue): free-running
     test nMSE at least 3× below LWPR's (fit on shuffled samples), small sizes."""
     train, test = ar_sequences(system, 20, seed=1), ar_sequences(system, 6, seed=2)
-    r = _stream(RLWPR(2, 1, init_D=10.0, w_gen=0.2), train, 2)
+    r = stream(RLWPR(2, 1, init_D=10.0, w_gen=0.2), train, 2)
     e_r = nmse(_free(r, test), np.concatenate([s[1] for s in test]))
     e_l = _lwpr(train, test, 2)
     assert e_r * 3.0 <= e_l, (e_r, e_l)
@@ -126,8 +117,8 @@ def test_streamed_defaults_full_size(system):
     X = np.concatenate([s[0] for s in train])
     Y = np.concatenate([s[1] for s in train])
     e_l = _lwpr(train, test, 3)
-    res = [nmse(_free(_stream(RLWPR(2, 1, init_D=10.0, w_gen=0.2), train, 3), test), Yte),
-           nmse(_free(_stream(RLWPR(2, 1, init_D=10.0 * float(np.mean(X.std(0) ** 2)),
+    res = [nmse(_free(stream(RLWPR(2, 1, init_D=10.0, w_gen=0.2), train, 3), test), Yte),
+           nmse(_free(stream(RLWPR(2, 1, init_D=10.0 * float(np.mean(X.std(0) ** 2)),
                                     w_gen=0.2, norm_in=list(X.std(0)),
                                     norm_out=list(Y.std(0))), train, 3), test), Yte),
            nmse(_free(RLWPR(2, 1, init_D=10.0, w_gen=0.2).fit(train, epochs=3), test), Yte)]

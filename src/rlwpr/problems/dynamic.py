@@ -26,14 +26,18 @@ def make_sequences(n_seq: int, length: int = 300, a: float = 0.8, seed: int = 0,
         freq = rng.uniform(0.2, 1.0, 3)
         phase = rng.uniform(0.0, 2.0 * np.pi, 3)
         x = np.sin(2.0 * np.pi * freq[:, None] * t[None, :] + phase[:, None]).sum(0) / 2.0
-        fx = f_static(x)
-        y = np.empty(length)
-        prev = 0.0
-        for n in range(length):
-            prev = fx[n] + a * prev
-            y[n] = prev
-        out.append((x[:, None], y[:, None]))
+        out.append((x[:, None], ar_filter(f_static(x), a)[:, None]))
     return out
+
+
+def ar_filter(fx: np.ndarray, a: float) -> np.ndarray:
+    """y(n) = fx(n) + a·y(n−1) from rest (y(−1) = 0), fx of shape (N,)."""
+    y = np.empty(len(fx))
+    prev = 0.0
+    for n in range(len(fx)):
+        prev = fx[n] + a * prev
+        y[n] = prev
+    return y
 
 
 def with_true_past(seqs: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
@@ -94,11 +98,16 @@ def ar_sequences(system: str, n_seq: int, length: int = 400, seed: int = 0,
     out = []
     for _ in range(n_seq):
         x = smooth_inputs(rng, length, 2, dt)
-        fx = f(x)
-        y = np.empty(length)
-        prev = 0.0
-        for n in range(length):
-            prev = fx[n] + a * prev
-            y[n] = prev
-        out.append((x, y[:, None]))
+        out.append((x, ar_filter(f(x), a)[:, None]))
     return out
+
+
+def stream(model, seqs, passes: int = 1):
+    """Learn the way an on-line learner does: ``update()`` sample by sample along every
+    trajectory of ``seqs``, ``reset()`` before each; ``passes`` times. Returns the model."""
+    for _ in range(passes):
+        for X, Y in seqs:
+            model.reset()
+            for i in range(len(X)):
+                model.update(X[i], Y[i])
+    return model
