@@ -30,6 +30,12 @@ The readings of the paper that ``rlwpr.md`` fixes, and this implementation follo
   takes the network's previous outputs as its missing history; after
   :meth:`RLWPR.reset` unseen history entries are 0 (no recurrent contribution);
 * ``recurrence="global"``: every RF sees the network's previous outputs;
+* P_rec starts at p0·I divided by the power of the RF's first recurrent input
+  (ours: the prior on β_rec is then the same whatever the output's normalisation);
+* ``input_history`` (ours): the one-step differences of chosen inputs are inputs of
+  the local models too (an output recurrence cannot differentiate its inputs);
+* streamed :meth:`RLWPR.update` on a fresh network estimates norms left None from
+  its first ``norm_warmup`` samples, held back and then learned (ours);
 * ``teacher_forcing=True`` (off-line training only): the history is the
   previous *targets*; predictions use the model's own outputs unless a
   series-parallel ``history`` is given (:meth:`RLWPR.predict_one`);
@@ -87,9 +93,13 @@ class RLWPR(SaveAndRules, Network):
     sign-alternating local recurrence; off by default), ``gate_margin`` (the
     relative error reduction the recurrent term must achieve for an RF to use
     it, default 0.2; None: always used), ``local_model`` ("pls" as LWPR, or
-    "rls" as RFWR, with ``init_P``). Unlike LWPR, ``template_projections`` defaults to
-    False: an RF created next to a trustworthy one copies its metric but starts
-    with 2 projections.
+    "rls" as RFWR, with ``init_P``), ``input_history`` (indices of inputs whose
+    one-step difference x_i(n) − x_i(n−1) the local models also see; then ``n_in``
+    counts them and ``n_in_raw`` is what the caller gives; ``docs/algorithm/rlwpr.md``
+    §1b), ``norm_warmup`` (samples a streamed :meth:`update` holds back to estimate
+    norms left None, default 1000; 0: norms of 1). Unlike LWPR, ``template_projections``
+    defaults to False: an RF created next to a trustworthy one copies its metric but
+    starts with 2 projections.
     """
 
     #: BASE and RECURRENT of rlwpr._params (RECURRENT also changes template_projections'
