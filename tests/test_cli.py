@@ -56,7 +56,9 @@ def test_train_evaluate_bench(data_file, tmp_path, capsys):
     out = capsys.readouterr().out
     assert "LWPR on q_d,qd_d,qdd_d (18 inputs): 2500 presentations" in out
     m = load(rl)
-    assert m.n_in == 12 and m.params["recurrence"] == "global"
+    # E1's RLWPR: (q, q̇) and the differences of q̇ (e1.rlwpr.input_history)
+    assert m.n_in_raw == 12 and m.input_history == tuple(range(6, 12)) and m.n_in == 18
+    assert m.params["recurrence"] == "global"
     assert load(lw).n_in == 18
     assert _run(["evaluate", str(lw), str(data_file), "--json"]) == 0
     res = json.loads(capsys.readouterr().out)

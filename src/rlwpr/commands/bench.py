@@ -69,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
                                       ("lwpr", args.lwpr, 18, LWPR)):
             if path:
                 models[name] = load(input_file(path, "model"))
-                if (type(models[name]) is not cls or models[name].n_in != n_in
+                if (type(models[name]) is not cls
+                        or getattr(models[name], "n_in_raw", models[name].n_in) != n_in
                         or models[name].n_out != 6):
                     raise UsageError(f"--{name} {path}: a {type(models[name]).__name__} with "
                                      f"{models[name].n_in} inputs and {models[name].n_out} "

@@ -44,23 +44,24 @@ def evaluate(model: Any, ds: Any, inputs: str | None = None, split: str = "both"
     """{split: {"nmse": mean, "nmse_per_joint": [...], "samples": N}} for a model and data set."""
     from ..experiments.e1 import _evaluate
 
+    n_in = int(getattr(model, "n_in_raw", model.n_in))  # RLWPR: before its input history
     names = inputs
     if names is None:  # the data set's own default inputs if they fit the model, else by size
         own = ds.defaults["inputs"]
-        names = own if ds.n_joints * len(own.split(",")) == model.n_in else None
+        names = own if ds.n_joints * len(own.split(",")) == n_in else None
     if names is None and ds.n_joints == 6:
-        names = _DEFAULT_INPUTS.get(model.n_in)
+        names = _DEFAULT_INPUTS.get(n_in)
     if names is None:
-        raise ValueError(f"model has {model.n_in} inputs: give --inputs")
+        raise ValueError(f"model has {n_in} inputs: give --inputs")
     out = {}
     for s in (("train", "test") if split == "both" else (split,)):
         part = getattr(ds, s)
         if len(part) == 0:
             continue
         X = part.inputs(names)
-        if X.shape[1] != model.n_in:
+        if X.shape[1] != n_in:
             raise ValueError(f"inputs {names} have {X.shape[1]} columns; the model takes "
-                             f"{model.n_in}")
+                             f"{n_in}")
         m, per = _evaluate(model, X, part.targets(), part.movement)
         out[s] = {"nmse": m, "nmse_per_joint": [float(v) for v in per], "samples": len(part)}
     return out

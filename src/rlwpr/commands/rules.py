@@ -42,11 +42,15 @@ def default_names(model: object) -> tuple[list[str] | None, list[str] | None, st
                                           str | None]:
     """(input names, input units, output name, output unit) of a model trained by
     ``rlwpr train`` / ``reproduce`` (6 outputs and 6, 12 or 18 inputs); Nones otherwise."""
-    fields = _FIELDS.get(model.n_in) if model.n_out == 6 else None  # type: ignore[attr-defined]
+    n_raw = int(getattr(model, "n_in_raw", model.n_in))  # type: ignore[attr-defined]
+    fields = _FIELDS.get(n_raw) if model.n_out == 6 else None  # type: ignore[attr-defined]
     if fields is None:
         return None, None, None, None
     names = [f"{f}{j}" for f in fields for j in range(1, 7)]
     units = [_UNITS[f] for f in fields for _ in range(6)]
+    for i in getattr(model, "input_history", ()):  # RLWPR's input differences (rlwpr.md §1b)
+        names.append(f"Δ{names[i]}")
+        units.append(f"{units[i]} per sample")
     return names, units, "tau_ff{j}", "N m"
 
 
