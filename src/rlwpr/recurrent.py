@@ -352,6 +352,8 @@ class RLWPR(SaveAndRules, Network):
             arr = np.asarray(x) if not isinstance(x, np.ndarray) else x
             if arr.ndim > 1:
                 raise _bad(f"x must be one sample of shape ({self.n_in},), got {arr.shape}")
+        if not isinstance(advance, bool | np.bool_):  # "no" would be truthy: advancing
+            raise TypeError(f"advance must be True or False, got {advance!r}")
         if len(self._taps):
             x = self._x_net(x, advance=False)
         if history is not None:

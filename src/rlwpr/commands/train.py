@@ -98,11 +98,19 @@ def run(args: argparse.Namespace) -> int:
         imported = ds.generation.get("source") == "robot log"
         # a simulated PUMA set: the config's inputs (the desired state); an imported
         # log: the data set's own defaults (measured q, q̇, q̈ → τ)
-        inputs = args.inputs or (ds.defaults["inputs"] if imported else spec["inputs"])
+        inputs = (ds.defaults["inputs"] if imported else spec["inputs"]) \
+            if args.inputs is None else args.inputs
+        if not inputs.strip() or "" in [f.strip() for f in inputs.split(",")]:
+            raise UsageError(f"--inputs {inputs!r}: empty field name; give comma-separated "
+                             "fields, e.g. q,qd,qdd")
         try:
             fields = ds.field_names(inputs)
         except ValueError as exc:
             raise UsageError(f"--inputs: {exc}") from None
+        target = ds.defaults["target"]
+        if target in fields:
+            raise UsageError(f"--inputs: {target} is the learning target; it cannot be an "
+                             "input")
         cls(ds.n_joints * len(fields), ds.n_joints, **params)  # parameter values checked
         tr, te = ds.train, ds.test
         X, Y = tr.inputs(inputs), tr.targets()
@@ -136,6 +144,10 @@ def run(args: argparse.Namespace) -> int:
         model.save(args.out)
     except KeyboardInterrupt:
         return interrupted(f"rlwpr train: interrupted; no model written ({args.out} unchanged)")
+    except OSError as exc:  # a full disk, a file size limit, the folder removed meanwhile
+        print(f"rlwpr train: error: {exc.strerror or exc}; no model written ({args.out} "
+              "unchanged)", file=sys.stderr)
+        return 1
     if not args.quiet:
         test = f"{curve.test_nmse[-1]:.4f}" if len(te) else "— (no test split)"
         done = curve.presentations[-1]
