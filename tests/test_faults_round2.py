@@ -44,6 +44,7 @@ def _trained(cls=LWPR, n=600, **kw):
     if cls is RLWPR:
         for i in range(n):
             m.update(X[i], y[i])
+        m.end_warmup()  # fewer samples than norm_warmup: estimate the norms and learn them
     else:
         m.fit(X, y, seed=0)
     return m

@@ -185,3 +185,16 @@ def test_input_history_bad_input_changes_nothing():
         m.update([0.1, 0.2], [np.inf])
     np.testing.assert_array_equal(m._xprev, prev)
     np.testing.assert_array_equal(m._S, S)
+
+
+def test_input_history_network_with_many_rfs_round_trips():
+    """The loader's trial predictions take the caller's inputs (n_in_raw), not n_in."""
+    train = _derivative_system(4, 3)
+    m = RLWPR(2, 1, init_D=10.0, w_gen=0.2, input_history=[0, 1]).fit(train)
+    assert m.num_rfs[0] > 4
+    with tempfile.TemporaryDirectory() as d:
+        f = os.path.join(d, "m.npz")
+        m.save(f)
+        back = rio.load(f)
+    np.testing.assert_array_equal(back.predict_sequence(train[0][0]),
+                                  m.predict_sequence(train[0][0]))

@@ -340,8 +340,8 @@ def _trial(model: Network, where: str) -> None:
     refused here, naming the step."""
     import copy
 
-    n = model.n_in
-    pts = [model._G[j, k, :n] * model.norm_in
+    n = int(getattr(model, "n_in_raw", model.n_in))  # RLWPR: without its input history
+    pts = [(model._G[j, k, :model.n_in] * model.norm_in)[:n]
            for j in range(model.n_out) for k in range(min(model.num_rfs[j], _TRIAL_POINTS))]
     if not pts:
         return
