@@ -80,7 +80,7 @@ def test_rules_from_the_reports_rlwpr(quick_report):
     for j in range(m.n_out):
         rb = m.rules(j)
         assert np.isfinite(rb.sigma).all()
-        y = tsk_predict_sequence(rb, X)
+        y = tsk_predict_sequence(rb, m.with_input_history(X))  # rules see Δq̇ too
         assert np.max(np.abs(y - Y[:, j])) <= 1e-9 * max(1.0, np.abs(Y[:, j]).max())
 
 

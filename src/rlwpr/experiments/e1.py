@@ -292,13 +292,16 @@ def final_numbers(model: Network, curve: Curve, train_s: float, d: Mapping[str, 
                   ) -> dict[str, Any]:
     """The final row of a trained network (``d`` from :func:`training_data`): the
     curve's last train/test nMSE, the nMSE on the whole test set (overall and per
-    joint; RLWPR free-running), RF counts, training time, presentations, n_in."""
+    joint; RLWPR free-running), RF counts, training time, presentations, n_in (the
+    inputs given; an RLWPR's local models also see its ``input_history`` differences)."""
     test_full, test_joint = _evaluate(model, d["X_test"], d["Y_test"], d["groups_test"])
     return {"train_nmse": curve.train_nmse[-1], "test_nmse": curve.test_nmse[-1],
             "test_nmse_full": test_full, "test_nmse_per_joint": [float(v) for v in test_joint],
             "rfs_per_output": list(model.num_rfs), "rfs_total": int(sum(model.num_rfs)),
             "rfs_mean": float(np.mean(model.num_rfs)), "seconds": train_s,
-            "presentations": curve.presentations[-1], "n_in": model.n_in}
+            "presentations": curve.presentations[-1],
+            "n_in": int(getattr(model, "n_in_raw", model.n_in)),  # the inputs it is given
+            "input_history": [int(i) for i in getattr(model, "input_history", ())]}
 
 
 def run_e1(ds: Any, cfg: Mapping[str, Any], seed: int = 0,

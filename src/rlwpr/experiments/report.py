@@ -64,7 +64,9 @@ def plot_curves(r1: Any, path: str) -> str:
                 lw=0.75 * lw, zorder=z)
         ax.plot(c.presentations, c.test_nmse, "s-", ms=4 if z == 2 else 2.5, color=col, lw=lw,
                 zorder=z)
-        label = f"{name} ({n_in} inputs)" + (f"; = {twin}" if twin else "")
+        nh = len(r1.final[name].get("input_history", ()))  # RLWPR's input differences
+        label = (f"{name} ({n_in} inputs" + (f" + {nh} differences" if nh else "") + ")"
+                 + (f"; = {twin}" if twin else ""))
         nets.append(Line2D([], [], color=col, lw=3, label=label))
         p = PAPER_TABLE1.get(name)
         if p:  # the paper's final test value, for LWPR and (main) RLWPR only
