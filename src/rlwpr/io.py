@@ -296,7 +296,11 @@ def _assemble(cls: type[Network], n_in: int, n_out: int, params: dict[str, Any],
         raise ValueError(f"state layout in {where} does not match a "
                          f"{cname}({n_in}, {n_out}) of this version")
     try:
-        model = cls(n_in, n_out, **params)
+        n_arg = n_in
+        if cname == "RLWPR":  # n_in counts the input-history differences (rlwpr.md §1b)
+            taps = params.get("input_history") or ()
+            n_arg = n_in - (len(taps) if isinstance(taps, (list, tuple)) else 0)
+        model = cls(n_arg, n_out, **params)
     except (KeyError, TypeError, ValueError, OverflowError, np.linalg.LinAlgError) as exc:
         raise ValueError(f"invalid parameters in {where}: {exc}") from None
     if not np.array_equal(model._lay, lay):
@@ -347,8 +351,8 @@ def _trial(model: Network, where: str) -> None:
     refused here, naming the step."""
     import copy
 
-    n = model.n_in
-    pts = [model._G[j, k, :n] * model.norm_in
+    n = int(getattr(model, "n_in_raw", model.n_in))  # RLWPR: without its input history
+    pts = [(model._G[j, k, :model.n_in] * model.norm_in)[:n]
            for j in range(model.n_out) for k in range(min(model.num_rfs[j], _TRIAL_POINTS))]
     if not pts:
         return
