@@ -34,6 +34,7 @@ from .io import load, save
 from .lwpr import LWPR, RFWR
 from .network import Network, suggest_init_D
 from .recurrent import RLWPR, split_sequences
+from .semiparametric import SemiparametricDynamics
 from .ssgpr import SSGPR
 
 __all__ = [
@@ -46,6 +47,8 @@ __all__ = [
     "RFWRRegressor",
     "RLWPRRegressor",
     "SSGPRRegressor",
+    "SemiparametricDynamics",
+    "SemiparametricRegressor",
     "from_rules",
     "load",
     "save",
@@ -53,7 +56,8 @@ __all__ = [
     "suggest_init_D",
 ]
 
-_SKLEARN_NAMES = {"LWPRRegressor", "RFWRRegressor", "RLWPRRegressor", "SSGPRRegressor"}
+_SKLEARN_NAMES = {"LWPRRegressor", "RFWRRegressor", "RLWPRRegressor", "SSGPRRegressor",
+                  "SemiparametricRegressor"}
 
 
 def __getattr__(name: str) -> Any:
