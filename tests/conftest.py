@@ -18,6 +18,30 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(skip)
 
 
+#: scikit-learn checks that skip themselves for a reason outside this library (an optional
+#: package or an environment variable of the array-API tests), matched in their reason.
+_SKLEARN_SKIPS_OK = ("SCIPY_ARRAY_API is not set", "pandas is not installed")
+
+
+def sklearn_checks(est) -> list[dict]:
+    """scikit-learn's ``check_estimator(est, on_fail=None)`` results, with the checks it
+    skips (each a SkipTestWarning at the end of the run) asserted to be only the known,
+    environment-caused ones and their warnings kept out of the run's summary."""
+    import warnings
+
+    from sklearn.exceptions import SkipTestWarning
+    from sklearn.utils.estimator_checks import check_estimator
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SkipTestWarning)
+        results = check_estimator(est, on_fail=None)
+    odd = [(r["check_name"], str(r["exception"])[:200]) for r in results
+           if r["status"] == "skipped" and not any(k in str(r["exception"])
+                                                   for k in _SKLEARN_SKIPS_OK)]
+    assert odd == [], f"checks skipped for another reason: {odd}"
+    return results
+
+
 def cross(X: np.ndarray) -> np.ndarray:
     """The 2-D cross function of the LWPR demo."""
     return np.maximum.reduce([

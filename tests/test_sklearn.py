@@ -7,15 +7,16 @@ import pytest
 
 sklearn = pytest.importorskip("sklearn")
 from sklearn.base import clone  # noqa: E402
-from sklearn.utils.estimator_checks import check_estimator  # noqa: E402
 
+from conftest import sklearn_checks  # noqa: E402
 from rlwpr import LWPRRegressor, RFWRRegressor, RLWPRRegressor  # noqa: E402
 
 
+@pytest.mark.filterwarnings("error::sklearn.exceptions.SkipTestWarning")
 @pytest.mark.parametrize("est", [LWPRRegressor(), RFWRRegressor()], ids=lambda e: type(e).__name__)
 def test_check_estimator(est):
     """scikit-learn's own estimator checks; none is marked as an expected failure."""
-    results = check_estimator(est, on_fail=None)
+    results = sklearn_checks(est)
     failed = [(r["check_name"], str(r["exception"])[:200]) for r in results
               if r["status"] == "failed"]
     assert len(results) > 40

@@ -292,13 +292,13 @@ def test_fit_hyperparameters_finds_the_relevant_inputs():
     assert np.allclose(g, fd, rtol=1e-4, atol=1e-3)
 
 
+@pytest.mark.filterwarnings("error::sklearn.exceptions.SkipTestWarning")
 def test_sklearn_wrapper_check_estimator_and_river_api():
     pytest.importorskip("sklearn")
-    from sklearn.utils.estimator_checks import check_estimator
-
+    from conftest import sklearn_checks
     from rlwpr import SSGPRRegressor
 
-    results = check_estimator(SSGPRRegressor(n_features=30, n_subsample=100), on_fail=None)
+    results = sklearn_checks(SSGPRRegressor(n_features=30, n_subsample=100))
     failed = [(r["check_name"], str(r["exception"])[:200]) for r in results
               if r["status"] == "failed"]
     assert len(results) > 40

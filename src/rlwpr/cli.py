@@ -18,6 +18,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS: list[str] = [
@@ -32,9 +33,18 @@ COMMANDS: list[str] = [
 ]
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage errors as one line on stderr (exit 2), as docs/cli.md
+    promises: "rlwpr COMMAND: error: what was wrong (rlwpr COMMAND --help: the options)".
+    Sub-parsers are of the same class (argparse's default ``parser_class``)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} ({self.prog} --help: the options)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every available subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="rlwpr",
         description="LWPR / RFWR / RLWPR learners and the simulated PUMA 560 experiments.",
         epilog="Documentation: README.md and docs/ in the source tree (docs/cli.md for the "

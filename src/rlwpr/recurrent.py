@@ -66,6 +66,18 @@ _SCHEDULE = {"all": 0, "cyclic": 1}
 _LOCAL_MODELS = {"pls": L.LM_PLS, "rls": L.LM_RLS}
 
 
+def _check_not_arrays(sequences: Any, epochs: Any) -> None:
+    """``fit(X, Y)`` written as for LWPR: say what fit takes (a list of trajectories)."""
+    if isinstance(sequences, np.ndarray) or (not isinstance(epochs, numbers.Integral) and \
+            np.ndim(epochs) > 0):
+        got = (f"an array of shape {np.shape(sequences)}" if isinstance(sequences, np.ndarray)
+               else "an array as its second argument (epochs)")
+        raise _bad("RLWPR.fit takes a list of trajectories [(X_1, Y_1), (X_2, Y_2), ...], each "
+                   f"in time order, not (X, Y); got {got}. For one trajectory write "
+                   "fit([(X, Y)]); to cut a log into trajectories by an id column, "
+                   "rlwpr.split_sequences(X, Y, ids)")
+
+
 @network_class
 class RLWPR(SaveAndRules, Network):
     """Recurrent LWPR (the seed paper's RLWPR network).
@@ -283,6 +295,7 @@ class RLWPR(SaveAndRules, Network):
         ``docs/rlwpr-e1.md`` §4). Before the first update, norm_in / norm_out
         left as None become the data's standard deviations.
         """
+        _check_not_arrays(sequences, epochs)
         if presentation not in ("sequences", "samples"):
             raise _bad(f"presentation must be 'sequences' or 'samples', got {presentation!r}")
         if presentation == "samples":

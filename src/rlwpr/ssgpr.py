@@ -112,6 +112,48 @@ class SSGPR:
         self._lam = float(p["forgetting"])
         self._init_state()
 
+    @classmethod
+    def from_data(cls, X: ArrayLike, Y: ArrayLike, n_features: int = 450, *, seed: int = 0,
+                  holdout: float = 0.2, n_subsample: int = 1000, min_noise: float = 1e-8,
+                  n_select: int = 20000, forgetting: float = 1.0, learn: bool = True
+                  ) -> SSGPR:
+        """The configuration that works, in one call: the README's "SSGPR, ARD, shared
+        features" row (E1 test nMSE 0.0065 in the full run).
+
+        ``n_features`` orthogonal random features of one shared ARD kernel plus linear
+        features ``[x; 1]``; the kernel's hyper-parameters by an exact GP's marginal
+        likelihood on ``n_subsample`` rows (noise floor ``min_noise``), then the
+        length-scale factor and the noise ratio of *this* finite feature model chosen
+        on held-out blocks of the rows (``holdout``, see :meth:`fit_hyperparameters`;
+        off when X has fewer than 600 rows); with ``learn`` the rows are then learned
+        once each in a seeded shuffled order. X (N, n_in) in time order (the hold-out
+        blocks are contiguous rows: whole stretches of movement), Y (N, n_out) or (N,).
+        Needs scipy. Why these values, measured on E1, the KUKA log and a synthetic
+        set: ``benchmarks/ssgpr_defaults.py`` and ``docs/ssgpr.md``.
+        """
+        Xv = _as_float_array(X, "X")
+        if Xv.ndim != 2 or Xv.shape[0] < 2 or Xv.shape[1] < 1:
+            raise _bad(f"X must be a 2-D array (N, n_in) with N ≥ 2, got shape {Xv.shape}")
+        Yv = _as_float_array(Y, "Y")
+        if Yv.ndim == 1:
+            Yv = Yv[:, None]
+        if Yv.ndim != 2 or Yv.shape[0] != Xv.shape[0]:
+            raise _bad(f"Y must be (N,) or (N, n_out) with the N = {Xv.shape[0]} rows of "
+                       f"X, got shape {np.shape(Y)}")
+        m = cls(int(Xv.shape[1]), int(Yv.shape[1]), n_features=n_features, linear=True,
+                orthogonal=True, seed=seed, forgetting=forgetting)
+        Xv = m._batch(Xv, m.n_in, "X")
+        Yv = m._batch(Yv, m.n_out, "Y")
+        block = 300
+        m.fit_hyperparameters(Xv, Yv, n_subsample=n_subsample, seed=seed,
+                              min_noise=min_noise,
+                              holdout=holdout if Xv.shape[0] >= 2 * block else 0.0,
+                              block=block, n_select=n_select)
+        if learn:
+            idx = np.random.default_rng(seed).permutation(Xv.shape[0])
+            m.partial_fit(Xv[idx], Yv[idx])
+        return m
+
     # ------------------------------------------------------------------ parameters
     def _check_params(self, p: dict[str, Any]) -> tuple[Array, Array, Array]:
         nf = p["n_features"]

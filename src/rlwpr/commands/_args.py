@@ -42,6 +42,15 @@ def interrupted(message: str) -> int:
     return 130
 
 
+def plain_help(doc: str | None) -> str:
+    """A module docstring as ``--help`` text: reST literals (double back-quotes) become
+    single quotes, ``:mod:`x``` roles their name."""
+    import re
+
+    text = re.sub(r":[a-z]+:`~?([^`]+)`", r"\1", doc or "")
+    return text.replace("``", "'")
+
+
 def int_range(lo: int, hi: int, what: str = "") -> Callable[[str], int]:
     """An argparse ``type=``: an integer in [lo, hi] (decimal, ``1e6`` or ``10**6`` refused
     with a clear message)."""
@@ -65,11 +74,17 @@ def int_range(lo: int, hi: int, what: str = "") -> Callable[[str], int]:
 seed_type = int_range(0, MAX_SEED, "a random seed")
 
 
-def output_file(path: str, option: str = "--out") -> str:
+def output_file(path: str, option: str = "--out", suffix: str | None = None,
+                what: str = "") -> str:
     """Check that ``path`` can be written as a file, before any work: not a folder, its
-    folder exists and is writable. Returns the path."""
+    folder exists and is writable, and (``suffix``, e.g. ".npz") its name ends as the
+    format written (a name promising another format, ``p.csv``, is refused rather than
+    silently filled with .npz data). Returns the path."""
     if not path:
         raise UsageError(f"{option}: empty path")
+    if suffix is not None and not path.lower().endswith(suffix):
+        raise UsageError(f"{option} {path}: {what or 'the file'} is written in {suffix} "
+                         f"format; give a name ending in {suffix}")
     if os.path.isdir(path):
         raise UsageError(f"{option} {path}: is a folder; give a file name")
     if os.path.exists(path) and not os.path.isfile(path):
@@ -106,19 +121,26 @@ def output_folder(path: str, option: str = "--out") -> tuple[str, bool]:
 def _kind(names: set[str]) -> str | None:
     if {"header.npy", "F.npy", "G.npy", "S.npy", "lay.npy"} <= names:
         return "model"
+    if {"header.npy", "Om.npy", "Rp.npy", "W.npy"} <= names:  # SSGPR.save
+        return "model"
     if "header.npy" in names and {"q.npy", "movement.npy"} & names:
         return "dataset"
     return None
 
 
-_WHAT = {"model": "an rlwpr model file (from model.save or 'rlwpr train')",
+_WHAT = {"model": "a model file (from model.save, 'rlwpr train', SSGPR.save, or the LWPR C "
+                  "library's lwpr_write_binary / lwpr_write_xml)",
          "dataset": "an rlwpr data set file (from 'rlwpr dataset')"}
 
 
 def input_file(path: str, expected: str) -> str:
-    """Check an input file before loading it: it exists, is a regular file and is an rlwpr
-    file of the ``expected`` kind ("model" or "dataset"); the message names what it is
-    instead. Returns the path. (Loading still validates the content in full.)"""
+    """Check an input file before loading it: it exists, is a regular file and is a file of
+    the ``expected`` kind ("model": everything :func:`rlwpr.load` reads — rlwpr networks,
+    SSGPR, and the LWPR C library's binary, XML or gzip'd files, recognised by content;
+    "dataset"); the message names what it is instead. Returns the path. (Loading still
+    validates the content in full.)"""
+    from ..lwpr_c import sniff
+
     if not os.path.exists(path):
         raise UsageError(f"{path}: no such file")
     if os.path.isdir(path):
@@ -126,10 +148,23 @@ def input_file(path: str, expected: str) -> str:
     if not stat.S_ISREG(os.stat(path).st_mode):
         raise UsageError(f"{path}: not a regular file, expected {_WHAT[expected]}")
     try:
+        with open(path, "rb") as fh:
+            head = fh.read(64)
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot be read ({exc.strerror})") from None
+    c_file = sniff(head) in ("lwpr-binary", "lwpr-xml", "gzip")
+    if c_file:
+        if expected == "model":
+            return path
+        raise UsageError(f"{path}: looks like a model file of the LWPR C library; expected "
+                         f"{_WHAT[expected]}")
+    try:
         with zipfile.ZipFile(path) as z:
             names = set(z.namelist())
     except (zipfile.BadZipFile, OSError, ValueError):
-        raise UsageError(f"{path}: not {_WHAT[expected]} (not an .npz archive)") from None
+        what = ("neither an .npz archive nor an LWPR C-library file" if expected == "model"
+                else "not an .npz archive")
+        raise UsageError(f"{path}: not {_WHAT[expected]} ({what})") from None
     kind = _kind(names)
     if kind != expected:
         got = f"is {_WHAT[kind]}" if kind else "is an .npz archive but not an rlwpr file"

@@ -15,7 +15,15 @@ from pathlib import Path
 import numpy as np
 
 from .._files import save_figure
-from ._args import MAX_SAMPLES, MAX_SEED, UsageError, int_range, output_folder, seed_type
+from ._args import (
+    MAX_SAMPLES,
+    MAX_SEED,
+    UsageError,
+    int_range,
+    output_folder,
+    plain_help,
+    seed_type,
+)
 
 
 def cross(X: np.ndarray) -> np.ndarray:
@@ -111,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="train LWPR on the 2-D cross function and plot it",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=plain_help(__doc__),
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--samples", type=int_range(1, MAX_SAMPLES), default=20000, metavar="N",
                    help=f"training samples, 1 to {MAX_SAMPLES} (default 20000)")
     p.add_argument("--seed", type=seed_type, default=0, metavar="S",

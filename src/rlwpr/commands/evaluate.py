@@ -1,6 +1,7 @@
 """``rlwpr evaluate MODEL DATASET``: nMSE of a saved model on a data set's train/test split.
 
-LWPR models are evaluated sample by sample; RLWPR models free-running on
+LWPR (also a file of the LWPR C library) and SSGPR models are evaluated sample
+by sample; RLWPR models free-running on
 whole movements (``predict_sequence`` from a reset state). The inputs are
 chosen from the model's input dimension (18: q_d, q̇_d, q̈_d; 12: q_d, q̇_d)
 unless ``--inputs`` says otherwise.
@@ -76,8 +77,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(res, indent=1))
         return 0
-    print(f"{type(model).__name__} {args.model} ({model.n_in} inputs, RFs per output "
-          f"{model.num_rfs}) on {args.data}:")
+    size = (f"RFs per output {model.num_rfs}" if hasattr(model, "num_rfs") else
+            f"{model.params['n_features']} random features")
+    print(f"{type(model).__name__} {args.model} ({model.n_in} inputs, {size}) on {args.data}:")
     for s, d in res.items():
         per = " ".join(f"{v:.4f}" for v in d["nmse_per_joint"])
         print(f"  {s:5s} nMSE {d['nmse']:.4f} over {d['samples']} samples (per joint: {per})")

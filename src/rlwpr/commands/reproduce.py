@@ -1,4 +1,5 @@
-"""``rlwpr reproduce``: run the paper's experiments E1-E3 and write a report folder.
+"""``rlwpr reproduce``: run the paper's experiments E1-E3, E4 and the peers comparison, and
+write a report folder.
 
 Example: ``rlwpr reproduce --quick`` (a reduced run, about 2 minutes on 2
 cores) or ``rlwpr reproduce --out report_full`` (the full run, about 5 minutes
@@ -22,11 +23,14 @@ def register(subparsers: Any) -> None:
     """Add the ``reproduce`` sub-parser."""
     p = subparsers.add_parser(
         "reproduce",
-        help="run E1-E3 of the paper and write a report (report.md, PNGs, models, JSON)",
+        help="run the paper's E1-E3, E4 (actuator lag) and the peers comparison; write a "
+             "report (report.md, PNGs, models, JSON)",
         description=(
             "Generate the PUMA 560 data set, run E1 (off-line learning: LWPR on 18 inputs vs "
             "RLWPR on 12, nMSE curves), E2 (Table II timings: RNE, RLWPR, RLWPR-NV) and E3 "
-            "(adaptation under disturbances by feedback error learning), then write "
+            "(adaptation under disturbances by feedback error learning), E4 (not in the paper: "
+            "the PUMA 560 with actuator lag, where output feedback belongs) and the peers "
+            "comparison (the learners a user would pick instead, on E1's task), then write "
             "report.md (our numbers beside the paper's), results.json, PNG figures and the "
             "trained models into a report folder. Seeded: a second run gives the same "
             "nMSE numbers."

@@ -23,7 +23,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._args import UsageError, input_file, int_range, output_file
+from ._args import UsageError, input_file, int_range, output_file, plain_help
 
 #: Input fields of the 6-output networks of ``rlwpr train`` by input count (as ``evaluate``).
 _FIELDS = {18: ("q_d", "qd_d", "qdd_d"), 12: ("q_d", "qd_d"), 6: ("q_d",)}
@@ -59,7 +59,16 @@ def run(args: argparse.Namespace) -> int:
         for opt in ("fis", "fll", "plot"):
             if getattr(args, opt):
                 output_file(getattr(args, opt), f"--{opt}")
+        labels = _split(args.labels)
+        if labels is not None and len(labels) < 2:
+            raise UsageError(f"--labels {args.labels}: give at least two labels, e.g. "
+                             "LOW,HIGH or LOW,MID,HIGH (one label would name every "
+                             "membership the same)")
         model = load(input_file(args.model, "model"))
+        if not hasattr(model, "rules"):
+            raise UsageError(f"{args.model} holds an {type(model).__name__} model, which has "
+                             "no fuzzy rules (only the receptive-field networks LWPR, RFWR "
+                             "and RLWPR do); 'rlwpr evaluate' works on it")
         if not 0 <= args.output < model.n_out:
             raise UsageError(f"--output {args.output}: the model has {model.n_out} output(s), "
                              f"0 to {model.n_out - 1}")
@@ -78,7 +87,6 @@ def run(args: argparse.Namespace) -> int:
         full = args.all
         top = args.top if args.top is not None else (None if full else SUMMARY_RULES)
         shown = rb.top(top)
-        labels = _split(args.labels)
         kind = type(model).__name__
         print(f"{kind} {args.model}: output {args.output} ({rb.output_name}), {rb.n_rules} rules "
               f"(of {model.num_rfs[args.output]} receptive fields; untrustworthy ones are "
@@ -126,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``rules`` subcommand."""
     p = subparsers.add_parser("rules", help="print a saved model's fuzzy (TSK) rules",
-                              description=__doc__,
+                              description=plain_help(__doc__),
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("model", metavar="MODEL_FILE", help="a model saved with model.save(path)")
     p.add_argument("--output", type=int_range(0, 10**6), default=0, metavar="J",

@@ -15,6 +15,11 @@ import time
 from typing import Any
 
 
+def _in(folder: str, name: str) -> str:
+    """``folder/name`` as the user will type it (``sweep/`` gives ``sweep/results.csv``)."""
+    return os.path.join(folder, name)
+
+
 def register(subparsers: Any) -> None:
     """Add the ``sweep`` sub-parser."""
     p = subparsers.add_parser(
@@ -111,7 +116,8 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as exc:  # GridError, SweepError, a bad data file, a full disk
         return _fail(str(exc))
     except KeyboardInterrupt:
-        print(f"\nrlwpr sweep: interrupted; the finished rows are in {args.out}/rows — run "
+        print(f"\nrlwpr sweep: interrupted; the finished rows are in "
+              f"{_in(args.out, 'rows')} — run "
               "the same command again to resume", file=sys.stderr)
         return 130
     finally:
@@ -120,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         rows = res.rows
         best = min(rows, key=lambda r: r["test_nmse_full"]) if rows else None
-        print(f"{len(rows)} row(s) in {args.out}/results.csv ({res.ran} run now, "
+        print(f"{len(rows)} row(s) in {_in(args.out, 'results.csv')} ({res.ran} run now, "
               f"{res.resumed} resumed, {len(res.failures)} failed) in "
               f"{time.perf_counter() - t0:.1f} s")
         if best is not None:
@@ -128,7 +134,8 @@ def run(args: argparse.Namespace) -> int:
                   f"{best['grid_params']} seed {best['seed']} ({best['rfs_mean']:.0f} RFs "
                   "per output)")
     if res.failures:
-        print(f"rlwpr sweep: {len(res.failures)} row(s) failed (see {args.out}/failures.json); "
-              "run the same command again to retry them", file=sys.stderr)
+        print(f"rlwpr sweep: {len(res.failures)} row(s) failed (see "
+              f"{_in(args.out, 'failures.json')}); run the same command again to retry them",
+              file=sys.stderr)
         return 1
     return 0

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from typing import Any
@@ -81,8 +82,9 @@ def run(args: argparse.Namespace) -> int:
     from ..lwpr import LWPR
     from ..recurrent import RLWPR
 
+    existed = os.path.exists(args.out)
     try:
-        output_file(args.out)
+        output_file(args.out, suffix=".npz", what="the model")
         input_file(args.data, "dataset")
         cfg = load_config(args.config)["e1"]
         spec = cfg[args.model]
@@ -126,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
                                               **(e1._order_of(cfg) if cls is RLWPR else {}))
         model.save(args.out)
     except KeyboardInterrupt:
-        return interrupted(f"rlwpr train: interrupted; no model written ({args.out} unchanged)")
+        left = f"{args.out} unchanged" if existed else f"{args.out} not created"
+        return interrupted(f"rlwpr train: interrupted; no model written ({left})")
     if not args.quiet:
         test = f"{curve.test_nmse[-1]:.4f}" if len(te) else "— (no test split)"
         done = curve.presentations[-1]

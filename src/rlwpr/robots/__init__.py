@@ -8,7 +8,7 @@ serial robot with the same interface (:class:`Robot`).
 from .dh import DHLink, build_dh_model
 from .model import Robot, WrenchFrame
 from .puma560 import PUMA560_LINKS, puma560
-from .urdf import from_urdf
+from .urdf import example_urdf, from_urdf
 
 __all__ = [
     "PUMA560_LINKS",
@@ -16,6 +16,7 @@ __all__ = [
     "Robot",
     "WrenchFrame",
     "build_dh_model",
+    "example_urdf",
     "from_urdf",
     "puma560",
 ]

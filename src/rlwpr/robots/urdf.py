@@ -14,6 +14,21 @@ from .model import Robot
 __all__ = ["from_urdf"]
 
 
+#: URDF files shipped with the package (``example_urdf(name)``).
+EXAMPLE_URDFS = ("planar2",)
+
+
+def example_urdf(name: str = "planar2") -> str:
+    """Path of a URDF shipped inside the package (installed with it, so the README's
+    snippet runs from any folder): ``"planar2"``, a 2-link planar arm in the x-y plane (links
+    of 0.5 m, 3 kg and 1.5 kg, revolute joints about z, viscous damping and friction)."""
+    if name not in EXAMPLE_URDFS:
+        raise ValueError(f"no example URDF {name!r}; available: {', '.join(EXAMPLE_URDFS)}")
+    from importlib.resources import files
+
+    return str(files("rlwpr.robots") / "data" / f"{name}.urdf")
+
+
 def from_urdf(
     path: str | os.PathLike[str],
     ee_frame: str | None = None,
