@@ -189,3 +189,173 @@ def test_example_urdf_is_installed_with_the_package():
     assert 'from_urdf("examples/' not in readme
     with pytest.raises(ValueError, match="available: planar2"):
         example_urdf("puma")
+
+
+# --------------------------------------------------------------------------- SSGPR preset
+def test_linear_scale_is_the_model_on_scaled_inputs():
+    """linear_scale = s on raw X is the same model as no scale on X / s (with the
+    length-scales in raw units): the linear part no longer depends on the inputs' units."""
+    rng = np.random.default_rng(0)
+    s = np.array([0.01, 1.0, 100.0])
+    U = rng.uniform(-1, 1, (400, 3))
+    Y = np.column_stack([np.sin(2 * U[:, 0]) + U[:, 1], U[:, 2] - U[:, 0] ** 2])
+    X = U * s
+    a = SSGPR(3, 2, n_features=20, length_scales=0.8 * s, noise_var=1e-3, linear=True,
+              linear_scale=s.tolist(), seed=1).fit(X, Y)
+    b = SSGPR(3, 2, n_features=20, length_scales=0.8, noise_var=1e-3, linear=True,
+              seed=1).fit(U, Y)
+    Xt = rng.uniform(-1.5, 1.5, (50, 3))
+    assert np.allclose(a.predict(Xt * s), b.predict(Xt), rtol=1e-8, atol=1e-10)
+    raw = SSGPR(3, 2, n_features=20, length_scales=0.8 * s, noise_var=1e-3, linear=True,
+                seed=1).fit(X, Y)  # without the scale the linear prior depends on units
+    assert not np.allclose(raw.predict(Xt * s), b.predict(Xt), rtol=1e-3)
+    for bad in ({"linear_scale": [1.0, 2.0]}, {"linear_scale": [1.0, -1.0, 1.0]},
+                {"linear_scale": [1.0, 1.0, 1.0], "linear": False},
+                {"linear_scale": [1.0, 1.0, 1.0], "linear": True, "forgetting": 0.99}):
+        with pytest.raises(ValueError, match="linear_scale"):
+            SSGPR(3, 2, **{"linear": True, **bad})
+
+
+def test_from_data_is_the_good_configuration_in_any_units(tmp_path):
+    """SSGPR.from_data: orthogonal + linear features, hold-out selection, inputs in any
+    units (the same fit on X and on X·s), and it saves and loads."""
+    pytest.importorskip("scipy")
+    rng = np.random.default_rng(2)
+    s = np.array([0.01, 1.0, 100.0])
+    U = np.cumsum(rng.normal(0, 0.05, (1500, 3)), axis=0)
+    Y = np.sin(2 * U[:, :1]) + 0.5 * U[:, 1:2] * U[:, 2:3] + 0.3 * U[:, :1]
+    kw = {"n_features": 40, "n_subsample": 200, "n_select": 1200}
+    a = SSGPR.from_data(U[:1200], Y[:1200], **kw)
+    b = SSGPR.from_data(U[:1200] * s, Y[:1200], **kw)
+    assert a.params["linear"] and a.params["orthogonal"] and a.n_data == 1200
+    assert "scale" in a.hyperparameter_fit["groups"][0]  # the hold-out selection ran
+    pa, pb = a.predict(U[1200:]), b.predict(U[1200:] * s)
+    # the same model; the exact GP's L-BFGS stops at the same optimum to ~1e-3 in either unit
+    assert np.allclose(pa, pb, rtol=1e-2, atol=1e-3)
+    # which configuration is better is measured on E1, KUKA and a synthetic set
+    # (benchmarks/ssgpr_defaults.py, docs/ssgpr.md), not asserted on a toy here
+    assert float(((pa - Y[1200:]) ** 2).mean() / Y[1200:].var()) < 0.2
+    a.save(tmp_path / "gp.npz")
+    from rlwpr import load
+
+    assert np.array_equal(load(tmp_path / "gp.npz").predict(U[1200:]), pa)
+    with pytest.raises(ValueError, match="rows of X"):
+        SSGPR.from_data(U[:100], Y[:50])
+
+
+# --------------------------------------------------------------------------- prediction
+def test_cutoff_zero_far_away_rf_predicts_where_exp_is_normal():
+    """cutoff=0: an RF whose activation exp(−q/2) is a normal double takes part (the C
+    library's sum), even at q = 1410 (w ≈ 1e-306); past the normal range (q ≈ 1417) it
+    counts as inactive: prediction 0, confidence inf."""
+    m = LWPR(1, 1, init_D=25.0, update_D=False)
+    rng = np.random.default_rng(0)
+    for x in rng.uniform(-0.1, 0.1, 300):
+        m.update([x], [2 * x + 1])
+    assert m.num_rfs == [1]
+    rf = m.receptive_fields(0)
+    c, b0 = float(rf["centre"][0, 0]), float(rf["beta0"][0])
+    for q in (1000.0, 1400.0, 1410.0, 1416.0):
+        x = c + np.sqrt(q / 25.0)
+        y, conf = m.predict([x], cutoff=0.0, return_conf=True)
+        assert abs(y[0] - (2 * x + 1)) < 0.05 * abs(2 * x + 1), q
+        assert np.isfinite(conf[0]), q
+    y, conf = m.predict([c + np.sqrt(1500.0 / 25.0)], cutoff=0.0, return_conf=True)
+    assert y[0] == 0.0 and conf[0] == np.inf
+    assert np.isfinite(b0)
+
+
+# --------------------------------------------------------------------------- the report
+def test_every_figure_of_the_run_is_named_in_the_readme():
+    from rlwpr.experiments import e4, report
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    for name in [*report.FIGURES.values(), e4.FIGURE]:
+        assert f"`{name}`" in readme, name
+    assert "desired against\nmeasured joint trajectories" not in readme
+
+
+@pytest.mark.parametrize("fin, best, ours", [
+    ({"RNE": 1e-3, "RLWPR_OFF": 2e-3, "RLWPR_FEL": 5e-4, "SSGPR_FEL": 1e-4}, "RLWPR_FEL",
+     "SSGPR_FEL"),
+    ({"RNE": 1e-3, "RLWPR_OFF": 2e-3, "RLWPR_FEL": 5e-4, "SSGPR_FEL": 9e-4}, "RLWPR_FEL", None),
+    ({"RNE": 1e-4, "RLWPR_OFF": 2e-3, "RLWPR_FEL": 5e-4, "SSGPR_FEL": 1e-5}, "RNE",
+     "SSGPR_FEL"),
+    ({"RNE": 1e-3, "RLWPR_OFF": 2e-4, "RLWPR_FEL": 5e-4}, "RLWPR_OFF", None),
+])
+def test_e3_sentence_follows_the_numbers(fin, best, ours):
+    from rlwpr.experiments.report import e3_ordering_sentence
+
+    text = e3_ordering_sentence(fin, 12)
+    if best == "RLWPR_FEL":
+        assert text.startswith("As in the paper, RLWPR_FEL tracks best of the paper's three")
+    else:
+        assert text.startswith("**Not as in the paper:**") and f"runs is {best}" in text
+    if ours:
+        assert f"of all runs {ours} (ours, not in the paper) is lower still" in text
+    else:
+        assert "lower still" not in text
+
+
+def _final(names, kept):
+    inputs = {"LWPR": "q_d,qd_d,qdd_d", "LWPR (q, q̇)": "q_d,qd_d",
+              "LWPR (q, q̇, Δq̇_d/Δt)": "q_d,qd_d,dqd_d"}
+    return {n: {"inputs": inputs.get(n, "q_d,qd_d"), "n_in": 18 if n == "LWPR" else 12,
+                "test_nmse": 0.5, **({"recurrence_kept": kept[n]} if n in kept else {})}
+            for n in names}
+
+
+def test_torque_caption_names_only_lines_in_the_figure():
+    from rlwpr.experiments.report import _COLOUR_NAMES, torque_caption, torque_lines
+
+    quick = _final(["LWPR", "RLWPR", "RLWPR (global recurrence)"],
+                   {"RLWPR": [False] * 6, "RLWPR (global recurrence)": [True] * 3 + [False] * 3})
+    text = torque_caption(quick)
+    colours = {n: _COLOUR_NAMES[c] for n, _, c, _ in torque_lines(quick)}
+    assert colours == {"LWPR": "blue", "RLWPR": "red", "RLWPR (global recurrence)": "green"}
+    assert "LWPR on (q, q̇) (green)" not in text and "not drawn" in text
+    assert "RLWPR (global recurrence) (green, dashed) keeps its recurrence on 3 of 6" in text
+    assert "closed all of RLWPR's gates" in text
+    full = _final(["LWPR", "RLWPR", "LWPR (q, q̇)", "LWPR (q, q̇, Δq̇_d/Δt)",
+                   "RLWPR (global recurrence)"], {"RLWPR": [False] * 6,
+                                                  "RLWPR (global recurrence)": [False] * 6})
+    text = torque_caption(full)
+    assert "LWPR on (q, q̇) (green)" in text and "given Δq̇/Δt (purple)" in text
+    assert "had its recurrence closed as well" in text
+    kept = torque_caption(_final(["LWPR", "RLWPR"], {"RLWPR": [True, False] * 3}))
+    assert "kept RLWPR's recurrence on 3 of 6 outputs" in kept and "closed all" not in kept
+
+
+def test_missing_robotics_toolbox_is_one_clean_sentence():
+    from rlwpr.experiments.e2 import E2Result, E2Row, table2_markdown
+    from rlwpr.experiments.peers import markdown, missing_text
+
+    why = missing_text("roboticstoolbox")
+    assert "roboticstoolbox-python is not installed" in why and "pip install" in why
+    r2 = E2Result([E2Row("RNE (Pinocchio rnea)", 1.3, 1.3),
+                   E2Row("RNE (Robotics Toolbox)", float("nan"), None,
+                         note=f"not measured: {why}")])
+    t = table2_markdown(r2)
+    assert "nan" not in t and "| RNE (Robotics Toolbox) |" not in t
+    assert f"Not measured in this run: RNE (Robotics Toolbox) — {why}." in t
+    row = {"key": "lwpr", "name": "rlwpr LWPR", "online": "yes", "test_nmse": 0.2,
+           "train_s": 1.0, "us_predict": 50.0, "batch_predict": False, "us_update": 60.0,
+           "note": ""}
+    res = {"peers": {"rows": [row], "other_toolbox": {
+        "n_samples": 1000, "seed": 1000, "missing": "roboticstoolbox",
+        "source": "skipped: No module named 'roboticstoolbox'"}}}
+    text = "\n".join(markdown(res))
+    assert "torques from skipped" not in text and "No module named" not in text
+    assert "other-toolbox nMSE" not in text and "| — |" not in text
+    assert f"is not run: {why}." in text
+
+
+def test_e2_and_peers_update_times_are_explained():
+    from rlwpr.experiments.e2 import E2Result, E2Row
+    from rlwpr.experiments.report import _e2_vs_peers
+
+    r2 = E2Result([E2Row("LWPR, 18 inputs (full scan)", 80.0, 281.0, [10] * 6)])
+    res = {"peers": {"rows": [{"key": "lwpr", "us_update": 60.0}]}}
+    text = " ".join(_e2_vs_peers(r2, res))
+    assert "281 µs here and in 60 µs in the Peers" in text and "*mean*" in text
+    assert _e2_vs_peers(r2, {}) == []

@@ -51,6 +51,7 @@ DEFAULTS: dict[str, Any] = {
     "forgetting": 1.0,
     "linear": False,
     "orthogonal": False,
+    "linear_scale": None,
     "seed": 0,
 }
 
@@ -82,6 +83,11 @@ class SSGPR:
             (n_in + 1 more basis functions, the same prior): the kernel gains the
             linear term σ_f²(xᵀx' + 1)/D, so functions linear in some inputs (robot
             dynamics are linear in q̈) need no random features to express that.
+        linear_scale: None, or (n_in,) positive input scales s_i (with ``linear``): the
+            prior of the linear weight of input i is N(0, σ_f²/s_i²) — the same model as
+            linear features x_i/s_i, so the linear part treats inputs of any units alike
+            (:meth:`from_data` sets s = the inputs' standard deviations). Needs
+            ``forgetting`` = 1 (the prior refill of forgetting is uniform).
         orthogonal: orthogonal random features (blocks of n_in frequencies
             orthogonal in the ℓ-scaled space, norms χ-distributed; Yu et al.,
             NeurIPS 2016): the same kernel, a lower-variance estimate of it.
@@ -128,8 +134,11 @@ class SSGPR:
         off when X has fewer than 600 rows); with ``learn`` the rows are then learned
         once each in a seeded shuffled order. X (N, n_in) in time order (the hold-out
         blocks are contiguous rows: whole stretches of movement), Y (N, n_out) or (N,).
-        Needs scipy. Why these values, measured on E1, the KUKA log and a synthetic
-        set: ``benchmarks/ssgpr_defaults.py`` and ``docs/ssgpr.md``.
+        Inputs in any units: the length-scales are per input and the linear features'
+        prior is scaled by the inputs' standard deviations (``linear_scale``; with
+        ``forgetting`` < 1 it is left out). Needs scipy. Why these values, measured on
+        E1, the KUKA log and a synthetic set: ``benchmarks/ssgpr_defaults.py`` and
+        ``docs/ssgpr.md``.
         """
         Xv = _as_float_array(X, "X")
         if Xv.ndim != 2 or Xv.shape[0] < 2 or Xv.shape[1] < 1:
@@ -140,8 +149,11 @@ class SSGPR:
         if Yv.ndim != 2 or Yv.shape[0] != Xv.shape[0]:
             raise _bad(f"Y must be (N,) or (N, n_out) with the N = {Xv.shape[0]} rows of "
                        f"X, got shape {np.shape(Y)}")
+        sd = Xv.std(axis=0)  # the linear features' prior in the inputs' own units
+        scale = np.where(np.isfinite(sd) & (sd > 1e-12), sd, 1.0)
         m = cls(int(Xv.shape[1]), int(Yv.shape[1]), n_features=n_features, linear=True,
-                orthogonal=True, seed=seed, forgetting=forgetting)
+                orthogonal=True, seed=seed, forgetting=forgetting,
+                **({"linear_scale": scale.tolist()} if forgetting == 1.0 else {}))
         Xv = m._batch(Xv, m.n_in, "X")
         Yv = m._batch(Yv, m.n_out, "Y")
         block = 300
@@ -165,6 +177,17 @@ class SSGPR:
         for name in ("linear", "orthogonal"):
             if not isinstance(p[name], (bool, np.bool_)):
                 raise _bad(f"{name} must be True or False, got {p[name]!r}")
+        ls = p["linear_scale"]
+        if ls is not None:
+            lsa = _as_float_array(ls, "linear_scale")
+            if lsa.shape != (self.n_in,) or not (np.isfinite(lsa).all() and (lsa > 0).all()):
+                raise _bad(f"linear_scale must be None or {self.n_in} finite positive numbers, "
+                           f"got shape {lsa.shape}")
+            if not p["linear"]:
+                raise _bad("linear_scale scales the linear features: it needs linear=True")
+            if p["forgetting"] != 1.0:
+                raise _bad("linear_scale needs forgetting=1 (forgetting refills a uniform "
+                           "prior)")
         sd = p["seed"]
         if isinstance(sd, bool) or not isinstance(sd, numbers.Integral) or sd < 0:
             raise _bad(f"seed must be a non-negative integer, got {sd!r}")
@@ -250,13 +273,23 @@ class SSGPR:
         self._ratio = (self._sn2 / self._sf2).reshape(G, m)[:, 0].copy()
         self._Rp = np.zeros((G, n * (n + 1) // 2))
         diag = np.array([k * n - (k * (k - 1)) // 2 for k in range(n)])
-        self._Rp[:, diag] = np.sqrt(self._ratio)[:, None]
+        self._Rp[:, diag] = np.sqrt(self._ratio)[:, None] * self._prior_scale()[None, :]
         self._W = np.zeros((G, n, m))
         self._B = np.zeros((G, n, m))
         self._st = np.zeros(2)
         self._ws = np.zeros(4 * n + m)
         self._out = np.zeros(self.n_out)
         self._var = np.zeros(G)
+
+    def _prior_scale(self) -> Array:
+        """(n_basis,) square roots of the prior precisions relative to σ_n²/σ_f²: 1, and
+        ``linear_scale`` for the linear features' inputs."""
+        sc = np.ones(self.n_basis)
+        ls = self._params.get("linear_scale")
+        if ls is not None:
+            D = 2 * int(self._params["n_features"])
+            sc[D:D + self.n_in] = np.asarray(ls, dtype=np.float64)
+        return sc
 
     def reset(self) -> None:
         """Forget everything learned (back to the prior; same frequencies)."""
@@ -461,7 +494,7 @@ class SSGPR:
                 cols = list(range(self.n_out)) if G == 1 else [g]
                 c, r, table = _select_scale_ratio(
                     Xv, Yv[:, cols], tr, va, E[g], ell[g], sn2[cols[0]] / sf2[cols[0]],
-                    bool(self._params["linear"]))
+                    bool(self._params["linear"]), self._params.get("linear_scale"))
                 ell[g] *= c
                 sn2[cols] = r * sf2[cols]
                 info["groups"][g].update({"gp_ratio": float(sn2[cols[0]] / sf2[cols[0]]),
@@ -584,13 +617,15 @@ def _holdout_blocks(N: int, block: int, n_select: int, holdout: float,
 
 
 def _select_scale_ratio(X: Array, Y: Array, tr: NDArray[np.int64], va: NDArray[np.int64],
-                        E: Array, ell: Array, gp_ratio: float, linear: bool
-                        ) -> tuple[float, float, list[list[float]]]:
+                        E: Array, ell: Array, gp_ratio: float, linear: bool,
+                        linear_scale: Any = None) -> tuple[float, float, list[list[float]]]:
     """The (length-scale factor c, ratio r) of the least held-out nMSE of the batch
     posterior mean W = (ΦᵀΦ + r I)⁻¹ΦᵀY of the features D^-½[cos(Ωx); sin(Ωx)(; x; 1)],
     Ω = E/(cℓ) (E: the model's standard-normal draws), trained on rows ``tr`` and
-    scored on rows ``va`` (nMSE per output, averaged). Returns (c, r, table of
-    [c, r, nMSE] rows)."""
+    scored on rows ``va`` (nMSE per output, averaged); the linear features' inputs
+    divided by ``linear_scale`` (the model's prior, see :class:`SSGPR`). Returns (c, r,
+    table of [c, r, nMSE] rows)."""
+    ls = np.ones(X.shape[1]) if linear_scale is None else np.asarray(linear_scale, float)
     D = E.shape[0]
     ratios = sorted({*SELECT_RATIOS, float(gp_ratio)})
     var = Y[va].var(axis=0)
@@ -600,7 +635,7 @@ def _select_scale_ratio(X: Array, Y: Array, tr: NDArray[np.int64], va: NDArray[n
         A = Xr @ Om.T
         parts = [np.cos(A), np.sin(A)]
         if linear:
-            parts += [Xr, np.ones((len(Xr), 1))]
+            parts += [Xr / ls, np.ones((len(Xr), 1))]
         return np.hstack(parts) / math.sqrt(D)
 
     table: list[list[float]] = []

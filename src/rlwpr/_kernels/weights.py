@@ -17,6 +17,7 @@ entry in ``KERNEL_IDS`` (see docs/architecture.md).
 from __future__ import annotations
 
 import math
+import sys
 
 from ._config import _HOT, jit
 
@@ -25,8 +26,11 @@ BISQUARE = 1
 KERNEL_IDS: dict[str, int] = {"gaussian": GAUSSIAN, "bisquare": BISQUARE}
 KERNEL_NAMES: dict[int, str] = {v: k for k, v in KERNEL_IDS.items()}
 
-# beyond q = 1400, exp(-q/2) is subnormal or 0: slow and irrelevant
-_GAUSS_Q_MAX = 1400.0
+# the largest q whose exp(-q/2) is a normal double (≥ DBL_MIN ≈ 2.2e-308, q ≈ 1416.79):
+# below it the activation is computed as the C library computes it (so with cutoff=0 a
+# far-away RF still predicts, as in the library); beyond it exp(-q/2) is subnormal
+# (slow on many CPUs) or 0 and the RF counts as inactive
+_GAUSS_Q_MAX = -2.0 * math.log(sys.float_info.min)
 
 
 def kernel_id(name: str) -> int:

@@ -294,11 +294,13 @@ def final_numbers(model: Network, curve: Curve, train_s: float, d: Mapping[str, 
     curve's last train/test nMSE, the nMSE on the whole test set (overall and per
     joint; RLWPR free-running), RF counts, training time, presentations, n_in."""
     test_full, test_joint = _evaluate(model, d["X_test"], d["Y_test"], d["groups_test"])
+    kept = getattr(model, "recurrence_kept_", None)  # RLWPR: the guard's verdict per output
+    extra = {} if kept is None else {"recurrence_kept": [bool(v) for v in kept]}
     return {"train_nmse": curve.train_nmse[-1], "test_nmse": curve.test_nmse[-1],
             "test_nmse_full": test_full, "test_nmse_per_joint": [float(v) for v in test_joint],
             "rfs_per_output": list(model.num_rfs), "rfs_total": int(sum(model.num_rfs)),
             "rfs_mean": float(np.mean(model.num_rfs)), "seconds": train_s,
-            "presentations": curve.presentations[-1], "n_in": model.n_in}
+            "presentations": curve.presentations[-1], "n_in": model.n_in, **extra}
 
 
 def run_e1(ds: Any, cfg: Mapping[str, Any], seed: int = 0,

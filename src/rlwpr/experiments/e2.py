@@ -115,9 +115,14 @@ def rne_rows(robot: Any, Q: np.ndarray, Qd: np.ndarray, Qdd: np.ndarray, rounds:
         p560 = rtb.models.DH.Puma560()
         t3 = median_us(p560.rne, args2[: max(len(args2) // 4, 50)], rounds)
         rows.append(E2Row("RNE (Robotics Toolbox Puma560.rne)", t3, t3, note="its C extension"))
+    except ImportError as exc:
+        from .peers import missing_text
+
+        rows.append(E2Row("RNE (Robotics Toolbox)", float("nan"), None,
+                          note=f"not measured: {missing_text(exc.name)}"))
     except Exception as exc:
         rows.append(E2Row("RNE (Robotics Toolbox)", float("nan"), None,
-                          note=f"not measured: {type(exc).__name__}"))
+                          note=f"not measured: {type(exc).__name__}: {str(exc)[:100]}"))
     return rows
 
 
@@ -188,7 +193,10 @@ def table2_markdown(res: E2Result) -> str:
     lines = ["| method | predict [µs] | update [µs] | predict / RNE | RFs per output | "
              "paper predict [s] | paper update [s] | paper predict / RNE |",
              "|---|---|---|---|---|---|---|---|"]
+    missing = [r for r in res.rows if not np.isfinite(r.predict_us)]
     for r in res.rows:
+        if not np.isfinite(r.predict_us):
+            continue
         key = ("RNE" if r.name.startswith("RNE") else "RLWPR-NV" if r.name.startswith("RLWPR-NV")
                else "RLWPR" if r.name.startswith("RLWPR") else None)
         pp, pu = PAPER_TABLE2.get(key, (None, None)) if key else (None, None)
@@ -198,6 +206,9 @@ def table2_markdown(res: E2Result) -> str:
         lines.append(f"| {r.name} | {r.predict_us:.1f} | {upd} | {ratio} | "
                      f"{r.rfs_per_output or '—'} | {pp if pp else '—'} | {pu if pu else '—'} | "
                      f"{pratio} |")
+    if missing:
+        lines += ["", "Not measured in this run: " + "; ".join(
+            f"{r.name} — {r.note.removeprefix('not measured: ')}" for r in missing) + "."]
     if res.scaling:
         lines += ["", "| init_D | RFs per output (mean) | full predict [µs] | NV predict "
                   "[µs] | speed-up | full update [µs] | NV update [µs] | speed-up |",

@@ -267,9 +267,11 @@ def plot_e4(r: E4Result, path: str) -> str:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from matplotlib.patches import Patch
+
     ex = r.example
-    fig = plt.figure(figsize=(11.5, 4.8), constrained_layout=True)
-    gs = fig.add_gridspec(2, 2, width_ratios=[1.2, 1], height_ratios=[1.4, 1])
+    fig = plt.figure(figsize=(12.5, 5.6), constrained_layout=True)
+    gs = fig.add_gridspec(2, 2, width_ratios=[1.15, 1], height_ratios=[1.4, 1])
     a1, a3, a2 = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[:, 1])
     t = np.asarray(ex["t"])
     tau = np.asarray(ex["tau"])
@@ -282,27 +284,39 @@ def plot_e4(r: E4Result, path: str) -> str:
         a3.plot(t, np.asarray(ex[name]) - tau, color=col, lw=1)
     a1.set_ylabel(f"τ{ex['joint'] + 1} [N m]")
     a1.set_title(f"E4: held-out movement, joint {ex['joint'] + 1}, lag T = "
-                 f"{1000 * r.config['time_constant']:.0f} ms", fontsize=9)
+                 f"{1000 * r.config['time_constant']:.0f} ms", fontsize=10)
     a3.set(xlabel="t [s]", ylabel="prediction − τ [N m]")
     a3.axhline(0.0, color="k", lw=0.5)
-    a1.legend(fontsize=7)
+    # the legend below the curves' panels, not over their start
+    a1.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.02), ncols=2,
+              frameon=False)
+    a1.tick_params(labelbottom=False)
     a1.grid(alpha=0.3)
     a3.grid(alpha=0.3)
     names = [row["name"] for row in r.rows]
     vals = [row["test_nmse"] for row in r.rows]
-    cols = ["tab:green" if row["evaluation"] == "series-parallel" else
-            ("0.6" if "no learning" in row["name"] else
-             ("tab:red" if row["name"].startswith("RLWPR") else "tab:blue")) for row in r.rows]
+    kinds = {"series-parallel (true τ(n−1) fed in)": "tab:green",
+             "RLWPR, free-running": "tab:red",
+             "feed-forward learner, free-running": "tab:blue",
+             "no learning (τ_cmd, or the known lag filter)": "0.6"}
+    cols = [kinds["series-parallel (true τ(n−1) fed in)"] if row["evaluation"] ==
+            "series-parallel" else
+            (kinds["no learning (τ_cmd, or the known lag filter)"] if "no learning" in row["name"]
+             else (kinds["RLWPR, free-running"] if row["name"].startswith("RLWPR") else
+                   kinds["feed-forward learner, free-running"])) for row in r.rows]
     y = np.arange(len(names))
     a2.barh(y, vals, color=cols)
     a2.set_yticks(y, [f"{n} [{row['evaluation']}]" for n, row in zip(names, r.rows, strict=True)],
-                  fontsize=6)
+                  fontsize=8)
     a2.invert_yaxis()
     a2.set_xscale("log")
     a2.set_xlabel("test nMSE (mean over 6 joints, log)")
-    a2.set_title("all held-out movements (green: true τ(n−1) fed in)", fontsize=9)
+    a2.set_title("all held-out movements", fontsize=10)
     a2.set_axisbelow(True)
     a2.grid(axis="x", which="major", alpha=0.3)
-    fig.savefig(path, dpi=90)
+    used = [k for k, c in kinds.items() if c in cols]
+    a2.legend(handles=[Patch(color=kinds[k], label=k) for k in used], fontsize=8,
+              loc="upper center", bbox_to_anchor=(0.5, -0.1), ncols=2, frameon=False)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

@@ -173,6 +173,14 @@ def _ssgpr(d: Mapping[str, Any], kind: str, cfg: Mapping[str, Any], seed: int) -
                               isotropic=True, min_noise=float(c["min_noise"]))
         note = (f"{nf} features, ℓ = {m.length_scales[0, 0]:.3g} fit "
                 f"{m.hyperparameter_fit['seconds']:.1f} s")
+    elif kind == "ssgpr_ard" and c["linear"] and c["orthogonal"]:
+        # the preset a user calls (SSGPR.from_data): raw inputs, the same model as on
+        # inputs divided by their std (linear_scale), learned in the same seeded order
+        m = SSGPR.from_data(d["Xtr"], Ytr, n_features=int(c["n_features"]), seed=seed,
+                            holdout=float(c["holdout"]), n_subsample=int(c["n_subsample"]),
+                            min_noise=float(c["min_noise"]), n_select=int(c["n_select"]))
+        note = "SSGPR.from_data: " + _ssgpr_note(m, int(c["n_features"]), True, True)
+        return _ssgpr_row(m, d["Xtr"], Ytr, d["Xte"], 1.0, time.perf_counter() - t0, note)
     else:
         nf = int(c["n_features_per_output" if kind == "ssgpr_ard_out" else "n_features"])
         ell = np.ones((6, 18)) if kind == "ssgpr_ard_out" else 1.0
@@ -183,30 +191,39 @@ def _ssgpr(d: Mapping[str, Any], kind: str, cfg: Mapping[str, Any], seed: int) -
         m.fit_hyperparameters(Xs, Ytr, n_subsample=int(c["n_subsample"]), seed=seed,
                               min_noise=float(c["min_noise"]), holdout=float(c["holdout"]),
                               n_select=int(c["n_select"]))
-        h = m.hyperparameter_fit
-        sel = ""
-        if "scale" in h["groups"][0]:
-            sc = [g["scale"] for g in h["groups"]]
-            ra = [g["ratio"] for g in h["groups"]]
-            sel = (f", hold-out: ℓ×{sc[0]:g}, σ_n²/σ_f² {ra[0]:.0e}" if len(sc) == 1 else
-                   f", hold-out: ℓ×{min(sc):g}–{max(sc):g}, σ_n²/σ_f² {min(ra):.0e}–"
-                   f"{max(ra):.0e}")
-        note = (f"{nf}{' orthogonal' if orth else ''} features{' + linear' if lin else ''}, "
-                f"hyper-parameters "
-                f"{h['seconds']:.1f} s{sel}")
+        note = _ssgpr_note(m, nf, lin, orth)
     rng = np.random.default_rng(seed)
     idx = rng.permutation(len(Xs))
     m.partial_fit(Xs[idx], Ytr[idx])  # one pass: a posterior counts each sample once
-    train_s = time.perf_counter() - t0
-    out = np.zeros(6)
-    us = _median_us(lambda x: m.predict(x, out=out), d["Xtes"])
+    return _ssgpr_row(m, Xs, Ytr, d["Xtes"], d["std"], time.perf_counter() - t0, note)
+
+
+def _ssgpr_row(m: Any, Xtr: FloatArray, Ytr: FloatArray, Xte: FloatArray, scale: Any,
+               train_s: float, note: str) -> _Row:
+    """A trained SSGPR's row: µs per predict on Xte and per update (true pairs of Xtr,
+    on a copy); it predicts raw inputs divided by ``scale`` (what it was trained on)."""
     import copy
 
+    out = np.zeros(6)
+    us = _median_us(lambda x: m.predict(x, out=out), Xte)
     m2 = copy.deepcopy(m)  # time updates with true (x, y) pairs on a copy
-    upd = _median_us(lambda i: m2.update(Xs[int(i[0])], Ytr[int(i[0])], out=out),
+    upd = _median_us(lambda i: m2.update(Xtr[int(i[0])], Ytr[int(i[0])], out=out),
                      np.arange(300.0)[:, None], n=200)
-    return _Row(lambda X: m.predict(X / d["std"]), train_s, us, us_update=upd,
-                note=note)
+    return _Row(lambda X: m.predict(X / scale), train_s, us, us_update=upd, note=note)
+
+
+def _ssgpr_note(m: Any, nf: int, lin: bool, orth: bool) -> str:
+    """The row's note: features, hyper-parameter time, the hold-out selection."""
+    h = m.hyperparameter_fit
+    sel = ""
+    if "scale" in h["groups"][0]:
+        sc = [g["scale"] for g in h["groups"]]
+        ra = [g["ratio"] for g in h["groups"]]
+        sel = (f", hold-out: ℓ×{sc[0]:g}, σ_n²/σ_f² {ra[0]:.0e}" if len(sc) == 1 else
+               f", hold-out: ℓ×{min(sc):g}–{max(sc):g}, σ_n²/σ_f² {min(ra):.0e}–"
+               f"{max(ra):.0e}")
+    return (f"{nf}{' orthogonal' if orth else ''} features{' + linear' if lin else ''}, "
+            f"hyper-parameters {h['seconds']:.1f} s{sel}")
 
 
 def _exact_gp(d: Mapping[str, Any], cfg: Mapping[str, Any], seed: int) -> _Row:
@@ -322,6 +339,9 @@ def run_peers(ds: Any, cfg: Mapping[str, Any], lwpr: Any = None,
         oth_note = "Robotics Toolbox Puma560.rne, gravity-free, viscous friction"
     except ImportError as exc:
         oth, oth_note = None, f"skipped: {exc}"
+        oth_missing = exc.name or str(exc)
+    else:
+        oth_missing = None
     d = {"Xtr": Xtr, "Ytr": Ytr, "Xte": Xte, "Yte": Yte, "std": std, "Xs": Xtr / std,
          "Xtes": Xte / std}
     rows: list[dict[str, Any]] = []
@@ -347,7 +367,7 @@ def run_peers(ds: Any, cfg: Mapping[str, Any], lwpr: Any = None,
             else:
                 r = _sklearn_batch(d, kind, seed)
         except ImportError as exc:
-            rows.append({"key": kind, "name": ROWS[kind], "skipped": str(exc)})
+            rows.append({"key": kind, "name": ROWS[kind], "skipped": missing_text(exc.name)})
             continue
         test, test_j = nmse(np.asarray(r.pred(Xte)), Yte)
         row = {"key": kind, "name": ROWS[kind], "online": ONLINE[kind],
@@ -372,7 +392,8 @@ def run_peers(ds: Any, cfg: Mapping[str, Any], lwpr: Any = None,
             r[f"{k}_ratio"] = (a / b) if (a is not None and b) else None
     return {"rows": rows, "reference": "lwpr",
             "other_toolbox": {"n_samples": int(ot["n_samples"]),
-                              "seed": int(ot["seed"]), "source": oth_note},
+                              "seed": int(ot["seed"]), "source": oth_note,
+                              "missing": oth_missing},
             "config": dict(cfg)}
 
 
@@ -386,28 +407,54 @@ def markdown(res: Mapping[str, Any]) -> list[str]:
     if not p:
         return []
     ot = p["other_toolbox"]
+    other = not (ot.get("missing") or str(ot["source"]).startswith("skipped"))
+    if other:
+        oth_text = (f"*Other-toolbox set*: {ot['n_samples']} samples of new reaching movements "
+                    f"(seed {ot['seed']}), torques from {ot['source']}.")
+    else:
+        oth_text = (f"The other-toolbox check (the learners on new movements whose torques come "
+                    f"from the Robotics Toolbox) is not run: {missing_text(ot.get('missing'))}.")
     lines = ["## Peers: the learners a user would pick instead", "",
              "E1's task (desired q, q̇, q̈ → gravity-free torque, 18 → 6), the data set's "
-             "split by whole movements, nMSE averaged over the joints. *Other-toolbox set*: "
-             f"{ot['n_samples']} samples of new reaching movements (seed {ot['seed']}), "
-             f"torques from {ot['source']}. Times in this run on this machine; ratios to "
+             f"split by whole movements, nMSE averaged over the joints. {oth_text} Times in "
+             "this run on this machine; ratios to "
              "rlwpr LWPR (E1's network) in brackets. µs/predict: one sample "
              "(median), or batch time per row for batch learners.", "",
-             "| learner | online | test nMSE | other-toolbox nMSE | train s | µs/predict | "
-             "µs/update | note |", "|---|---|---|---|---|---|---|---|"]
+             "| learner | online | test nMSE | " + ("other-toolbox nMSE | " if other else "")
+             + "train s | µs/predict | µs/update | note |",
+             "|---|---|---|---|---|---|---|" + ("---|" if other else "")]
+    skipped = []
     for r in p["rows"]:
         if "skipped" in r:
-            lines.append(f"| {r['name']} | | skipped: {r['skipped']} | | | | | |")
+            skipped.append(r)
             continue
         rp = r.get("us_predict_ratio")
         ru = r.get("us_update_ratio")
         rt = r.get("train_s_ratio")
+        oth_cell = f"{_g(r.get('other_nmse'), '.4f')} | " if other else ""
         lines.append(
             f"| {r['name']} | {r['online']} | {r['test_nmse']:.4f} | "
-            f"{_g(r.get('other_nmse'), '.4f')} | {r['train_s']:.1f} ({_g(rt, '.2f')}×) | "
+            f"{oth_cell}{r['train_s']:.1f} ({_g(rt, '.2f')}×) | "
             f"{r['us_predict']:.1f}{' (batch)' if r['batch_predict'] else ''} "
             f"({_g(rp, '.2f')}×) | {_g(r.get('us_update'), '.0f')}"
             f"{f' ({ru:.2f}×)' if ru is not None else ''} | {r['note']} |")
+    if skipped:
+        lines += ["", "Not run: " + "; ".join(f"{r['name']} — {r['skipped']}" for r in skipped)
+                  + "."]
     best = min((r for r in p["rows"] if "skipped" not in r), key=lambda r: r["test_nmse"])
     lines += ["", f"Best test nMSE: {best['name']} ({best['test_nmse']:.4f}).", ""]
     return lines
+
+
+#: pip packages of the optional modules the report's rows need, by import name.
+PIP_NAMES = {"roboticstoolbox": "roboticstoolbox-python", "sklearn": "scikit-learn",
+             "river": "river"}
+
+
+def missing_text(module: str | None) -> str:
+    """One clause: which module is missing and how to get it."""
+    if not module:
+        return "an optional package is missing"
+    pkg = PIP_NAMES.get(module.split(".")[0], module)
+    return (f"the optional package {pkg} is not installed (`pip install {pkg}`; "
+            "`pip install \".[all,test]\"` installs it with the test tools)")

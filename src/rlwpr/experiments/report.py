@@ -113,10 +113,13 @@ def plot_arm(ds: Any, path: str, n_movements: int = 4) -> str:
                      fontsize=8)
         ax2 = ax.twinx()
         ax2.plot(t, q_d[:, j], color="0.45", lw=0.8, ls="--")
-        ax2.set_ylabel(f"desired $q_{{d,{j + 1}}}$ [rad]", fontsize=8, color="0.35")
-        ax2.tick_params(labelsize=7)
+        ax2.set_ylabel(f"$q_{{d,{j + 1}}}$ [rad]", fontsize=8, color="0.35", labelpad=1)
+        ax2.tick_params(labelsize=7, pad=1)
+        ax2.yaxis.set_major_locator(MaxNLocator(4))
         if j >= 3:
             ax.set_xlabel("t [s]", fontsize=8)
+    # room between a panel's right axis and the next panel's left axis labels
+    fig.get_layout_engine().set(w_pad=0.08, wspace=0.12)
     ax3 = fig.add_subplot(gs[:, 3], projection="3d")
     robot = puma560()
     p_d = robot.fkine(q_d)[:, :3, 3]
@@ -141,15 +144,71 @@ def plot_arm(ds: Any, path: str, n_movements: int = 4) -> str:
     return path
 
 
-#: Caption of the torque figure (also under it in report.md).
-TORQUE_CAPTION = (
-    "RLWPR (dashed) runs free here, as in its test nMSE: from rest at the movement's start "
-    "every step feeds the network's own previous output back. On (q, q̇) that history adds "
-    "nothing the inputs lack (an all-pole filter cannot form q̈; docs/rlwpr-e1.md), so the "
-    "recurrence guard closes RLWPR's gates and it lies on its feed-forward part, LWPR on "
-    "(q, q̇) (green): both miss the q̈-driven part of the torque that LWPR given q̈ or Δq̇/Δt "
-    "reproduces. A variant that keeps its recurrence (it lowered the training movements' "
-    "free-running error) carries its errors along this unseen movement.")
+#: Line colours of the torque figure, in the order of the E1 networks.
+TORQUE_COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:brown")
+_COLOUR_NAMES = {"tab:blue": "blue", "tab:red": "red", "tab:green": "green",
+                 "tab:purple": "purple", "tab:brown": "brown"}
+
+
+def torque_lines(final: Mapping[str, Mapping[str, Any]]) -> list[tuple[str, str, str, bool]]:
+    """(network, legend label, colour, free-running) of each line of the torque figure, in
+    the order of ``final`` (E1's networks: name → its final numbers with "inputs")."""
+    out = []
+    for name, col in zip(final, TORQUE_COLOURS, strict=False):
+        inputs = final[name].get("inputs") or (
+            "q_d,qd_d,qdd_d" if final[name].get("n_in") == 18 else "q_d,qd_d")
+        pretty = ", ".join({"q_d": "q", "qd_d": "q̇", "qdd_d": "q̈", "dqd_d": "Δq̇/Δt"}.get(v, v)
+                           for v in inputs.split(","))
+        label = f"{name} on ({pretty})" if not name.startswith("LWPR (") else name
+        rec = name.startswith("RLWPR")
+        out.append((name, f"{label}, free-running" if rec else label, col, rec))
+    return out
+
+
+def torque_caption(final: Mapping[str, Mapping[str, Any]]) -> str:
+    """Caption of the torque figure (also under it in report.md), written from what the
+    figure draws: the networks of ``final`` with their colours, and whether each RLWPR kept
+    its recurrence (``recurrence_kept``: per output, from the network-level guard)."""
+    lines = torque_lines(final)
+    colour = {n: _COLOUR_NAMES[c] for n, _, c, _ in lines}
+    rec = [n for n, _, _, r in lines if r]
+    if "RLWPR" not in colour:
+        return "Each E1 network's prediction of the feed-forward torque on one test movement."
+    kept = final["RLWPR"].get("recurrence_kept")
+    parts = [f"RLWPR ({colour['RLWPR']}, dashed) runs free here, as in its test nMSE: from rest "
+             "at the movement's start every step feeds the network's own previous output "
+             "back."]
+    ff = "LWPR (q, q̇)"
+    if ff in colour:
+        ff_text = f"LWPR on (q, q̇) ({colour[ff]})"
+    else:
+        ff_text = "an LWPR on (q, q̇) (not drawn: this configuration does not train it)"
+    given = [f"LWPR given q̈ ({colour['LWPR']})"] if "LWPR" in colour else []
+    for n in colour:
+        if "dqd_d" in (final[n].get("inputs") or ""):
+            given.append(f"given Δq̇/Δt ({colour[n]})")
+    reproduces = (" that " + " or ".join(given) + " reproduces") if given else ""
+    if kept is not None and not any(kept):
+        parts.append("On (q, q̇) that history adds nothing the inputs lack (an all-pole filter "
+                     "cannot form q̈; docs/rlwpr-e1.md), so the recurrence guard closed all "
+                     f"of RLWPR's gates and it lies on its feed-forward part, {ff_text}: it "
+                     f"misses the q̈-driven part of the torque{reproduces}.")
+    elif kept is not None:
+        parts.append(f"The recurrence guard kept RLWPR's recurrence on {sum(kept)} of "
+                     f"{len(kept)} outputs (it lowered the training movements' free-running "
+                     f"error there); its feed-forward part is {ff_text}.")
+    for n in rec:
+        if n == "RLWPR":
+            continue
+        k = final[n].get("recurrence_kept")
+        te, te0 = final[n].get("test_nmse"), final["RLWPR"].get("test_nmse")
+        what = (f"keeps its recurrence on {sum(k)} of {len(k)} outputs (it lowered the "
+                "training movements' free-running error)" if k and any(k) else
+                "had its recurrence closed as well")
+        nm = f"; test nMSE {te:.3g} against RLWPR's {te0:.3g}" if te is not None and \
+            te0 is not None else ""
+        parts.append(f"{n} ({colour[n]}, dashed) {what}{nm}.")
+    return " ".join(parts)
 
 
 def plot_torques(r1: Any, ds: Any, path: str) -> str:
@@ -164,25 +223,22 @@ def plot_torques(r1: Any, ds: Any, path: str) -> str:
     preds = {}
     from .e1 import inputs_of
 
-    for name, model in r1.models.items():
+    for name, label, col, rec in torque_lines(r1.final):
+        model = r1.models[name]
         inputs = r1.final[name].get("inputs") or (
             "q_d,qd_d,qdd_d" if model.n_in == 18 else "q_d,qd_d")
         X = inputs_of(te, inputs)[mv]
-        pretty = ", ".join({"q_d": "q", "qd_d": "q̇", "qdd_d": "q̈", "dqd_d": "Δq̇/Δt"}.get(v, v)
-                           for v in inputs.split(","))
-        label = f"{name} on ({pretty})" if not name.startswith("LWPR (") else name
-        if hasattr(model, "predict_sequence"):
-            preds[f"{label}, free-running"] = model.predict_sequence(X)
+        if rec:
+            preds[label] = (model.predict_sequence(X), col, rec)
             model.reset()
         else:
-            preds[label] = model.predict(X)
+            preds[label] = (model.predict(X), col, rec)
     t = te.t[mv] - te.t[mv][0]
     fig, axes = plt.subplots(2, 3, figsize=(11, 5.6), sharex=True, constrained_layout=True)
     for j, ax in enumerate(axes.ravel()):
         ax.plot(t, Y[:, j], "k", lw=1.6, label="target $\\tau_{FF}$")
-        for (lab, Yp), col in zip(preds.items(), ("tab:blue", "tab:red", "tab:green",
-                                                   "tab:purple", "tab:brown"), strict=False):
-            rec = lab.endswith("free-running")  # dashed on top: RLWPR may lie on its LWPR part
+        for lab, (Yp, col, rec) in preds.items():
+            # dashed on top: RLWPR may lie on its LWPR part
             ax.plot(t, Yp[:, j], color=col, lw=1.3 if rec else 1, ls="--" if rec else "-",
                     zorder=3 if rec else 2, label=lab)
         ax.set_ylabel(f"τ{j + 1} [N m]", fontsize=8)
@@ -193,7 +249,7 @@ def plot_torques(r1: Any, ds: Any, path: str) -> str:
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=8)
     fig.suptitle("E1: feed-forward torque on a test movement\n"
-                 + textwrap.fill(TORQUE_CAPTION, 170), fontsize=8)
+                 + textwrap.fill(torque_caption(r1.final), 170), fontsize=8)
     save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path
@@ -289,7 +345,7 @@ def _e1_section(res: Mapping[str, Any]) -> list[str]:
     lines.append("")
     lines.append(f"![torques]({res['figures']['torque']})")
     lines.append("")
-    lines.append(f"*Torque prediction on a test movement.* {TORQUE_CAPTION}")
+    lines.append(f"*Torque prediction on a test movement.* {torque_caption(fin)}")
     lines.append("")
     if e1.get("ablation"):
         lines += ["### RLWPR ablation", "",
@@ -353,15 +409,7 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
         lines.append("")
     fin = {r: d["nmse_final"] for r, d in s.items()}
     if all(r in fin for r in ("RNE", "RLWPR_OFF", "RLWPR_FEL")):
-        order = sorted(("RNE", "RLWPR_OFF", "RLWPR_FEL"), key=fin.get)  # the paper's runs
-        if order[0] == "RLWPR_FEL":
-            lines.append(f"As in the paper, RLWPR_FEL tracks best after {R} repetitions "
-                         f"({fin['RLWPR_FEL']:.3e} against RLWPR_OFF {fin['RLWPR_OFF']:.3e} "
-                         f"and RNE {fin['RNE']:.3e}).")
-        else:
-            lines.append(f"**Not as in the paper:** after {R} repetitions the best run is "
-                         f"{order[0]} ({fin[order[0]]:.3e}); RLWPR_FEL reaches "
-                         f"{fin['RLWPR_FEL']:.3e}.")
+        lines.append(e3_ordering_sentence(fin, R))
         k0 = max(1, min(10, R // 5))
         early = {r: float(np.mean(e3["nmse"][r][:k0])) for r in ("RNE", "RLWPR_OFF", "RLWPR_FEL")}
         if early["RLWPR_FEL"] > min(early["RNE"], early["RLWPR_OFF"]):
@@ -370,7 +418,8 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
                          f"{early['RNE']:.3e}, RLWPR_OFF {early['RLWPR_OFF']:.3e}).")
         else:
             lines.append(f"Unlike the paper (FEL worse for the first ~10 repetitions), "
-                         f"RLWPR_FEL is already the best over the first {k0} repetitions "
+                         f"RLWPR_FEL is already the best of the paper's three runs over the first "
+                         f"{k0} repetitions "
                          f"(mean {early['RLWPR_FEL']:.3e} against RNE {early['RNE']:.3e}, "
                          f"RLWPR_OFF {early['RLWPR_OFF']:.3e}).")
         lines.append("Our absolute nMSE values are not comparable one-to-one with the paper's "
@@ -381,12 +430,37 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
                          f"nominal model ({fin['RNE']:.3e}) here; in the paper the two are "
                          "close (0.1596 vs 0.1667).")
     if "SSGPR_FEL" in fin and "RLWPR_FEL" in fin:
+        rel = "below" if fin["SSGPR_FEL"] < fin["RLWPR_FEL"] else "above"
         lines.append(f"SSGPR_FEL (an `rlwpr.SSGPR` on (q_d, q̇_d, q̈_d), trained off-line on "
-                     f"E3's nominal data set, learning by the same FEL): rep {R} "
-                     f"{fin['SSGPR_FEL']:.3e} against RLWPR_FEL {fin['RLWPR_FEL']:.3e} and RNE "
-                     f"{fin.get('RNE', math.nan):.3e}.")
+                     f"E3's nominal data set, learning by the same FEL; it is given q̈, which "
+                     f"the paper's RLWPR is not): rep {R} {fin['SSGPR_FEL']:.3e}, {rel} "
+                     f"RLWPR_FEL's {fin['RLWPR_FEL']:.3e} (RNE {fin.get('RNE', math.nan):.3e}).")
     lines += ["", f"![Figs. 4-5]({res['figures']['fig45']})", ""]
     return lines
+
+
+def e3_ordering_sentence(fin: Mapping[str, float], R: int) -> str:
+    """The sentence on which run tracks best after ``R`` repetitions, written from the
+    final nMSE of every run (``fin``: run → nMSE): first among the paper's three runs
+    (RNE, RLWPR_OFF, RLWPR_FEL), then, if a run of ours that is not in the paper
+    (SSGPR_FEL) is lower still, that one — so "best" never names a run that another run
+    in the same table beats."""
+    paper_runs = ("RNE", "RLWPR_OFF", "RLWPR_FEL")
+    order = sorted(paper_runs, key=lambda r: fin[r])
+    if order[0] == "RLWPR_FEL":
+        text = (f"As in the paper, RLWPR_FEL tracks best of the paper's three runs after {R} "
+                f"repetitions ({fin['RLWPR_FEL']:.3e} against RLWPR_OFF "
+                f"{fin['RLWPR_OFF']:.3e} and RNE {fin['RNE']:.3e})")
+    else:
+        text = (f"**Not as in the paper:** after {R} repetitions the best of the paper's three "
+                f"runs is {order[0]} ({fin[order[0]]:.3e}); RLWPR_FEL reaches "
+                f"{fin['RLWPR_FEL']:.3e}")
+    ours = sorted((r for r in fin if r not in paper_runs and math.isfinite(fin[r])
+                   and fin[r] < fin[order[0]]), key=lambda r: fin[r])
+    if ours:
+        text += (f"; of all runs {ours[0]} (ours, not in the paper) is lower still "
+                 f"({fin[ours[0]]:.3e})")
+    return text + "."
 
 
 def _table1_section(res: Mapping[str, Any]) -> list[str]:
@@ -440,6 +514,24 @@ def _e4_section(res: Mapping[str, Any]) -> list[str]:
     return lines
 
 
+def _e2_vs_peers(r2: Any, res: Mapping[str, Any]) -> list[str]:
+    """Why the same LWPR's µs/update differs between Table II and the Peers table: two
+    measurements of different things, both stated with their numbers."""
+    lw = next((r for r in r2.rows if r.name.startswith("LWPR, 18 inputs")), None)
+    peer = next((r for r in (res.get("peers") or {}).get("rows", [])
+                 if r.get("key") == "lwpr" and "skipped" not in r), None)
+    if lw is None or peer is None or lw.update_us is None or peer.get("us_update") is None:
+        return []
+    a, b = float(lw.update_us), float(peer["us_update"])
+    return [f"The same LWPR network updates in {a:.0f} µs here and in {b:.0f} µs in the Peers "
+            "table below: Table II is the *mean* over every update along the held-out test "
+            "movements (the median of its rounds; new inputs: receptive fields are created and the network grows, and "
+            "every slow outlier counts), the Peers table the *median* of 200 updates on "
+            "training rows (inputs it has seen: no RF is created). The median is the typical "
+            "step, the mean what a control loop pays on average while it is still learning.",
+            ""]
+
+
 def write_markdown(path: str, res: Mapping[str, Any], r2: Any) -> str:
     """Write ``report.md`` from the results dictionary and the E2 result."""
     from .e2 import table2_markdown
@@ -477,6 +569,7 @@ def write_markdown(path: str, res: Mapping[str, Any], r2: Any) -> str:
             "17× and 20×; below 1 means it is slower). Pinocchio's RNE in C++ is far faster "
             "than the 2008 RNE, so the learners do not beat RNE here.")
         lines.append("")
+    lines += _e2_vs_peers(r2, res)
     lines += _e3_section(res)
     lines += _e4_section(res)
     from .peers import markdown as _peers_markdown
