@@ -27,9 +27,8 @@ from importlib.resources import files
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from ssgpr_defaults import e1_data, kuka_data, nmse, synthetic_data  # noqa: E402
-
-from rlwpr import LWPR  # noqa: E402
+from rlwpr import LWPR
+from ssgpr_defaults import e1_data, kuka_data, nmse, synthetic_data
 
 
 def outside(Xtr: np.ndarray, Xte: np.ndarray, margin: float = 0.1) -> np.ndarray:

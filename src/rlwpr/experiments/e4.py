@@ -266,7 +266,6 @@ def plot_e4(r: E4Result, path: str) -> str:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
     from matplotlib.patches import Patch
 
     ex = r.example

@@ -525,10 +525,11 @@ def _e2_vs_peers(r2: Any, res: Mapping[str, Any]) -> list[str]:
     a, b = float(lw.update_us), float(peer["us_update"])
     return [f"The same LWPR network updates in {a:.0f} µs here and in {b:.0f} µs in the Peers "
             "table below: Table II is the *mean* over every update along the held-out test "
-            "movements (the median of its rounds; new inputs: receptive fields are created and the network grows, and "
-            "every slow outlier counts), the Peers table the *median* of 200 updates on "
-            "training rows (inputs it has seen: no RF is created). The median is the typical "
-            "step, the mean what a control loop pays on average while it is still learning.",
+            "movements (the median of its rounds; new inputs: receptive fields are created "
+            "and the network grows, and every slow outlier counts), the Peers table the "
+            "*median* of 200 updates on training rows (inputs it has seen: no RF is "
+            "created). The median is the typical step, the mean what a control loop pays "
+            "on average while it is still learning.",
             ""]
 
 
