@@ -6,8 +6,8 @@ Plain LWPR against ``linear=True``, E1's LWPR settings (``configs/paper.json``),
 
 * ``e1``: a data set of ``rlwpr dataset`` (test = held-out movements of the same
   distribution: interpolation);
-* ``kuka``: the real KUKA LWR log, trajectories 0-7 train, 8-9 test (a time split: the
-  test trajectories leave the training inputs' box on some joints: extrapolation);
+* ``kuka``: the real KUKA LWR log, trajectories 0-7 train, 8-9 test;
+* ``kuka_time``: the same log, the last 30 % of every trajectory held out (a time split);
 * ``synthetic``: :func:`ssgpr_defaults.synthetic_data` (held-out random-walk
   trajectories).
 
@@ -42,12 +42,17 @@ def main() -> None:
     ap.add_argument("--e1", default=None, metavar="DATASET.npz")
     ap.add_argument("--kuka", default="/work/shared/realdata/kuka_lwr", metavar="DIR")
     ap.add_argument("--epochs", type=int, default=2)
+    ap.add_argument("--sets", default=None, help="comma-separated subset of e1,kuka,"
+                    "kuka_time,synthetic")
     a = ap.parse_args()
     cfg = json.loads((files("rlwpr") / "configs" / "paper.json").read_text())
     params = dict(cfg["e1"]["lwpr"]["params"])
-    sets = {"kuka": lambda: kuka_data(a.kuka), "synthetic": synthetic_data}
+    sets = {"kuka": lambda: kuka_data(a.kuka),
+            "kuka_time": lambda: kuka_data(a.kuka, "time"), "synthetic": synthetic_data}
     if a.e1:
         sets = {"e1": lambda: e1_data(a.e1), **sets}
+    if a.sets:
+        sets = {k: v for k, v in sets.items() if k in a.sets.split(",")}
     print("| data set | test rows outside the training box | linear | test nMSE | "
           "nMSE on the rows outside | RFs per output (mean) |")
     print("|---|---|---|---|---|---|")

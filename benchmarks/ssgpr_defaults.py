@@ -49,7 +49,9 @@ def e1_data(path: str) -> tuple[np.ndarray, ...]:
     return ds.train.inputs(), ds.train.targets(), ds.test.inputs(), ds.test.targets()
 
 
-def kuka_data(folder: str) -> tuple[np.ndarray, ...] | None:
+def kuka_data(folder: str, split: str = "trajectories") -> tuple[np.ndarray, ...] | None:
+    """The KUKA log as (X train, Y train, X test, Y test): ``split`` "trajectories"
+    (0-7 train, 8-9 test) or "time" (the last 30 % of every trajectory held out)."""
     from scipy.signal import savgol_filter
 
     f = os.path.join(folder, "kuka_lwr_log.csv")
@@ -65,7 +67,13 @@ def kuka_data(folder: str) -> tuple[np.ndarray, ...] | None:
         s = traj == t
         qdd[s] = savgol_filter(qd[s], 21, 3, deriv=1, delta=0.0097, axis=0)
     X = np.hstack([q, qd, qdd])
-    tr = traj <= 7
+    if split == "time":
+        tr = np.zeros(len(traj), bool)
+        for t in np.unique(traj):
+            i = np.flatnonzero(traj == t)
+            tr[i[: int(0.7 * len(i))]] = True
+    else:
+        tr = traj <= 7
     return X[tr], tau[tr], X[~tr], tau[~tr]
 
 

@@ -359,3 +359,73 @@ def test_e2_and_peers_update_times_are_explained():
     text = " ".join(_e2_vs_peers(r2, res))
     assert "281 µs here and in 60 µs in the Peers" in text and "*mean*" in text
     assert _e2_vs_peers(r2, {}) == []
+
+
+def _capture_figure(monkeypatch):
+    """Draw the figure being saved (Agg) and keep it for the test."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.figure
+
+    seen = {}
+
+    def capture(fig, *a, **k):
+        fig.canvas.draw()
+        seen["fig"], seen["r"] = fig, fig.canvas.get_renderer()
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", capture)
+    return seen
+
+
+def _overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_e4_figure_legends_cover_nothing_and_explain_every_colour(monkeypatch, tmp_path):
+    pytest.importorskip("matplotlib")
+    from rlwpr.experiments import e4
+
+    t = np.linspace(0, 1, 100)
+    ex = {"t": t.tolist(), "tau": np.sin(t).tolist(), "tau_cmd": np.sin(t + 0.1).tolist(),
+          "joint": 1, e4.RFWR_FF: (np.sin(t) + 0.1).tolist(),
+          e4.RLWPR_LOCAL: (np.sin(t) - 0.05).tolist(), e4.RFWR_SP: np.sin(t).tolist()}
+    rows = [{"name": e4.CMD, "evaluation": "free-running", "test_nmse": 2e-2},
+            {"name": e4.RFWR_FF, "evaluation": "free-running", "test_nmse": 1e-2},
+            {"name": e4.RFWR_SP, "evaluation": "series-parallel", "test_nmse": 1e-5},
+            {"name": e4.RLWPR_LOCAL, "evaluation": "free-running", "test_nmse": 2e-3}]
+    seen = _capture_figure(monkeypatch)
+    e4.plot_e4(e4.E4Result(rows, ex, {"time_constant": 0.03}), str(tmp_path / "e4.png"))
+    fig, r = seen["fig"], seen["r"]
+    legends = fig.legends + [ax.get_legend() for ax in fig.axes if ax.get_legend()]
+    assert len(legends) == 2
+    for leg in legends:
+        for ax in fig.axes:
+            assert not _overlap(leg.get_window_extent(r), ax.get_window_extent(r))
+    bars = fig.axes[2]
+    assert all(lab.get_fontsize() >= 8 for lab in bars.get_yticklabels())
+    bar_colours = {tuple(p.get_facecolor()) for p in bars.patches}
+    legend_colours = {tuple(h.get_facecolor()) for leg in fig.legends
+                      for h in leg.legend_handles if hasattr(h, "get_facecolor")}
+    assert bar_colours <= legend_colours and len(bar_colours) == 4
+
+
+def test_arm_figure_axis_labels_do_not_collide(monkeypatch, tmp_path, data_file):
+    pytest.importorskip("matplotlib")
+    from rlwpr.datasets import load_dataset
+    from rlwpr.experiments import report
+
+    seen = _capture_figure(monkeypatch)
+    report.plot_arm(load_dataset(data_file), str(tmp_path / "arm.png"))
+    fig, r = seen["fig"], seen["r"]
+    left = [ax for ax in fig.axes if ax.get_ylabel().startswith("$q_") and
+            "- q" in ax.get_ylabel()]
+    right = [ax for ax in fig.axes if "rad]" in ax.get_ylabel() and ax not in left]
+    assert len(left) == 6 and len(right) == 6
+    for row in (0, 1):
+        for k in range(2):  # panel k's right axis against panel k+1's left axis
+            a = right[3 * row + k].yaxis
+            b = left[3 * row + k + 1].yaxis
+            ra = a.get_tightbbox(r)
+            lb = b.get_tightbbox(r)
+            assert ra.x1 < lb.x0, (row, k)

@@ -93,10 +93,12 @@ class SSGPR:
             NeurIPS 2016): the same kernel, a lower-variance estimate of it.
         seed: seed of the frequencies.
 
+    Start with :meth:`from_data` (the configuration that works; the constructor's
+    defaults — plain features, no linear part — are the textbook model).
+
     Example::
 
-        gp = SSGPR(18, 6, n_features=450, linear=True, orthogonal=True)
-        gp.fit_hyperparameters(X[:20000], Y[:20000], n_subsample=500, holdout=0.2)
+        gp = SSGPR.from_data(X[:20000], Y[:20000])   # rows in time order, any units
         for x, y in stream:
             y_before = gp.update(x, y)
         mean, var = gp.predict(X_test, return_var=True)

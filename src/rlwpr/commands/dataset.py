@@ -31,7 +31,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--samples", type=int_range(100, MAX_SAMPLES, "at least one movement"),
                    default=50_000, metavar="N",
                    help=f"total number of 100 Hz samples, 100 to {MAX_SAMPLES} (default 50000; "
-                        "about 15 s per 50000)")
+                        "about 45 s per 50000 on a busy 2-core machine)")
     p.add_argument("--test", type=int_range(0, MAX_SAMPLES - 1), default=None, metavar="N",
                    help="test-set samples, whole movements, 0 or at least 100, fewer than "
                         "--samples (default 10%% of --samples; 0 below 1000 samples)")

@@ -269,8 +269,8 @@ def plot_e4(r: E4Result, path: str) -> str:
     from matplotlib.patches import Patch
 
     ex = r.example
-    fig = plt.figure(figsize=(12.5, 5.6), constrained_layout=True)
-    gs = fig.add_gridspec(2, 2, width_ratios=[1.15, 1], height_ratios=[1.4, 1])
+    fig = plt.figure(figsize=(14, 6.4), constrained_layout=True)
+    gs = fig.add_gridspec(2, 2, width_ratios=[1, 1.25], height_ratios=[1.4, 1])
     a1, a3, a2 = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[:, 1])
     t = np.asarray(ex["t"])
     tau = np.asarray(ex["tau"])
@@ -286,9 +286,6 @@ def plot_e4(r: E4Result, path: str) -> str:
                  f"{1000 * r.config['time_constant']:.0f} ms", fontsize=10)
     a3.set(xlabel="t [s]", ylabel="prediction − τ [N m]")
     a3.axhline(0.0, color="k", lw=0.5)
-    # the legend below the curves' panels, not over their start
-    a1.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.02), ncols=2,
-              frameon=False)
     a1.tick_params(labelbottom=False)
     a1.grid(alpha=0.3)
     a3.grid(alpha=0.3)
@@ -314,8 +311,13 @@ def plot_e4(r: E4Result, path: str) -> str:
     a2.set_axisbelow(True)
     a2.grid(axis="x", which="major", alpha=0.3)
     used = [k for k, c in kinds.items() if c in cols]
-    a2.legend(handles=[Patch(color=kinds[k], label=k) for k in used], fontsize=8,
-              loc="upper center", bbox_to_anchor=(0.5, -0.1), ncols=2, frameon=False)
+    # both legends below the panels: none covers a curve or a bar
+    h, lab = a1.get_legend_handles_labels()
+    fig.legend(h, lab, fontsize=8, loc="outside lower left", ncols=2,
+               title="left: the movement's curves", title_fontsize=8)
+    fig.legend(handles=[Patch(color=kinds[k], label=k) for k in used], fontsize=8,
+               loc="outside lower right", ncols=2, title="right: bar colours",
+               title_fontsize=8)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

@@ -404,7 +404,9 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
     lines.append("")
     if R < 50:
         lines.append("The paper reports repetition 50 only (" + ", ".join(
-            f"{r} {d['paper_nmse_rep50']}" for r, d in s.items()) + f"); a {R}-repetition run "
+            f"{r} {d['paper_nmse_rep50']}" for r, d in s.items()
+            if d["paper_nmse_rep50"] is not None and math.isfinite(d["paper_nmse_rep50"]))
+            + f"); a {R}-repetition run "
             "is not set beside it — run the full E3 (50 repetitions) for that comparison.")
         lines.append("")
     fin = {r: d["nmse_final"] for r, d in s.items()}
