@@ -71,7 +71,7 @@ BAD_ARGS = [
     (["train", "{data}", "--out", "."], "is a folder"),
     (["train", "{data}", "--out", "{tmp}/m.npz", "--param", "diag_only=1"], "diag_only"),
     (["train", "{data}", "--out", "{tmp}/m.npz", "--param", "no_such=1"], "no_such"),
-    (["train", "{model}", "--out", "{tmp}/m.npz"], "is an rlwpr model file"),
+    (["train", "{model}", "--out", "{tmp}/m.npz"], "is a model file"),
     (["train", "{tmp}/missing.npz", "--out", "{tmp}/m.npz"], "no such file"),
     (["dataset", "--out", "{tmp}/d.npz", "--samples", "-10"], "--samples"),
     (["dataset", "--out", "{tmp}/d.npz", "--samples", "1000000000000"], "--samples"),
@@ -86,17 +86,17 @@ BAD_ARGS = [
     (["bench", "--lwpr", "{tmp}/missing.npz"], "no such file"),
     (["bench", "--rlwpr", "{model}"], "the bench needs a RLWPR"),
     (["bench", "--data", "{model}"], "expected an rlwpr data set"),
-    (["evaluate", "{text}", "{data}"], "not an rlwpr model file"),
+    (["evaluate", "{text}", "{data}"], "not a model file"),
     (["evaluate", "{foreign}", "{data}"], "not an rlwpr file"),
     (["evaluate", "{data}", "{data}"],
-     "is an rlwpr data set file (from 'rlwpr dataset'); expected an rlwpr model"),
+     "is an rlwpr data set file (from 'rlwpr dataset'); expected a model file"),
     (["evaluate", "{model}", "{model}"], "; expected an rlwpr data set"),
     (["evaluate", "{tmp}/missing.npz", "{data}"], "no such file"),
     (["rules", "{model}", "--fis", "."], "is a folder"),
     (["rules", "{model}", "--plot", "{tmp}/missing/p.png"], "does not exist"),
     (["rules", "{model}", "--top", "0"], "--top"),
     (["rules", "{model}", "--output", "3"], "the model has 1 output"),
-    (["rules", "{text}"], "not an rlwpr model file"),
+    (["rules", "{text}"], "not a model file"),
     (["rules", "{tmp}/missing.npz"], "no such file"),
     (["reproduce", "--seed", "-1"], "seed"),
     (["reproduce", "--out", "{model}"], "not a folder"),
@@ -124,7 +124,7 @@ def test_bad_arguments_are_one_clear_error_before_any_work(argv, needle, files, 
     err = cap.err
     assert needle in err, err
     assert "Traceback" not in err and "allow_pickle" not in err
-    assert "simulating [" not in err and "training LWPR" not in err  # no progress bar drawn
+    assert "1 kHz steps [" not in err and "training LWPR" not in err  # no progress bar drawn
     assert "training RLWPR" not in err
     assert not (tmp_path / "m.npz").exists() and not (tmp_path / "d.npz").exists()
     assert not (tmp_path / "nonexist").exists()
@@ -177,7 +177,7 @@ def test_ctrl_c_in_train_exits_130_and_writes_nothing(files, tmp_path, monkeypat
     assert _main(["train", str(files / "puma.npz"), "--out", str(out), "--quiet",
                   "--presentations", "100"]) == 130
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [f"rlwpr train: interrupted; no model written ({out} unchanged)"]
+    assert err == [f"rlwpr train: interrupted; no model written ({out} not created)"]
     assert not out.exists()
 
 
@@ -240,7 +240,7 @@ def test_real_sigint_during_train(files, tmp_path):
     err = "".join(lines)
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
     assert err.strip().splitlines()[-1] == f"rlwpr train: interrupted; no model written " \
-                                            f"({out} unchanged)"
+                                            f"({out} not created)"
     assert not out.exists()
 
 

@@ -269,7 +269,11 @@ BASE: dict[str, Param] = {
 #: The global linear part of LWPR / RFWR (rlwpr.linear_part).
 LINEAR: dict[str, Param] = {
     "linear": Param(False, Boolean(),
-                    "a global linear model learned by RLS, the RFs learning its residual"),
+                    "a global linear model learned by RLS, the RFs learning its residual; "
+                    "helps where the test shares the training's region (E1: 0.025 vs 0.209 "
+                    "quick; KUKA held-out trajectories 0.11 vs 0.25), hurts where the test "
+                    "leaves it and the global fit extrapolates (KUKA last 30 % of each "
+                    "trajectory 1.31 vs 0.95; benchmarks/lwpr_linear.py)"),
     "linear_lambda": Param(1.0, Real(0.0, 1.0, lo_open=True),
                            "forgetting factor of the linear part's RLS (1: none)"),
     "linear_P0": Param(1e4, Real(0.0, 1e12, lo_open=True, hi_open=True),

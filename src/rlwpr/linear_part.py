@@ -18,6 +18,15 @@ and the RFs only add local corrections. The RLS is the exact on-line
 least-squares solution (ridge ``1/linear_P0`` on normalised inputs), so the
 linear part converges to the batch least-squares fit of the data seen.
 
+When it does not help: the linear part is *global*, so where the inputs leave the
+region the training data covered it extrapolates the least-squares trend of that
+data, while plain LWPR predicts from its nearest RFs (or 0). Measured
+(``benchmarks/lwpr_linear.py``, E1's LWPR settings, test nMSE without → with):
+E1 quick 0.209 → 0.025, the KUKA log's held-out whole trajectories 0.25 → 0.11, but
+its last 30 % of every trajectory 0.95 → 1.31 and a synthetic set without a global
+trend 0.093 → 0.111; a 12× loss (0.048 → 0.57) was reported on another arm's last
+30 % of the time.
+
 RLS with forgetting λ = ``linear_lambda`` (1: plain least squares):
 k = P x̃ / (λ + x̃ᵀP x̃), W ← W + k (y − Wᵀx̃)ᵀ, P ← (P − k x̃ᵀP)/λ,
 symmetrised. O((n+1)²) per update, compiled, no allocation.

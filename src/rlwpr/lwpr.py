@@ -42,9 +42,13 @@ class LWPR(LinearPart, SaveAndRules, Network):
     target is limited to ŷ ± c·confidence before it is learned, bounding an
     outlier's influence; docs/robustness.md); and ``linear`` (default False): a global
     linear part learned on-line by recursive least squares, the RFs learning the
-    residual, so the network is never worse than a linear model where it has no
-    RFs (``linear_lambda`` its forgetting factor, ``linear_P0`` its initial
-    inverse covariance; see :mod:`rlwpr.linear_part`).
+    residual, so where it has no RFs the network predicts the linear fit instead of
+    0 (``linear_lambda`` its forgetting factor, ``linear_P0`` its initial inverse
+    covariance; see :mod:`rlwpr.linear_part`). It helps where test inputs share the
+    training's region (E1 task: 8× lower test nMSE at the quick size); it hurts
+    where they leave it and the global fit extrapolates (the KUKA log's last 30 %
+    of each trajectory: 1.4× higher; ``benchmarks/lwpr_linear.py``) — compare both
+    on a held-out final stretch of the data.
 
     Example::
 

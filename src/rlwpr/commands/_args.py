@@ -82,9 +82,6 @@ def output_file(path: str, option: str = "--out", suffix: str | None = None,
     silently filled with .npz data). Returns the path."""
     if not path:
         raise UsageError(f"{option}: empty path")
-    if suffix is not None and not path.lower().endswith(suffix):
-        raise UsageError(f"{option} {path}: {what or 'the file'} is written in {suffix} "
-                         f"format; give a name ending in {suffix}")
     if os.path.isdir(path):
         raise UsageError(f"{option} {path}: is a folder; give a file name")
     if os.path.exists(path) and not os.path.isfile(path):
@@ -94,6 +91,9 @@ def output_file(path: str, option: str = "--out", suffix: str | None = None,
         raise UsageError(f"{option} {path}: folder {parent} does not exist")
     if not os.access(parent, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
         raise UsageError(f"{option} {path}: not writable")
+    if suffix is not None and not path.lower().endswith(suffix):
+        raise UsageError(f"{option} {path}: {what or 'the file'} is written in {suffix} "
+                         f"format; give a name ending in {suffix}")
     return path
 
 
