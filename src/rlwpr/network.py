@@ -575,9 +575,13 @@ class Network:
                 out: Array | None = None) -> Array | tuple[Array, Array]:
         """Predict one sample (X of shape (n_in,) → (n_out,)) or a batch ((N, n_in) → (N, n_out)).
 
-        cutoff: RFs with activation w <= cutoff are left out (lwpr.md §1).
+        cutoff: RFs with activation w <= cutoff are left out (lwpr.md §1); with 0,
+        every RF whose w is a normal double (q < 1416.79) takes part, as in the C
+        library.
         return_conf: also return the one-sigma confidence of lwpr.md §7
-        (inf where no trustworthy RF is active).
+        (inf where no trustworthy RF is active). It is the C library's one-pass
+        formula, sqrt(Σw s² + Σw ŷ_k² − (Σw) ŷ²)/Σw: on noise-free targets, where
+        the RFs agree, the difference of the last two sums is rounding noise.
         out: for one sample, a float64 array (n_out,) to write the prediction into.
         """
         return self._predict(X, cutoff, return_conf, advance=False, out=out)
