@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from typing import Any
@@ -104,8 +105,9 @@ def run(args: argparse.Namespace) -> int:
         print("rlwpr train: error: --urdf and --joints are for --model semiparametric",
               file=sys.stderr)
         return 2
+    existed = os.path.exists(args.out)
     try:
-        output_file(args.out)
+        output_file(args.out, suffix=".npz", what="the model")
         input_file(args.data, "dataset")
         cfg = load_config(args.config)["e1"]
         spec = cfg[args.model]
@@ -163,10 +165,12 @@ def run(args: argparse.Namespace) -> int:
                                               **(e1._order_of(cfg) if cls is RLWPR else {}))
         model.save(args.out)
     except KeyboardInterrupt:
-        return interrupted(f"rlwpr train: interrupted; no model written ({args.out} unchanged)")
+        left = f"{args.out} unchanged" if existed else f"{args.out} not created"
+        return interrupted(f"rlwpr train: interrupted; no model written ({left})")
     except OSError as exc:  # a full disk, a file size limit, the folder removed meanwhile
-        print(f"rlwpr train: error: {exc.strerror or exc}; no model written ({args.out} "
-              "unchanged)", file=sys.stderr)
+        left = f"{args.out} unchanged" if existed else f"{args.out} not created"
+        print(f"rlwpr train: error: {exc.strerror or exc}; no model written ({left})",
+              file=sys.stderr)
         return 1
     if not args.quiet:
         test = f"{curve.test_nmse[-1]:.4f}" if len(te) else "— (no test split)"

@@ -32,7 +32,7 @@ def run(args: argparse.Namespace, params: dict[str, Any]) -> int:
     from ..semiparametric import SemiparametricDynamics
 
     try:
-        output_file(args.out)
+        output_file(args.out, suffix=".npz", what="the model")
         input_file(args.data, "dataset")
         if not args.urdf:
             raise UsageError("--model semiparametric needs --urdf FILE (the robot's URDF)")
