@@ -30,6 +30,10 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from rlwpr import LWPR
 from ssgpr_defaults import e1_data, kuka_data, nmse, synthetic_data
 
+# the KUKA LWR log: $RLWPR_KUKA_LWR, else shared/ beside the repository
+KUKA_DEFAULT = os.environ.get("RLWPR_KUKA_LWR") or os.path.normpath(
+    os.path.join(os.path.abspath(__file__), "../../../shared/realdata/kuka_lwr"))
+
 
 def outside(Xtr: np.ndarray, Xte: np.ndarray, margin: float = 0.1) -> np.ndarray:
     lo, hi = Xtr.min(axis=0), Xtr.max(axis=0)
@@ -40,7 +44,7 @@ def outside(Xtr: np.ndarray, Xte: np.ndarray, margin: float = 0.1) -> np.ndarray
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--e1", default=None, metavar="DATASET.npz")
-    ap.add_argument("--kuka", default="/work/shared/realdata/kuka_lwr", metavar="DIR")
+    ap.add_argument("--kuka", default=KUKA_DEFAULT, metavar="DIR")
     ap.add_argument("--epochs", type=int, default=2)
     ap.add_argument("--sets", default=None, help="comma-separated subset of e1,kuka,"
                     "kuka_time,synthetic")

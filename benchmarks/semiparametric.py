@@ -1,7 +1,7 @@
 """Acceptance experiments of the semiparametric learner (docs/semiparametric.md).
 
 ``python benchmarks/semiparametric.py kuka [--folds 0,1,2,3,4] [--epochs 5] [--residual lwpr]``
-    KUKA LWR (the real arm of /work/shared/realdata/kuka_lwr, or ``--data DIR``),
+    KUKA LWR (the real arm of ../shared/realdata/kuka_lwr, $RLWPR_KUKA_LWR, or ``--data DIR``),
     leave-two-trajectories-out (5 folds: trajectories 2k, 2k+1 held out), nMSE per joint,
     mean over joints and folds; beside it the URDF's RNE and the physics part alone.
 ``python benchmarks/semiparametric.py e1 [--n-samples 20000]``
@@ -27,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-KUKA_DIR = os.environ.get("RLWPR_KUKA_DIR", "/work/shared/realdata/kuka_lwr")
+KUKA_DIR = os.environ.get("RLWPR_KUKA_LWR") or os.path.normpath(
+    os.path.join(os.path.abspath(__file__), "../../../shared/realdata/kuka_lwr"))
 
 
 def nmse_per_joint(P: np.ndarray, Y: np.ndarray) -> np.ndarray:

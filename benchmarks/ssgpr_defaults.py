@@ -36,6 +36,10 @@ import numpy as np
 
 from rlwpr import SSGPR
 
+# the KUKA LWR log: $RLWPR_KUKA_LWR, else shared/ beside the repository
+KUKA_DEFAULT = os.environ.get("RLWPR_KUKA_LWR") or os.path.normpath(
+    os.path.join(os.path.abspath(__file__), "../../../shared/realdata/kuka_lwr"))
+
 
 def nmse(Y: np.ndarray, P: np.ndarray) -> float:
     v = Y.var(axis=0)
@@ -119,7 +123,7 @@ def run(cfg: str, Xtr: np.ndarray, Ytr: np.ndarray, Xte: np.ndarray, Yte: np.nda
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--e1", required=True, metavar="DATASET.npz")
-    ap.add_argument("--kuka", default="/work/shared/realdata/kuka_lwr", metavar="DIR")
+    ap.add_argument("--kuka", default=KUKA_DEFAULT, metavar="DIR")
     ap.add_argument("--configs", default="plain,plain_std,plain_holdout,row_std,row_raw,preset")
     ap.add_argument("--sets", default="e1,kuka,synthetic")
     a = ap.parse_args()

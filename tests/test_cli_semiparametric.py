@@ -13,9 +13,9 @@ import pytest
 pytest.importorskip("pinocchio")
 
 from rlwpr.cli import main
-from rlwpr.robots import from_urdf
+from rlwpr.robots import example_urdf, from_urdf
 
-PLANAR = Path(__file__).resolve().parents[1] / "examples" / "planar2.urdf"
+PLANAR = Path(example_urdf("planar2"))
 
 
 def _log(tmp_path: Path) -> Path:

@@ -13,10 +13,10 @@ import pytest
 
 pytest.importorskip("pinocchio")
 
-from rlwpr.robots import from_urdf, from_urdf_string, puma560, to_urdf
+from rlwpr.robots import example_urdf, from_urdf, from_urdf_string, puma560, to_urdf
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-KUKA_URDF = "/work/shared/realdata/kuka_lwr/kuka_lwr.urdf"
+_SHARED = Path(__file__).resolve().parents[2] / "shared" / "realdata" / "kuka_lwr"
+KUKA_URDF = str(Path(os.environ.get("RLWPR_KUKA_LWR") or _SHARED) / "kuka_lwr.urdf")
 
 FINGERS = """
   <link name="finger_l"><inertial><origin xyz="0 0.01 0.02"/><mass value="0.3"/>
@@ -33,7 +33,7 @@ FINGERS = """
 
 
 def _gripper_urdf(tmp_path: Path) -> Path:
-    xml = (EXAMPLES / "planar2.urdf").read_text().replace("</robot>", FINGERS)
+    xml = Path(example_urdf("planar2")).read_text().replace("</robot>", FINGERS)
     p = tmp_path / "planar2_gripper.urdf"
     p.write_text(xml)
     return p
@@ -60,7 +60,7 @@ def test_fingers_locked_match_the_full_model(tmp_path: Path) -> None:
     got = arm.inverse_dynamics(q, qd, qdd, viscous=False)
     np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
     # the fingers' masses matter: without them the torques differ
-    bare = from_urdf(EXAMPLES / "planar2.urdf", gravity=(0.0, -9.81, 0.0))
+    bare = from_urdf(example_urdf("planar2"), gravity=(0.0, -9.81, 0.0))
     assert np.abs(bare.inverse_dynamics(q, qd, qdd, viscous=False) - got).max() > 0.1
     # joint friction of the kept joints comes from the URDF
     np.testing.assert_allclose(arm.viscous, [0.5, 0.25])

@@ -16,14 +16,14 @@ import pytest
 pin = pytest.importorskip("pinocchio")
 
 import rlwpr  # noqa: E402
-from rlwpr.robots import from_urdf, puma560  # noqa: E402
+from rlwpr.robots import example_urdf, from_urdf, puma560  # noqa: E402
 from rlwpr.semiparametric import SemiparametricDynamics  # noqa: E402
 from rlwpr.sim import Plant  # noqa: E402
 from rlwpr.sim.trajectory import Trajectory, reaching_movements  # noqa: E402
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-PLANAR = EXAMPLES / "planar2.urdf"
-KUKA_URDF = "/work/shared/realdata/kuka_lwr/kuka_lwr.urdf"
+PLANAR = Path(example_urdf("planar2"))
+_SHARED = Path(__file__).resolve().parents[2] / "shared" / "realdata" / "kuka_lwr"
+KUKA_URDF = str(Path(os.environ.get("RLWPR_KUKA_LWR") or _SHARED) / "kuka_lwr.urdf")
 
 
 def _e1_like(n_mov: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
