@@ -45,7 +45,7 @@ CANDIDATES = [
     "savgol:window_s=0.1",
 ]
 DOWNSTREAM = ["butter-causal:cutoff_hz=20", "butter-zero-phase:cutoff_hz=10",
-              "savgol:window_s=0.05", "difference"]
+              "savgol:window_s=0.05"]
 
 def kuka_log() -> str:
     """The KUKA LWR log: $RLWPR_KUKA_LWR (its folder), else ``shared/realdata/kuka_lwr`` one
@@ -93,7 +93,7 @@ def with_qdd(ds: Dataset, spec: str) -> Dataset:
 def puma_case(quick: bool) -> tuple[Dataset, np.ndarray]:
     from rlwpr.data import make_dataset
 
-    n = 6000 if quick else 20000
+    n = 4000 if quick else 10000
     base = make_dataset(n_samples=n, seed=0, n_test=n // 5)
     rng = np.random.default_rng(1)
     data = {k: np.asarray(v) for k, v in base.data.items() if k in
@@ -106,7 +106,7 @@ def puma_case(quick: bool) -> tuple[Dataset, np.ndarray]:
 
 
 def synthetic_case(quick: bool, tmp: str) -> tuple[str, dict]:
-    log = synthetic_log(20.0 if quick else 60.0, 1000.0, seed=0)
+    log = synthetic_log(10.0 if quick else 30.0, 1000.0, seed=0)
     path = os.path.join(tmp, "synthetic7.csv")
     write_csv(path, log, trajectory=False)
     return path, log

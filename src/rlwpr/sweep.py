@@ -308,6 +308,7 @@ def build_tasks(grid: Mapping[str, Any], ds: Any, data_sha256: str = "") -> list
         GridError: an input field is unknown, a parameter value is invalid, or
             two blocks produce the same row.
     """
+    from .experiments.e1 import default_inputs
     from .experiments.reproduce import load_config
 
     e1 = load_config()["e1"]
@@ -316,7 +317,7 @@ def build_tasks(grid: Mapping[str, Any], ds: Any, data_sha256: str = "") -> list
     n_out = int(ds.targets().shape[1])
     for bi, block in enumerate(grid["blocks"]):
         cls, section = LEARNERS[block["learner"]]
-        inputs = block["inputs"] or e1[section]["inputs"]
+        inputs = block["inputs"] or default_inputs(ds, section, e1)
         try:
             n_in = int(ds.inputs(inputs).shape[1])
         except ValueError as exc:

@@ -106,6 +106,8 @@ def output_folder(path: str, option: str = "--out") -> tuple[str, bool]:
 def _kind(names: set[str]) -> str | None:
     if {"header.npy", "F.npy", "G.npy", "S.npy", "lay.npy"} <= names:
         return "model"
+    if {"header.npy", "Om.npy", "W.npy", "B.npy", "st.npy"} <= names:  # SSGPR
+        return "model"
     if "header.npy" in names and {"q.npy", "movement.npy"} & names:
         return "dataset"
     return None

@@ -64,27 +64,33 @@ def run(args: argparse.Namespace) -> int:
     from ..robots import puma560
     try:
         # every file is checked and loaded before any simulation or training
-        models: dict[str, Any] = {}
-        for name, path, n_in, cls in (("rlwpr", args.rlwpr, 12, RLWPR),
-                                      ("lwpr", args.lwpr, 18, LWPR)):
-            if path:
-                models[name] = load(input_file(path, "model"))
-                if (type(models[name]) is not cls or models[name].n_in != n_in
-                        or models[name].n_out != 6):
-                    raise UsageError(f"--{name} {path}: a {type(models[name]).__name__} with "
-                                     f"{models[name].n_in} inputs and {models[name].n_out} "
-                                     f"outputs; the bench needs a {cls.__name__} with {n_in} "
-                                     "inputs and 6 outputs")
         if args.data:
             ds = load_dataset(input_file(args.data, "dataset"))
         else:
             ds = make_dataset(10_000, seed=args.seed, n_test=1_000)
+        n = ds.n_joints
+        puma = ds.generation.get("robot") == "puma560"
+        # a PUMA set: the paper's desired-state inputs and RNE beside; an imported log:
+        # its measured fields (q, q̇ for RLWPR; q, q̇, q̈ for LWPR), no RNE (no robot model)
+        inputs = ({"rlwpr": "q_d,qd_d", "lwpr": "q_d,qd_d,qdd_d"} if puma else
+                  {"rlwpr": "q,qd", "lwpr": "q,qd,qdd"})
+        models: dict[str, Any] = {}
+        for name, path, n_in, cls in (("rlwpr", args.rlwpr, 2 * n, RLWPR),
+                                      ("lwpr", args.lwpr, 3 * n, LWPR)):
+            if path:
+                models[name] = load(input_file(path, "model"))
+                if (type(models[name]) is not cls or models[name].n_in != n_in
+                        or models[name].n_out != n):
+                    raise UsageError(f"--{name} {path}: a {type(models[name]).__name__} with "
+                                     f"{models[name].n_in} inputs and {models[name].n_out} "
+                                     f"outputs; the bench on this data set needs a "
+                                     f"{cls.__name__} with {n_in} inputs and {n} outputs")
         for name, path, cls in (("rlwpr", args.rlwpr, RLWPR), ("lwpr", args.lwpr, LWPR)):
             if path:
                 continue
             spec = load_config()["e1"][name]
             tr = ds.train
-            X, Y = tr.inputs(spec["inputs"]), tr.targets()
+            X, Y = tr.inputs(inputs[name]), tr.targets()
             m = cls(X.shape[1], Y.shape[1], **spec["params"])
             with Progress(args.presentations, f"training {cls.__name__}") as bar:
                 e1.train_with_curve(m, X, Y, tr.movement, args.presentations,
@@ -94,9 +100,9 @@ def run(args: argparse.Namespace) -> int:
             models[name] = m
         te = ds.test if len(ds.test) else ds.train
         sel = e1.select_movements(te.movement, args.samples, args.seed)
-        res = e2.run_e2(models["rlwpr"], models["lwpr"], te.inputs("q_d,qd_d")[sel],
-                        te.inputs("q_d,qd_d,qdd_d")[sel], te.targets()[sel], robot=puma560(),
-                        rounds=args.rounds)
+        res = e2.run_e2(models["rlwpr"], models["lwpr"], te.inputs(inputs["rlwpr"])[sel],
+                        te.inputs(inputs["lwpr"])[sel], te.targets()[sel],
+                        robot=puma560() if puma else None, rounds=args.rounds)
     except (ValueError, OSError, KeyError) as exc:
         print(f"rlwpr bench: error: {exc}", file=sys.stderr)
         return 2

@@ -2,8 +2,9 @@
 
 LWPR models are evaluated sample by sample; RLWPR models free-running on
 whole movements (``predict_sequence`` from a reset state). The inputs are
-chosen from the model's input dimension (18: q_d, q̇_d, q̈_d; 12: q_d, q̇_d)
-unless ``--inputs`` says otherwise.
+chosen from the model's input dimension — the first k of the data set's
+default input fields (a PUMA set: q_d, q̇_d, q̈_d; an imported log: q, q̇, q̈),
+k = inputs / joints — unless ``--inputs`` says otherwise.
 """
 
 from __future__ import annotations
@@ -45,9 +46,10 @@ def evaluate(model: Any, ds: Any, inputs: str | None = None, split: str = "both"
     from ..experiments.e1 import _evaluate
 
     names = inputs
-    if names is None:  # the data set's own default inputs if they fit the model, else by size
-        own = ds.defaults["inputs"]
-        names = own if ds.n_joints * len(own.split(",")) == model.n_in else None
+    if names is None:  # the first k of the data set's default input fields, k by the model's
+        own = ds.defaults["inputs"].split(",")  # size (q, q̇, q̈: LWPR 3N, RLWPR 2N)
+        k, r = divmod(model.n_in, ds.n_joints)
+        names = ",".join(own[:k]) if r == 0 and 1 <= k <= len(own) else None
     if names is None and ds.n_joints == 6:
         names = _DEFAULT_INPUTS.get(model.n_in)
     if names is None:

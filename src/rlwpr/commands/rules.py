@@ -27,7 +27,8 @@ from ._args import UsageError, input_file, int_range, output_file
 
 #: Input fields of the 6-output networks of ``rlwpr train`` by input count (as ``evaluate``).
 _FIELDS = {18: ("q_d", "qd_d", "qdd_d"), 12: ("q_d", "qd_d"), 6: ("q_d",)}
-_UNITS = {"q_d": "rad", "qd_d": "rad/s", "qdd_d": "rad/s^2"}
+_UNITS = {"q_d": "rad", "qd_d": "rad/s", "qdd_d": "rad/s^2", "q": "rad", "qd": "rad/s",
+          "qdd": "rad/s^2"}
 #: Rules of the default summary.
 SUMMARY_RULES = 10
 #: Consequent input terms of the default summary.
@@ -42,12 +43,17 @@ def default_names(model: object) -> tuple[list[str] | None, list[str] | None, st
                                           str | None]:
     """(input names, input units, output name, output unit) of a model trained by
     ``rlwpr train`` / ``reproduce`` (6 outputs and 6, 12 or 18 inputs); Nones otherwise."""
-    fields = _FIELDS.get(model.n_in) if model.n_out == 6 else None  # type: ignore[attr-defined]
+    n_in, n_out = model.n_in, model.n_out  # type: ignore[attr-defined]
+    if n_out == 6:
+        fields, target = _FIELDS.get(n_in), "tau_ff"
+    else:  # an imported robot log's defaults: measured q, q̇, q̈ → τ
+        k = n_in // n_out if n_in % n_out == 0 else 0
+        fields, target = (("q", "qd", "qdd")[:k] if 1 <= k <= 3 else None), "tau"
     if fields is None:
         return None, None, None, None
-    names = [f"{f}{j}" for f in fields for j in range(1, 7)]
-    units = [_UNITS[f] for f in fields for _ in range(6)]
-    return names, units, "tau_ff{j}", "N m"
+    names = [f"{f}{j}" for f in fields for j in range(1, n_out + 1)]
+    units = [_UNITS[f] for f in fields for _ in range(n_out)]
+    return names, units, target + "{j}", "N m"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -60,6 +66,9 @@ def run(args: argparse.Namespace) -> int:
             if getattr(args, opt):
                 output_file(getattr(args, opt), f"--{opt}")
         model = load(input_file(args.model, "model"))
+        if not hasattr(model, "rules"):
+            raise UsageError(f"{args.model}: a {type(model).__name__} has no fuzzy rules "
+                             "(rules are the receptive fields of LWPR, RFWR and RLWPR)")
         if not 0 <= args.output < model.n_out:
             raise UsageError(f"--output {args.output}: the model has {model.n_out} output(s), "
                              f"0 to {model.n_out - 1}")

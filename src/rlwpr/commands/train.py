@@ -42,9 +42,13 @@ def register(subparsers: Any) -> None:
             "train/test nMSE and saves the model (.npz, read with rlwpr.load)."
         ),
     )
-    p.add_argument("data", metavar="DATASET", help="data set file (.npz) from 'rlwpr dataset'")
-    p.add_argument("--model", choices=("lwpr", "rlwpr"), default="rlwpr",
-                   help="which network (default rlwpr)")
+    p.add_argument("data", metavar="DATASET",
+                   help="data set file (.npz) from 'rlwpr dataset' or 'rlwpr import'")
+    p.add_argument("--model", choices=("lwpr", "rfwr", "rlwpr", "ssgpr"), default="rlwpr",
+                   help="which learner (default rlwpr; rfwr takes LWPR's E1 parameters; "
+                        "ssgpr is configured as the peers' table: 450 orthogonal features + "
+                        "linear, ARD length-scales fitted on the training split starting "
+                        "from the inputs' std, then one shuffled pass)")
     p.add_argument("--out", required=True, metavar="FILE", help="output model file (.npz)")
     p.add_argument("--config", default=None, metavar="FILE",
                    help="configuration JSON deep-merged over paper.json")
@@ -81,24 +85,33 @@ def run(args: argparse.Namespace) -> int:
     from ..datasets import load_dataset
     from ..experiments import e1
     from ..experiments.reproduce import ConfigError, load_config
-    from ..lwpr import LWPR
+    from ..lwpr import LWPR, RFWR
     from ..recurrent import RLWPR
+    from ..ssgpr import SSGPR
 
     try:
         output_file(args.out)
         input_file(args.data, "dataset")
-        cfg = load_config(args.config)["e1"]
-        spec = cfg[args.model]
-        params = {**spec.get("params", {}), **_params(args.param)}
-        cls = LWPR if args.model == "lwpr" else RLWPR
-        unknown = set(params) - set(cls._PARAMETERS)
+        full = load_config(args.config)
+        cfg = full["e1"]
+        cls = {"lwpr": LWPR, "rfwr": RFWR, "rlwpr": RLWPR, "ssgpr": SSGPR}[args.model]
+        spec = cfg["rlwpr" if cls is RLWPR else "lwpr"]
+        if cls is SSGPR:
+            gp = full["peers"]["ssgpr"]
+            params = {"n_features": int(gp["n_features"]), "linear": bool(gp["linear"]),
+                      "orthogonal": bool(gp["orthogonal"]), "seed": int(args.seed),
+                      **_params(args.param)}
+        else:
+            params = {**spec.get("params", {}), **_params(args.param)}
+        names = set(cls._PARAMETERS) if cls is not SSGPR else set(SSGPR(1, 1).params)
+        unknown = set(params) - names
         if unknown:
             raise ValueError(f"unknown {cls.__name__} parameter(s): {', '.join(sorted(unknown))}")
         ds = load_dataset(args.data)
         imported = ds.generation.get("source") == "robot log"
         # a simulated PUMA set: the config's inputs (the desired state); an imported
         # log: the data set's own defaults (measured q, q̇, q̈ → τ)
-        inputs = args.inputs or (ds.defaults["inputs"] if imported else spec["inputs"])
+        inputs = args.inputs or e1.default_inputs(ds, "rlwpr" if cls is RLWPR else "lwpr", cfg)
         try:
             fields = ds.field_names(inputs)
         except ValueError as exc:
@@ -124,6 +137,9 @@ def run(args: argparse.Namespace) -> int:
     from ..experiments.warmup import warm_up
 
     t0 = time.perf_counter()
+    if cls is SSGPR:
+        return _train_ssgpr(args, model, X, Y, tr, te, inputs, full["peers"]["ssgpr"], t0,
+                            "length_scales" in _params(args.param))
     try:
         compile_s = warm_up()
         with Progress(P, f"training {cls.__name__}", enabled=not args.quiet) as bar:
@@ -141,4 +157,45 @@ def run(args: argparse.Namespace) -> int:
               f"RFs per output {model.num_rfs}; wrote {args.out} "
               f"({time.perf_counter() - t0:.1f} s in all, of which {compile_s:.1f} s numba "
               "compilation or cache load)")
+    return 0
+
+
+def _train_ssgpr(args: argparse.Namespace, model: Any, X: Any, Y: Any, tr: Any, te: Any,
+                 inputs: str, gp: dict[str, Any], t0: float, ell_given: bool) -> int:
+    """SSGPR as in the peers' table: length-scales start at the inputs' std (the same as
+    dividing the inputs by their std), hyper-parameters by marginal likelihood on a
+    subsample with a hold-out selection, then one shuffled pass of updates (a posterior
+    counts each sample once, so ``--presentations`` does not apply)."""
+    import numpy as np
+
+    from ..experiments.e1 import _evaluate
+    from ..ssgpr import SSGPR
+
+    std = X.std(0)
+    std[std == 0] = 1.0
+    try:
+        if not ell_given:
+            model = SSGPR(model.n_in, model.n_out, **{**model.params, "length_scales": std})
+        model.fit_hyperparameters(X, Y, n_subsample=int(gp["n_subsample"]), seed=args.seed,
+                                  min_noise=float(gp["min_noise"]),
+                                  holdout=float(gp["holdout"]), n_select=int(gp["n_select"]))
+        idx = np.random.default_rng(args.seed).permutation(len(X))
+        t1 = time.perf_counter()
+        model.partial_fit(X[idx], Y[idx])
+        secs = time.perf_counter() - t1
+        tr_nmse = _evaluate(model, X, Y, tr.movement)[0]
+        te_nmse = _evaluate(model, te.inputs(inputs), te.targets(), te.movement)[0] if len(
+            te) else None
+        model.save(args.out)
+    except KeyboardInterrupt:
+        return interrupted(f"rlwpr train: interrupted; no model written ({args.out} unchanged)")
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        print(f"rlwpr train: error: {exc}", file=sys.stderr)
+        return 2
+    if not args.quiet:
+        test = f"{te_nmse:.4f}" if te_nmse is not None else "— (no test split)"
+        print(f"SSGPR on {inputs} ({X.shape[1]} inputs, {model.n_basis} basis functions): "
+              f"hyper-parameters {model.hyperparameter_fit['seconds']:.1f} s, one pass of "
+              f"{len(X)} updates in {secs:.1f} s; train nMSE {tr_nmse:.4f}, test nMSE {test}; "
+              f"wrote {args.out} ({time.perf_counter() - t0:.1f} s in all)")
     return 0

@@ -271,6 +271,19 @@ def inputs_of(part: Any, names: str) -> FloatArray:
     return np.hstack(cols)
 
 
+def default_inputs(ds: Any, section: str, cfg: Mapping[str, Any]) -> str:
+    """The inputs a learner of config section ``section`` ("lwpr" or "rlwpr") takes on
+    ``ds`` when not told: a simulated PUMA set, the configuration's (the desired state);
+    an imported robot log, its own default fields (measured q, q̇, q̈), without the
+    acceleration for the recurrent network (whose point is to need none)."""
+    if ds.generation.get("source") != "robot log":
+        return str(cfg[section]["inputs"])
+    own = [f for f in ds.defaults["inputs"].split(",")]
+    if section == "rlwpr":
+        own = [f for f in own if f != "qdd"] or own
+    return ",".join(own)
+
+
 def training_data(ds: Any, inputs: str, cfg: Mapping[str, Any], seed: int) -> dict[str, Any]:
     """E1's arrays for one network on the inputs ``inputs`` (e.g. "q_d,qd_d"): the
     training rows ``X``, ``Y``, ``groups`` (movement ids, time order), the evaluation

@@ -146,10 +146,10 @@ def run_e2(rlwpr: RLWPR, lwpr: LWPR | None, X12: np.ndarray, X18: np.ndarray | N
         lw = copy.deepcopy(lwpr)
         lw.set_lookup("full")
         p, u = _learner_times(lw, X18, Y, rounds, starts)
-        res.rows.append(E2Row("LWPR, 18 inputs (full scan)", p, u, lw.num_rfs))
+        res.rows.append(E2Row(f"LWPR, {X18.shape[1]} inputs (full scan)", p, u, lw.num_rfs))
         lw.set_lookup("neighbours")
         p, u = _learner_times(lw, X18, Y, rounds, starts)
-        res.rows.append(E2Row("LWPR-NV, 18 inputs", p, u, lw.num_rfs))
+        res.rows.append(E2Row(f"LWPR-NV, {X18.shape[1]} inputs", p, u, lw.num_rfs))
     return res
 
 
