@@ -34,9 +34,10 @@ from rlwpr.data.synthetic import synthetic_log, write_csv
 
 CANDIDATES = [
     "difference",
-    "butter-causal:cutoff_hz=10",
-    "butter-causal:cutoff_hz=20",
-    "butter-causal:cutoff_hz=40",
+    "butter-causal",  # the default: min(20 Hz, 0.1 × rate)
+    "butter-causal:cutoff_hz=10,rate_fraction=0.45",
+    "butter-causal:cutoff_hz=20,rate_fraction=0.45",
+    "butter-causal:cutoff_hz=40,rate_fraction=0.45",
     "butter-zero-phase:cutoff_hz=5",
     "butter-zero-phase:cutoff_hz=10",
     "butter-zero-phase:cutoff_hz=20",
@@ -44,8 +45,8 @@ CANDIDATES = [
     "savgol:window_s=0.05",
     "savgol:window_s=0.1",
 ]
-DOWNSTREAM = ["butter-causal:cutoff_hz=20", "butter-zero-phase:cutoff_hz=10",
-              "savgol:window_s=0.05"]
+DOWNSTREAM = ["butter-causal", "butter-causal:cutoff_hz=20,rate_fraction=0.45",
+              "butter-zero-phase:cutoff_hz=10", "savgol:window_s=0.05"]
 
 def kuka_log() -> str:
     """The KUKA LWR log: $RLWPR_KUKA_LWR (its folder), else ``shared/realdata/kuka_lwr`` one

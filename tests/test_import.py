@@ -330,3 +330,16 @@ def test_ctrl_c_writes_nothing(tmp_path, capsys, monkeypatch):
     rc = main(["import", _write_arm(tmp_path / "a.csv"), "--out", str(out)])
     assert rc == 130 and not out.exists()
     assert "no data set written" in capsys.readouterr().err
+
+
+def test_online_derivative_equals_the_batch_causal_estimator():
+    from rlwpr.data.derivatives import OnlineDerivative
+
+    rng = np.random.default_rng(0)
+    t = np.cumsum(rng.uniform(0.9e-3, 1.1e-3, 800))
+    x = np.column_stack([np.sin(2 * t), np.cos(5 * t)]) + 1e-3 * rng.standard_normal((800, 2))
+    batch = estimator("butter-causal").derivative(t, x)
+    fs = 1.0 / float(np.median(np.diff(t)))
+    on = OnlineDerivative(2, rate_hz=fs, cutoff_hz=20.0)
+    steps = np.array([on.step(x[i], t[i] - t[i - 1] if i else 1.0).copy() for i in range(800)])
+    np.testing.assert_allclose(steps, batch, rtol=1e-9, atol=1e-9)

@@ -162,27 +162,16 @@ def run(args: argparse.Namespace) -> int:
 
 def _train_ssgpr(args: argparse.Namespace, model: Any, X: Any, Y: Any, tr: Any, te: Any,
                  inputs: str, gp: dict[str, Any], t0: float, ell_given: bool) -> int:
-    """SSGPR as in the peers' table: length-scales start at the inputs' std (the same as
-    dividing the inputs by their std), hyper-parameters by marginal likelihood on a
-    subsample with a hold-out selection, then one shuffled pass of updates (a posterior
-    counts each sample once, so ``--presentations`` does not apply)."""
+    """SSGPR as in the peers' table (:func:`rlwpr.experiments.peers.fit_ssgpr`); a
+    posterior counts each sample once, so ``--presentations`` does not apply."""
     import numpy as np
 
     from ..experiments.e1 import _evaluate
-    from ..ssgpr import SSGPR
+    from ..experiments.peers import fit_ssgpr
 
-    std = X.std(0)
-    std[std == 0] = 1.0
     try:
-        if not ell_given:
-            model = SSGPR(model.n_in, model.n_out, **{**model.params, "length_scales": std})
-        model.fit_hyperparameters(X, Y, n_subsample=int(gp["n_subsample"]), seed=args.seed,
-                                  min_noise=float(gp["min_noise"]),
-                                  holdout=float(gp["holdout"]), n_select=int(gp["n_select"]))
-        idx = np.random.default_rng(args.seed).permutation(len(X))
-        t1 = time.perf_counter()
-        model.partial_fit(X[idx], Y[idx])
-        secs = time.perf_counter() - t1
+        model, secs = fit_ssgpr(X, Y, gp, seed=args.seed, params=model.params,
+                                ell_from_std=not ell_given)
         tr_nmse = _evaluate(model, X, Y, tr.movement)[0]
         te_nmse = _evaluate(model, te.inputs(inputs), te.targets(), te.movement)[0] if len(
             te) else None

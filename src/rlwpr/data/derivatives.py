@@ -5,7 +5,8 @@ A robot log has no acceleration sensor; a learner of the inverse dynamics
 segment (one trajectory between gaps) column by column, with scipy's filters:
 
 ``butter-causal`` (on-line; the default)
-    2nd-order Butterworth low-pass at ``cutoff_hz`` (default 20 Hz) run forward
+    2nd-order Butterworth low-pass at ``cutoff_hz`` (default 20 Hz), but at most
+    ``rate_fraction`` × the sample rate (default 0.1: 10 Hz at 100 Hz), run forward
     only (``scipy.signal.lfilter``, started in its steady state at the first
     sample, ``lfilter_zi``), then the backward difference
     ``(v[n] − v[n−1]) / (t[n] − t[n−1])``. It uses only past and present
@@ -27,8 +28,11 @@ segment (one trajectory between gaps) column by column, with scipy's filters:
 Cut-offs and windows are given in **hertz and seconds**, not samples: they are
 properties of the arm's motion (its bandwidth), so the same estimator means the
 same thing at 100 Hz and at 1 kHz; the number of samples follows from the
-sample rate. A cut-off at or above 0.9 × Nyquist is lowered to 0.9 × Nyquist
-(said in the method text).
+sample rate. The noise a low-pass must remove, however, extends to the Nyquist
+frequency, so a cut-off that is fine at 1 kHz (20 Hz = 0.04 × rate) is too high
+at 100 Hz (0.2 × rate passes most of the differentiated noise): the causal
+default is min(20 Hz, 0.1 × rate), chosen by measurement (docs/real-arm.md §6).
+Any cut-off is kept below 0.45 × the rate (said in the method text).
 
 Non-uniform time stamps. The causal estimator filters the samples as they come
 (its coefficients are those of the nominal step, the median of the stamp
@@ -53,12 +57,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["DEFAULT_ESTIMATOR", "ESTIMATORS", "Estimator", "estimator"]
+__all__ = ["DEFAULT_ESTIMATOR", "ESTIMATORS", "Estimator", "OnlineDerivative", "estimator"]
 
 FloatArray = NDArray[np.float64]
 
 #: The default q̈ estimator of ``rlwpr import`` (chosen by measurement:
-#: benchmarks/qdd_estimators.py).
+#: docs/real-arm.md §6, benchmarks/qdd_estimators.py).
 DEFAULT_ESTIMATOR = "butter-causal"
 _JITTER_TOL = 0.01
 _ORDER = 2
@@ -91,6 +95,8 @@ class Estimator:
         if self.name == "savgol" and (p["polyorder"] != int(p["polyorder"]) or
                                       p["polyorder"] > 5):
             raise ValueError("savgol polyorder must be an integer 1 to 5")
+        if p.get("rate_fraction", 0.45) > 0.45:
+            raise ValueError("rate_fraction must be at most 0.45 (below Nyquist)")
         object.__setattr__(self, "params", MappingProxyType(p))
 
     @property
@@ -99,7 +105,7 @@ class Estimator:
         return self.name == "butter-causal"
 
     def _cutoff(self, fs: float) -> float:
-        return min(self.params["cutoff_hz"], 0.45 * fs)
+        return min(self.params["cutoff_hz"], self.params.get("rate_fraction", 0.45) * fs)
 
     def _window(self, fs: float) -> int:
         w = max(round(self.params["window_s"] * fs), int(self.params["polyorder"]) + 2)
@@ -125,7 +131,8 @@ class Estimator:
         if self.name == "difference":
             return "difference: central difference, unfiltered"
         fc = self._cutoff(fs)
-        lowered = (f" (asked {self.params['cutoff_hz']:g} Hz, lowered below Nyquist)"
+        lowered = (f" (= {self.params.get('rate_fraction', 0.45):g} × the {fs:.4g} Hz rate; "
+                   f"{self.params['cutoff_hz']:g} Hz at higher rates)"
                    if fc < self.params["cutoff_hz"] else "")
         if self.name == "butter-zero-phase":
             return (f"butter-zero-phase: Butterworth order {_ORDER} low-pass at {fc:g} Hz"
@@ -133,8 +140,13 @@ class Estimator:
         return (f"butter-causal: Butterworth order {_ORDER} low-pass at {fc:g} Hz{lowered}, "
                 "causal lfilter (on-line), then backward difference")
 
-    def derivative(self, t: FloatArray, x: FloatArray) -> FloatArray:
-        """dx/dt on one segment (see the module docstring); same shape as ``x``."""
+    def derivative(self, t: FloatArray, x: FloatArray, rate_hz: float | None = None
+                   ) -> FloatArray:
+        """dx/dt on one segment (see the module docstring); same shape as ``x``.
+
+        ``rate_hz``: the nominal sample rate the filters are designed for (default
+        1 / the segment's median stamp difference; the import passes the whole log's,
+        so every segment gets the same filter, as :class:`OnlineDerivative` would)."""
         from scipy import signal
 
         t = np.asarray(t, dtype=np.float64)
@@ -144,7 +156,7 @@ class Estimator:
         dts = np.diff(t)
         if len(t) < 2 or np.any(dts <= 0):
             raise ValueError("time stamps must be strictly increasing")
-        dt = float(np.median(dts))
+        dt = float(np.median(dts)) if rate_hz is None else 1.0 / float(rate_hz)
         fs = 1.0 / dt
         need = self.min_samples(fs)
         if len(t) < need:
@@ -189,7 +201,7 @@ class Estimator:
 
 #: name → default parameters.
 ESTIMATORS: Mapping[str, Mapping[str, float]] = MappingProxyType({
-    "butter-causal": MappingProxyType({"cutoff_hz": 20.0}),
+    "butter-causal": MappingProxyType({"cutoff_hz": 20.0, "rate_fraction": 0.1}),
     "butter-zero-phase": MappingProxyType({"cutoff_hz": 10.0}),
     "savgol": MappingProxyType({"window_s": 0.05, "polyorder": 2.0}),
     "difference": MappingProxyType({}),
@@ -212,3 +224,55 @@ def estimator(spec: str | Estimator, **params: Any) -> Estimator:
         except ValueError:
             raise ValueError(f"estimator parameter {k.strip()}={v!r} is not a number") from None
     return Estimator(name.strip(), {**p, **params})
+
+
+class OnlineDerivative:
+    """The ``butter-causal`` estimator one sample at a time, for a control loop.
+
+    ``d = OnlineDerivative(n, rate_hz=1000, cutoff_hz=20)``; then, every control
+    step, ``qdd = d.step(qd, dt)`` (``dt`` the time since the previous sample, s).
+    The same 2nd-order Butterworth low-pass (coefficients from ``scipy.signal.butter``
+    at the nominal rate) in direct form II transposed, started in its steady state
+    at the first sample, and the backward difference over ``dt``: on the same
+    samples it returns what :meth:`Estimator.derivative` of ``butter-causal``
+    returns (to rounding; tested). The output array is reused: copy it to keep it.
+    Per step: a few vector operations on (n,) arrays, no allocation.
+    """
+
+    def __init__(self, n: int, rate_hz: float, cutoff_hz: float = 20.0,
+                 rate_fraction: float = 0.1) -> None:
+        from scipy import signal
+
+        if not (math.isfinite(rate_hz) and rate_hz > 0 and math.isfinite(cutoff_hz)
+                and cutoff_hz > 0):
+            raise ValueError(f"rate_hz and cutoff_hz must be > 0, got {rate_hz}, {cutoff_hz}")
+        fc = min(cutoff_hz, min(rate_fraction, 0.45) * rate_hz)
+        b, a = signal.butter(_ORDER, fc / (0.5 * rate_hz))
+        self.b, self.a = b / a[0], a / a[0]
+        self._zi = signal.lfilter_zi(self.b, self.a)
+        self._z = np.zeros((_ORDER, int(n)))
+        self._v_prev = np.zeros(int(n))
+        self._out = np.zeros(int(n))
+        self._started = False
+
+    def reset(self) -> None:
+        """Forget the history: the next sample starts the filter afresh."""
+        self._started = False
+
+    def step(self, x: FloatArray, dt: float) -> FloatArray:
+        """dx/dt estimated at this sample from this and past samples (n,)."""
+        x = np.asarray(x, dtype=np.float64)
+        b, a, z = self.b, self.a, self._z
+        if not self._started:
+            z[:] = self._zi[:, None] * x[None, :]
+        v = b[0] * x + z[0]
+        z[0] = b[1] * x - a[1] * v + z[1]
+        z[1] = b[2] * x - a[2] * v
+        if self._started:
+            np.subtract(v, self._v_prev, out=self._out)
+            self._out /= dt
+        else:
+            self._out[:] = 0.0
+            self._started = True
+        self._v_prev[:] = v
+        return self._out

@@ -221,8 +221,10 @@ def dataset_from_log(
     for _, seg in segments:
         t = log.t[seg]
         try:
-            qd_seg = log.qd[seg] if log.qd is not None else est.derivative(t, log.q[seg])
-            qdd_seg = log.qdd[seg] if log.qdd is not None else est.derivative(t, qd_seg)
+            qd_seg = (log.qd[seg] if log.qd is not None else
+                      est.derivative(t, log.q[seg], rate_hz=fs))
+            qdd_seg = (log.qdd[seg] if log.qdd is not None else
+                       est.derivative(t, qd_seg, rate_hz=fs))
         except ValueError as exc:
             raise LogError(f"{where}: {exc}") from None
         qd_all[seg], qdd_all[seg] = qd_seg, qdd_seg

@@ -159,6 +159,32 @@ def _lwpr(d: Mapping[str, Any], cfg: Mapping[str, Any], model: Any, seconds: flo
                 note=f"{sum(model.num_rfs)} RFs")
 
 
+def fit_ssgpr(X: np.ndarray, Y: np.ndarray, gp: Mapping[str, Any], seed: int = 0,
+              params: Mapping[str, Any] | None = None, ell_from_std: bool = True
+              ) -> tuple[Any, float]:
+    """SSGPR configured as this table's ARD row, on raw inputs: ``gp`` is the config's
+    ``peers.ssgpr`` (n_features, linear, orthogonal, n_subsample, min_noise, holdout,
+    n_select). The ARD length-scales start at the inputs' std (the same start as
+    dividing the inputs by their std), are fitted by marginal likelihood with the
+    hold-out selection, then the posterior takes one shuffled pass of the rows.
+    Returns the model and the seconds of that pass."""
+    from ..ssgpr import SSGPR
+
+    p = {"n_features": int(gp["n_features"]), "linear": bool(gp["linear"]),
+         "orthogonal": bool(gp["orthogonal"]), "seed": int(seed), **(params or {})}
+    if ell_from_std:
+        std = X.std(0)
+        p["length_scales"] = np.where(std > 0, std, 1.0)
+    m = SSGPR(X.shape[1], Y.shape[1], **p)
+    m.fit_hyperparameters(X, Y, n_subsample=int(gp["n_subsample"]), seed=seed,
+                          min_noise=float(gp["min_noise"]), holdout=float(gp["holdout"]),
+                          n_select=int(gp["n_select"]))
+    idx = np.random.default_rng(seed).permutation(len(X))
+    t = time.perf_counter()
+    m.partial_fit(X[idx], Y[idx])
+    return m, time.perf_counter() - t
+
+
 def _ssgpr(d: Mapping[str, Any], kind: str, cfg: Mapping[str, Any], seed: int) -> _Row:
     from ..ssgpr import SSGPR
 
