@@ -77,7 +77,8 @@ def fit_predict(learner: str, ds: Dataset, inputs: str, epochs: int, seed: int
         mx, sx = _std(X)
         my, sy = _std(Y)
         m = (Ridge(alpha=1e-3) if learner == "ridge" else
-             MLPRegressor((128, 128), early_stopping=True, max_iter=200, random_state=seed))
+             MLPRegressor(hidden_layer_sizes=(128, 128), early_stopping=True, max_iter=200,
+                          random_state=seed))
         m.fit((X - mx) / sx, (Y - my) / sy)
         return m.predict((Xt - mx) / sx) * sy + my, m
     if learner == "lwpr":
@@ -168,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
                     on_scores.append(nmse(model.predict(te.inputs(inputs)), te.tau)[0])
                 if (a.figure and k == 0 and learner == "lwpr" and spec == DEFAULT_ESTIMATOR):
                     figure(a.figure, d, pred, f"KUKA LWR, held-out trajectory {fold[0]}: LWPR "
-                           f"on (q, q̇, q̈ by {spec}), {a.epochs} epochs on the other 8")
+                           f"on (q, q̇, q̈ by {spec}), {a.epochs} epoch(s) on the other 8")
             cells.append(f"{np.mean(scores):.3f} ({min(scores):.3f}-{max(scores):.3f})")
         if online:
             cells.append(f"{np.mean(on_scores):.3f} ({min(on_scores):.3f}-{max(on_scores):.3f})"

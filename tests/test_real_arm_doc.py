@@ -5,8 +5,6 @@ that are not run are listed in ``NOT_RUN`` with the reason."""
 
 from __future__ import annotations
 
-import re
-import shlex
 from pathlib import Path
 
 import pytest
@@ -26,43 +24,29 @@ NOT_RUN = {
         "needs the KUKA log (not shipped) and ~30 min",
     "python benchmarks/qdd_estimators.py":
         "the estimator measurement, ~15 min; its estimators are tested in test_import.py",
+    "rlwpr import ../shared/realdata/kuka_lwr/kuka_lwr_log.csv --out kuka.npz --test 0.2":
+        "the KUKA log is not shipped (no licence); test_import.py imports it when present",
+    "rlwpr train kuka.npz --model lwpr --out kuka_lwpr.npz":
+        "needs the KUKA data set above; ~6 min",
+    "rlwpr train kuka.npz --model ssgpr --out kuka_ssgpr.npz":
+        "needs the KUKA data set above",
+    "rlwpr evaluate kuka_lwpr.npz kuka.npz --json":
+        "needs the KUKA model above",
     "rlwpr import my_arm.csv --out my_arm.npz --test 0.3":
         "the reader's own log (the same command runs below on the example log)",
 }
-
-
-def _blocks(text: str) -> list[tuple[str, str]]:
-    return re.findall(r"^```(\w+)\n(.*?)^```", text, flags=re.S | re.M)
 
 
 def test_real_arm_doc_blocks_run(tmp_path, monkeypatch, capsys):
     import matplotlib
 
     matplotlib.use("Agg")
-    from rlwpr.cli import main
+    from doc_blocks import blocks, run_blocks
 
-    blocks = _blocks(DOC.read_text(encoding="utf-8"))
-    assert {lang for lang, _ in blocks} <= {"python", "bash", "text"}
+    text = DOC.read_text(encoding="utf-8")
+    assert {lang for lang, _ in blocks(text)} <= {"python", "bash", "text"}
     monkeypatch.chdir(tmp_path)
-    ran_python, ran_cli, skipped = 0, 0, set()
-    for lang, code in blocks:
-        if lang == "text":
-            continue
-        if lang == "python":
-            exec(compile(code, "real-arm.md", "exec"), {"__name__": "__doc__"})
-            ran_python += 1
-            continue
-        for raw in code.splitlines():
-            line = re.sub(r"\s+#.*$", "", raw).strip()
-            if not line:
-                continue
-            if line in NOT_RUN:
-                skipped.add(line)
-                continue
-            argv = shlex.split(line)
-            assert argv[0] == "rlwpr", f"real-arm.md bash line neither run nor listed: {line!r}"
-            assert main(argv[1:]) == 0, line
-            ran_cli += 1
+    ran_python, ran_cli, skipped = run_blocks(text, "real-arm.md", NOT_RUN, ("text",))
     capsys.readouterr()
     assert skipped == set(NOT_RUN)
     assert ran_python >= 2 and ran_cli >= 3
