@@ -64,12 +64,11 @@ def run(args: argparse.Namespace) -> int:
     from ..robots import puma560
     try:
         # every file is checked and loaded before any simulation or training
-        if args.data:
-            ds = load_dataset(input_file(args.data, "dataset"))
-        else:
-            ds = make_dataset(10_000, seed=args.seed, n_test=1_000)
-        n = ds.n_joints
-        puma = ds.generation.get("robot") == "puma560"
+        loaded = {name: load(input_file(path, "model")) for name, path in
+                  (("rlwpr", args.rlwpr), ("lwpr", args.lwpr)) if path}
+        ds = load_dataset(input_file(args.data, "dataset")) if args.data else None
+        n = ds.n_joints if ds is not None else 6
+        puma = ds is None or ds.generation.get("robot") == "puma560"
         # a PUMA set: the paper's desired-state inputs and RNE beside; an imported log:
         # its measured fields (q, q̇ for RLWPR; q, q̇, q̈ for LWPR), no RNE (no robot model)
         inputs = ({"rlwpr": "q_d,qd_d", "lwpr": "q_d,qd_d,qdd_d"} if puma else
@@ -78,13 +77,16 @@ def run(args: argparse.Namespace) -> int:
         for name, path, n_in, cls in (("rlwpr", args.rlwpr, 2 * n, RLWPR),
                                       ("lwpr", args.lwpr, 3 * n, LWPR)):
             if path:
-                models[name] = load(input_file(path, "model"))
+                models[name] = loaded[name]
                 if (type(models[name]) is not cls or models[name].n_in != n_in
                         or models[name].n_out != n):
                     raise UsageError(f"--{name} {path}: a {type(models[name]).__name__} with "
                                      f"{models[name].n_in} inputs and {models[name].n_out} "
-                                     f"outputs; the bench on this data set needs a "
-                                     f"{cls.__name__} with {n_in} inputs and {n} outputs")
+                                     f"outputs; the bench needs a "
+                                     f"{cls.__name__} with {n_in} inputs and {n} outputs "
+                                     "(for this data set)")
+        if ds is None:  # simulated only once every model file has been checked
+            ds = make_dataset(10_000, seed=args.seed, n_test=1_000)
         for name, path, cls in (("rlwpr", args.rlwpr, RLWPR), ("lwpr", args.lwpr, LWPR)):
             if path:
                 continue
