@@ -16,8 +16,8 @@ def blocks(text: str) -> list[tuple[str, str]]:
     return re.findall(r"^```(\w+)\n(.*?)^```", text, flags=re.S | re.M)
 
 
-def run_blocks(text: str, name: str, not_run: dict[str, str], skip_langs: tuple[str, ...] = ()
-               ) -> tuple[int, int, set[str]]:
+def run_blocks(text: str, name: str, not_run: dict[str, str], skip_langs: tuple[str, ...] = (),
+               module: str = "__doc__") -> tuple[int, int, set[str]]:
     """Run the page's blocks; returns (python blocks run, CLI lines run, lines skipped)."""
     from rlwpr.cli import main
 
@@ -26,7 +26,7 @@ def run_blocks(text: str, name: str, not_run: dict[str, str], skip_langs: tuple[
         if lang in skip_langs:
             continue
         if lang == "python":
-            exec(compile(code, name, "exec"), {"__name__": "__doc__"})
+            exec(compile(code, name, "exec"), {"__name__": module})
             ran_python += 1
             continue
         for raw in code.splitlines():

@@ -67,7 +67,11 @@ def test_rules_and_bench_on_seven_joints(data, capsys):
     assert main(["rules", str(model), "--top", "1", "--output", "6"]) == 0
     out = capsys.readouterr().out
     assert "output 6 (tau7)" in out and "qdd7 is near" in out
-    assert main(["rules", str(data / "ssgpr.npz")]) in (2,)  # no rules: one clear line
+    from rlwpr import SSGPR
+
+    gp = data / "gp_for_rules.npz"
+    SSGPR(21, 7, n_features=10).save(gp)
+    assert main(["rules", str(gp)]) == 2  # no rules: one clear line
     assert "has no fuzzy rules" in capsys.readouterr().err
     assert main(["bench", "--data", str(data / "arm.npz"), "--lwpr", str(model),
                  "--presentations", "300", "--samples", "50", "--rounds", "1", "--json"]) == 0

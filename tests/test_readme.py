@@ -9,8 +9,6 @@ that is neither run nor listed fails the test, so a new snippet cannot slip by.
 
 from __future__ import annotations
 
-import re
-import shlex
 import shutil
 from pathlib import Path
 
@@ -30,42 +28,17 @@ NOT_RUN = {
 }
 
 
-def _blocks(text: str) -> list[tuple[str, str]]:
-    return re.findall(r"^```(\w+)\n(.*?)^```", text, flags=re.S | re.M)
-
-
-def _command(line: str) -> str:
-    """A bash line without its trailing comment."""
-    return re.sub(r"\s+#.*$", "", line).strip()
-
-
 def test_readme_code_blocks_run(tmp_path, monkeypatch, capsys):
     import matplotlib
 
     matplotlib.use("Agg")
-    from rlwpr.cli import main
+    from doc_blocks import blocks, run_blocks
 
-    blocks = _blocks((ROOT / "README.md").read_text(encoding="utf-8"))
-    assert {lang for lang, _ in blocks} <= {"python", "bash"}
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert {lang for lang, _ in blocks(text)} <= {"python", "bash"}
     shutil.copytree(ROOT / "examples", tmp_path / "examples")
     monkeypatch.chdir(tmp_path)
-    ran_python, ran_cli, skipped = 0, 0, set()
-    for lang, code in blocks:
-        if lang == "python":
-            exec(compile(code, "README.md", "exec"), {"__name__": "__readme__"})
-            ran_python += 1
-            continue
-        for raw in code.splitlines():
-            line = _command(raw)
-            if not line:
-                continue
-            if line in NOT_RUN:
-                skipped.add(line)
-                continue
-            argv = shlex.split(line)
-            assert argv[0] == "rlwpr", f"README bash line neither run nor listed: {line!r}"
-            assert main(argv[1:]) == 0, line
-            ran_cli += 1
+    ran_python, ran_cli, skipped = run_blocks(text, "README.md", NOT_RUN, module="__readme__")
     capsys.readouterr()
     assert skipped == set(NOT_RUN)
     assert ran_python >= 5 and ran_cli >= 6
