@@ -46,8 +46,8 @@ def default_names(model: object) -> tuple[list[str] | None, list[str] | None, st
     n_in, n_out = model.n_in, model.n_out  # type: ignore[attr-defined]
     if n_out == 6:
         fields, target = _FIELDS.get(n_in), "tau_ff"
-    else:  # an imported robot log's defaults: measured q, q̇, q̈ → τ
-        k = n_in // n_out if n_in % n_out == 0 else 0
+    else:  # an imported robot log's (N ≥ 2 joints): measured q, q̇, q̈ → τ
+        k = n_in // n_out if n_out >= 2 and n_in % n_out == 0 else 0
         fields, target = (("q", "qd", "qdd")[:k] if 1 <= k <= 3 else None), "tau"
     if fields is None:
         return None, None, None, None
