@@ -36,7 +36,8 @@ def test_train_and_evaluate_every_learner(data, learner, capsys):
     assert main(["train", str(data / "arm.npz"), "--model", learner, "--inputs", inputs,
                  "--presentations", "1500", "--out", str(out), "--quiet"]) == 0
     model = load(out)
-    assert (model.n_in, model.n_out) == (7 * len(inputs.split(",")), 7)
+    n_raw = getattr(model, "n_in_raw", model.n_in)  # RLWPR: before its input history
+    assert (n_raw, model.n_out) == (7 * len(inputs.split(",")), 7)
     capsys.readouterr()
     assert main(["evaluate", str(out), str(data / "arm.npz"), "--json"]) == 0
     res = json.loads(capsys.readouterr().out)

@@ -7,15 +7,16 @@ import pytest
 
 sklearn = pytest.importorskip("sklearn")
 from sklearn.base import clone  # noqa: E402
-from sklearn.utils.estimator_checks import check_estimator  # noqa: E402
 
+from conftest import sklearn_checks  # noqa: E402
 from rlwpr import LWPRRegressor, RFWRRegressor, RLWPRRegressor  # noqa: E402
 
 
+@pytest.mark.filterwarnings("error::sklearn.exceptions.SkipTestWarning")
 @pytest.mark.parametrize("est", [LWPRRegressor(), RFWRRegressor()], ids=lambda e: type(e).__name__)
 def test_check_estimator(est):
     """scikit-learn's own estimator checks; none is marked as an expected failure."""
-    results = check_estimator(est, on_fail=None)
+    results = sklearn_checks(est)
     failed = [(r["check_name"], str(r["exception"])[:200]) for r in results
               if r["status"] == "failed"]
     assert len(results) > 40
@@ -84,7 +85,7 @@ def test_rlwpr_streaming_keeps_the_trajectory():
     rng = np.random.default_rng(3)
     X = rng.uniform(-1, 1, (120, 2))
     y = np.convolve(X[:, 0] + 0.5 * X[:, 1], [1.0, 0.6], mode="full")[:120]  # has memory
-    params = dict(init_D=4.0, w_gen=0.2, recurrence="local")
+    params = dict(init_D=4.0, w_gen=0.2, recurrence="local", norm_warmup=0)  # learn at once
     est = RLWPRRegressor(**params)
     ref = RLWPR(2, 1, **params)
     ref.reset()

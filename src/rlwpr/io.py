@@ -38,12 +38,16 @@ RLWPR of version 1 is refused, saying why); a file from a newer format
 version is refused with a message saying so. ``class`` "SSGPR"
 (:class:`rlwpr.SSGPR`) holds ``Om``, ``Rp``, ``W``, ``B``, ``ratio``, ``st``
 instead of the network arrays (read by :meth:`rlwpr.SSGPR.load`, through the
-same bounded reader); an LWPR/RFWR with ``linear=True`` adds ``LW``, ``LP``
+same bounded reader); ``class`` "SemiparametricDynamics"
+(:class:`rlwpr.SemiparametricDynamics`) holds ``urdf`` (the URDF text), ``R``, ``b``,
+``theta0``, ``prior_sd``, ``w`` and the residual learner's own model file as the bytes
+``residual`` (read by :meth:`rlwpr.SemiparametricDynamics.load`); an LWPR/RFWR with
+``linear=True`` adds ``LW``, ``LP``
 (its global linear part, :mod:`rlwpr.linear_part`).
 
 :func:`load` also reads the model files of the reference LWPR C library
 (binary, XML, or gzip of either; recognised by their content, not by the file
-name) and :func:`save` writes them with ``format="lwpr-binary"`` or
+name; ``max_bytes`` bounds them too) and :func:`save` writes them with ``format="lwpr-binary"`` or
 ``format="lwpr-xml"``; see :mod:`rlwpr.lwpr_c` and ``docs/formats.md``.
 """
 
@@ -59,9 +63,10 @@ import numpy as np
 from . import _kernels as K
 from . import _layout as L
 from . import lwpr_c
-from ._files import NpzReader, atomic_write
+from ._files import NpzReader, atomic_write, check_max_bytes, read_head
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
 from .network import NETWORK_CLASSES, Network
+from .semiparametric import SemiparametricDynamics
 from .ssgpr import SSGPR
 
 FORMAT_NAME = MODEL_FORMAT
@@ -99,7 +104,9 @@ def save(model: Network, path: str | os.PathLike[str], format: str = "npz") -> N
     if format not in SAVE_FORMATS:
         raise ValueError(f"format must be one of {', '.join(SAVE_FORMATS)}; got {format!r}")
     name = type(model).__name__
-    if name == "SSGPR":
+    if name in ("SSGPR", "SemiparametricDynamics"):
+        if format != "npz":
+            raise ValueError(f"a {name} is saved in the npz format only, not {format!r}")
         model.save(path)  # type: ignore[attr-defined]
         return
     if name not in NETWORK_CLASSES:
@@ -173,12 +180,22 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
     :mod:`rlwpr.lwpr_c`).
     """
     where = repr(os.fspath(path))
-    if os.path.isfile(path):  # a regular file: sniff for the C library's formats (a FIFO
-        # or device is refused by NpzReader without being opened)
-        with open(path, "rb") as fh:
-            head = fh.read(64)
-        if lwpr_c.sniff(head) in ("lwpr-binary", "lwpr-xml", "gzip"):
-            return lwpr_c.load(path)
+    if max_bytes is not None:
+        max_bytes = check_max_bytes(max_bytes)
+
+    def error(msg: str) -> ValueError:
+        return ValueError(f"{where}: not a readable rlwpr model file: {msg}")
+
+    # what the file is, from its first bytes (a FIFO or device is refused without being
+    # opened for reading; an unreadable pseudo-file such as /proc/self/mem is an error)
+    head = read_head(path, error)
+    kind = lwpr_c.sniff(head)
+    if kind in ("lwpr-binary", "lwpr-xml", "gzip"):
+        return lwpr_c.load(path, max_bytes=max_bytes)
+    if kind != "npz":
+        raise error("not recognised: neither an .npz (zip) archive nor a model file of the "
+                    "LWPR C library (binary, XML or gzip)" + (" (empty file)" if not head else
+                                                             f"; it starts with {head[:8]!r}"))
     with NpzReader(path, "rlwpr model file", budget=max_bytes) as z:
         if "header" not in z.names:
             missing = sorted(set(_NEED) - z.names)
@@ -201,7 +218,11 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
                              f"library reads ({FORMAT_VERSION}); upgrade rlwpr")
         if header.get("class") == "SSGPR":  # another learner's arrays: its own reader
             z.close()
-            return SSGPR.load(path)
+            return SSGPR.load(path, max_bytes=max_bytes)
+        if header.get("class") == "SemiparametricDynamics":
+            z.close()
+            return SemiparametricDynamics.load(  # type: ignore[return-value]
+                path, max_bytes=max_bytes)
         missing = sorted(set(_NEED) - z.names)
         if missing:
             raise ValueError(f"{where} is not a complete rlwpr model file: missing entries "
@@ -258,22 +279,46 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         }
         # LWPR(linear=True): the global linear part (shapes checked by the model)
         extra = {k: z.read(k, np.float64, (None, None)) for k in ("LW", "LP") if k in z.names}
+    return _assemble(cls, n_in, n_out, params, auto, arrays, extra, lay, ver, where)
+
+
+def _assemble(cls: type[Network], n_in: int, n_out: int, params: dict[str, Any],
+              auto: list[bool], arrays: dict[str, np.ndarray], extra: dict[str, np.ndarray],
+              lay: np.ndarray, ver: int, where: str) -> Network:
+    """A model of ``cls`` from state arrays trimmed to the RFs in use (``lay``: the layout
+    of this version the header gives; ``ver`` 1: the arrays of rlwpr 0.1, converted),
+    validated (:func:`_validate_state`) before anything is set."""
+    cname = cls.__name__
+    k = arrays["F"].shape[1]
     if ver == 1:
         _upgrade_v1(arrays, lay, where)
     if not np.array_equal(arrays["lay"], lay):
         raise ValueError(f"state layout in {where} does not match a "
                          f"{cname}({n_in}, {n_out}) of this version")
     try:
-        model = cls(n_in, n_out, **params)
+        n_arg = n_in
+        if cname == "RLWPR":  # n_in counts the input-history differences (rlwpr.md §1b)
+            taps = params.get("input_history") or ()
+            n_arg = n_in - (len(taps) if isinstance(taps, (list, tuple)) else 0)
+        model = cls(n_arg, n_out, **params)
     except (KeyError, TypeError, ValueError, OverflowError, np.linalg.LinAlgError) as exc:
         raise ValueError(f"invalid parameters in {where}: {exc}") from None
     if not np.array_equal(model._lay, lay):
         raise ValueError(f"state layout in {where} does not match its parameters")
     if ver == 1:  # the parameter slots version 1 did not have, from the header's parameters
         prm = arrays["prm"]
+        if prm.shape != (model._prm.size - (L.N_PARAMS - _V1_N_PARAMS),):
+            raise ValueError(f"parameter vector in {where} is not that of file format 1")
         arrays["prm"] = np.concatenate([prm[:_V1_N_PARAMS],
                                         model._prm[_V1_N_PARAMS:L.N_PARAMS],
                                         prm[_V1_N_PARAMS:]])
+    for name, want in (("G", model._G.shape[2]), ("S", model._S.shape[1])):
+        a = arrays[name]
+        if a.ndim != (3 if name == "G" else 2) or a.shape[-1] != want or a.shape[0] != n_out:
+            raise ValueError(f"state array {name} in {where} has an unexpected shape "
+                             f"{a.shape}")
+    if arrays["G"].shape[1] != k or arrays["prm"].shape != model._prm.shape:
+        raise ValueError(f"state arrays in {where} have inconsistent shapes")
     _validate_state(model, arrays, where)
     F, G, S, prm = arrays["F"], arrays["G"], arrays["S"], arrays["prm"]
     model._ensure_capacity(k)
@@ -281,12 +326,95 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
     model._G[:, :k] = G
     model._S[:] = S
     model._prm[:] = prm
-    model._norm_auto = (auto[0], auto[1])
+    model._norm_auto = (bool(auto[0]), bool(auto[1]))
     if hasattr(model, "_set_extra_state"):
         model._set_extra_state(extra, where)
     elif extra:
         raise ValueError(f"{where} has entries {sorted(extra)} a {cname} does not have")
+    _trial(model, where)
     return model
+
+
+#: Largest magnitude a loaded state value may have: learning keeps normalised values
+#: below VALUE_MAX (1e20) and the statistics products of a few of them; 1e300 in an F
+#: entry (a mutated file) predicted ±inf.
+VALUE_BOUND = 1e200
+#: RF centres at which a loaded model is tried (see _trial).
+_TRIAL_POINTS = 8
+
+
+def _trial(model: Network, where: str) -> None:
+    """The loader's promise is a ValueError or a model that predicts and learns with a
+    finite state: checked by predicting at the first RF centres of every output and
+    learning 4 of those samples (their own predictions as targets) on a copy. A state
+    that passes every range check and still turns non-finite (or refuses to learn) is
+    refused here, naming the step."""
+    import copy
+
+    n = int(getattr(model, "n_in_raw", model.n_in))  # RLWPR: without its input history
+    pts = [(model._G[j, k, :model.n_in] * model.norm_in)[:n]
+           for j in range(model.n_out) for k in range(min(model.num_rfs[j], _TRIAL_POINTS))]
+    if not pts:
+        return
+    trial = copy.deepcopy(model)
+    recurrent = hasattr(trial, "predict_one")
+    try:
+        with np.errstate(all="ignore"):
+            preds = []
+            for x in pts:
+                p = trial.predict_one(x, advance=False) if recurrent else trial.predict(x)
+                if not np.isfinite(p).all():
+                    raise ValueError("a prediction at an RF centre is not finite")
+                preds.append(np.asarray(p, dtype=np.float64).reshape(-1))
+            for x, p in list(zip(pts, preds, strict=True))[:4]:
+                trial.update(x, p)
+            st = trial._state()
+            if not all(np.isfinite(a).all() for a in st.values()):
+                raise ValueError("learning one sample makes the state non-finite")
+    except (ValueError, FloatingPointError, ZeroDivisionError) as exc:
+        raise ValueError(f"the state in {where} does not predict and learn: {exc}") from None
+
+
+def from_pickled_state(cls: type[Network], state: dict[str, Any]) -> Network:
+    """A model from the ``__dict__`` of a pickled network of an earlier version (rlwpr
+    0.1: the state layout of file format 1, no linear part), converted and validated as
+    a file of that version would be (``ValueError`` saying why not: an RLWPR of 0.1 is
+    refused, as its file would be)."""
+    where = f"a pickled {cls.__name__}"
+    try:
+        n_in, n_out, params = state["n_in"], state["n_out"], dict(state["_params"])
+        lay_old = np.asarray(state["_lay"], dtype=np.int64)
+        F, G, S = (np.asarray(state[k], dtype=np.float64) for k in ("_F", "_G", "_S"))
+        prm = np.asarray(state["_prm"], dtype=np.float64)
+        auto = list(state.get("_norm_auto", (False, False)))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{where} of an unknown version: {type(exc).__name__}: {exc}") \
+            from None
+    if lay_old.shape == (_V1_N_LAYOUT,):
+        ver = 1
+    elif lay_old.shape == (L.N_LAYOUT,):
+        ver = 2
+    else:
+        raise ValueError(f"{where} has a state layout of {lay_old.size} entries, of no "
+                         "version this library knows")
+    if ver == 1 and cls.__name__ == "RLWPR":
+        raise ValueError(f"{where} is from rlwpr 0.1: its recurrent weights were learned by "
+                         "the former rule, which this version replaced (docs/rlwpr-e1.md); "
+                         "retrain the network")
+    if ver == 1:
+        params.setdefault("template_projections", False)
+    if not isinstance(n_in, int) or not isinstance(n_out, int) or F.ndim != 3 or S.ndim != 2:
+        raise ValueError(f"{where} has state arrays of unexpected shapes")
+    counts = S[:, L.S_NUM_RFS]
+    if not np.all((counts >= 0) & (counts <= F.shape[1]) & (counts == np.round(counts))):
+        raise ValueError(f"{where} has inconsistent RF counts")
+    k = int(counts.max()) if counts.size else 0
+    lay = _expected_layout(cls, n_in, n_out, params, where)
+    arrays = {"lay": lay_old, "F": F[:, :k].copy(), "G": G[:, :k].copy(), "S": S.copy(),
+              "prm": prm.copy()}
+    extra = {name: np.asarray(state[attr], dtype=np.float64)
+             for name, attr in (("LW", "_LW"), ("LP", "_LP")) if state.get(attr) is not None}
+    return _assemble(cls, n_in, n_out, params, auto, arrays, extra, lay, ver, where)
 
 
 def _upgrade_v1(arrays: dict[str, np.ndarray], lay: np.ndarray, where: str) -> None:
@@ -313,16 +441,37 @@ def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -
     for name, a in (("F", F), ("G", G), ("S", S), ("prm", prm)):
         if not np.isfinite(a).all():
             raise ValueError(f"state array {name} in {where} has NaN or inf")
+        # ranges, not only finiteness: a value near the overflow bound makes the first
+        # prediction or update overflow; a subnormal one is a division by ~0 waiting
+        big = np.abs(a).max() if a.size else 0.0
+        if big > VALUE_BOUND:
+            raise ValueError(f"state array {name} in {where} has a value of {big:.3g}, beyond "
+                             f"the {VALUE_BOUND:g} a model's state can reach")
+        if np.any((a != 0.0) & (np.abs(a) < np.finfo(np.float64).tiny)):
+            raise ValueError(f"state array {name} in {where} has a subnormal value (below "
+                             f"{np.finfo(np.float64).tiny:.3g} in magnitude)")
     o = L.prm_slice("norm_in", n, model.n_out).start  # the parameters before the normalisation
-    if not np.allclose(prm[:o], model._prm[:o], rtol=1e-12, atol=0.0):
-        bad = int(np.argmax(~np.isclose(prm[:o], model._prm[:o], rtol=1e-12, atol=0.0)))
+    # init_M may be the factor a C library file held (to_lwpr keeps its bits): a Cholesky
+    # factor of init_D to that file's precision (XML: 7 digits), not necessarily ours
+    im = L.prm_slice("init_m", n, model.n_out)
+    same = np.isclose(prm[:o], model._prm[:o], rtol=1e-12, atol=0.0)
+    same[im] = True
+    if not same.all():
         raise ValueError(f"the parameter vector in {where} differs from the header's "
-                         f"parameters (first at index {bad})")
+                         f"parameters (first at index {int(np.argmax(~same))})")
+    M0 = prm[im].reshape(n, n)
+    D0 = model._prm[L.prm_slice("init_d", n, model.n_out)].reshape(n, n)
+    if np.any(np.tril(M0, -1) != 0.0) or not np.all(np.diag(M0) > 0) or not np.allclose(
+            M0.T @ M0, D0, rtol=0.0, atol=1e-4 * np.abs(D0).max()):
+        raise ValueError(f"the parameter vector in {where}: init_M is not the Cholesky "
+                         "factor of the header's init_D")
     for key, sl, size in (("norm_in", slice(o, o + n), n), ("norm_out", slice(o + n, None),
                                                              n_out)):
         v = prm[sl]
         if v.shape != (size,) or not np.all(v > 0):
             raise ValueError(f"{key} in {where} must be positive")
+        if not np.all((v >= 1e-300) & (v <= 1e300)):
+            raise ValueError(f"{key} in {where} must be in [1e-300, 1e300]")
         if model._params.get(key) is not None and not np.allclose(v, model._prm[sl],
                                                                  rtol=1e-12, atol=0.0):
             raise ValueError(f"{key} in {where} differs from the header's parameters")
@@ -356,6 +505,13 @@ def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -
         if not integral(nreg, 1, n if lm == L.LM_PLS else 1):
             raise ValueError(f"output {j} in {where}: an RF has an invalid number of "
                              "projections")
+        used = np.arange(n)[None, :] < nreg[:, None]  # the projections in use, per RF
+        for slot, what, ok in ((L.L_SUM_W, "sum_w", lambda v: v > 0),
+                               (L.L_LAMBDA, "forgetting factor", lambda v: (v > 0) & (v <= 1))):
+            o = int(lay[slot])
+            if not np.all(ok(rows[:, o:o + n]) | ~used):
+                raise ValueError(f"output {j} in {where}: an RF has an invalid {what} (a "
+                                 "divisor of its statistics)")
         D = rows[:, od:od + n * n].reshape(c, n, n)
         M = rows[:, om:om + n * n].reshape(c, n, n)
         if np.abs(M).max() > K.M_MAX * (1 + 1e-12):

@@ -129,9 +129,14 @@ class _RegressorBase(RegressorMixin, BaseEstimator):
             if not hasattr(self, "feature_names_one_"):
                 self.feature_names_one_ = list(x)
             try:
-                x = [x[k] for k in self.feature_names_one_]
+                vals = [x[k] for k in self.feature_names_one_]
             except KeyError as exc:
                 raise ValueError(f"feature {exc} missing from x") from None
+            if len(x) != len(vals):
+                extra = [k for k in x if k not in set(self.feature_names_one_)]
+                raise ValueError(f"unknown feature(s) {extra} in x: the model learns the "
+                                 f"features of the first sample, {self.feature_names_one_}")
+            x = vals
         return np.asarray(x, dtype=float).reshape(1, -1)
 
     def learn_one(self, x: Mapping[Any, float] | Sequence[float], y: float | Sequence[float]
@@ -211,7 +216,7 @@ class RLWPRRegressor(_RegressorBase):
                  kernel: str = "gaussian", max_rfs: int | None = None, norm_in: Any = None,
                  norm_out: Any = None, order: int = 1, recurrence: str = "local",
                  lambda_rec: float = 0.999, alpha_reg: float = 0.1, p0: float = 100.0,
-                 teacher_forcing: bool = False, n_epochs: int = 5,
+                 teacher_forcing: bool = False, norm_warmup: int = 1000, n_epochs: int = 5,
                  random_state: int | None = 0) -> None:
         _store_params(self, locals())
 
@@ -268,7 +273,8 @@ class RLWPRRegressor(_RegressorBase):
                   ) -> RLWPRRegressor:
         """Learn the next time step of the stream (River's API) and advance time; after
         ``predict_one(x)`` with the same x, learns that step. The first call creates the
-        model (``norm_in``/``norm_out`` as given, else 1)."""
+        model (``norm_in``/``norm_out`` as given, else estimated over the first
+        ``norm_warmup`` samples, :meth:`rlwpr.RLWPR.update`)."""
         xv = self._one(x)
         yv = np.atleast_1d(np.asarray(y, dtype=float)).reshape(1, -1)
         if not hasattr(self, "model_"):
@@ -398,3 +404,73 @@ class SSGPRRegressor(_RegressorBase):
             if return_std:
                 std = std[:, 0]
         return (mean, std) if return_std else mean
+
+
+class SemiparametricRegressor(RegressorMixin, BaseEstimator):
+    """scikit-learn estimator around :class:`rlwpr.SemiparametricDynamics`.
+
+    X is (N, 3n) = (q, q̇, q̈), y is (N, n) joint torques of the robot of ``urdf`` (a
+    file path; ``joints``/``lock`` as in :func:`rlwpr.robots.from_urdf`). ``fit`` learns
+    ``n_epochs`` shuffled passes (``random_state``) by the model's ``update``;
+    ``partial_fit`` one pass in order; ``learn_one``/``predict_one`` River-style. The other
+    parameters are the model's. Its input width is fixed by the URDF, so it is not run
+    through ``check_estimator`` (which feeds arbitrary widths).
+    """
+
+    def __init__(self, urdf: str | None = None, joints: Sequence[str] | None = None,
+                 lock: Any = None, residual: str = "lwpr",
+                 residual_params: Mapping[str, Any] | None = None,
+                 friction: Sequence[str] = ("viscous", "coulomb", "coulomb_even", "offset"),
+                 armature: bool = True, gravity: bool = True, forgetting: float = 0.9999,
+                 prior_std: float = 0.5, consistent: bool = False,
+                 order: str = "residual_first", torque_scale: Any = None, n_epochs: int = 1,
+                 random_state: int = 0) -> None:
+        _store_params(self, locals())
+
+    def _new_model(self) -> Any:
+        from .semiparametric import SemiparametricDynamics
+
+        if self.urdf is None:
+            raise ValueError("urdf (a URDF file path) is required")
+        kw = {k: v for k, v in self.get_params(deep=False).items()
+              if k not in ("urdf", "n_epochs", "random_state")}
+        return SemiparametricDynamics(self.urdf, **kw)
+
+    def fit(self, X: ArrayLike, y: ArrayLike) -> SemiparametricRegressor:
+        """Learn from (X, y): ``n_epochs`` shuffled passes."""
+        X, y = _validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        model = self._new_model()
+        model.fit(X, np.asarray(y, dtype=float).reshape(X.shape[0], -1),
+                  epochs=self.n_epochs, shuffle=True, seed=self.random_state)
+        self.model_ = model
+        return self
+
+    def partial_fit(self, X: ArrayLike, y: ArrayLike) -> SemiparametricRegressor:
+        """One pass over (X, y) in the given order; creates the model on the first call."""
+        first = not hasattr(self, "model_")
+        X, y = _validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64,
+                              reset=first)
+        model = self._new_model() if first else self.model_
+        model.fit(X, np.asarray(y, dtype=float).reshape(X.shape[0], -1))
+        self.model_ = model
+        return self
+
+    def predict(self, X: ArrayLike) -> np.ndarray:
+        """Predicted torques (N, n)."""
+        check_is_fitted(self, "model_")
+        X = _validate_data(self, X, reset=False, dtype=np.float64)
+        return self.model_.predict(X)
+
+    def learn_one(self, x: Sequence[float], y: Sequence[float]) -> SemiparametricRegressor:
+        """Learn one sample (River's API)."""
+        return self.partial_fit(np.asarray(x, dtype=float).reshape(1, -1),
+                                np.asarray(y, dtype=float).reshape(1, -1))
+
+    def predict_one(self, x: Sequence[float]) -> np.ndarray:
+        """Predict one sample (River's API)."""
+        return self.predict(np.asarray(x, dtype=float).reshape(1, -1))[0]
+
+    def __sklearn_tags__(self) -> Any:
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        return tags

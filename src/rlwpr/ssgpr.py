@@ -37,7 +37,7 @@ from . import _ssgpr_kernels as K
 from ._files import NpzReader, atomic_write
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
 from .gp_hyper import fit_gp_hyperparameters  # scipy only when called
-from .network import _as_batch, _as_float_array
+from .network import _as_batch, _as_float_array, _kernel_ready
 
 Array = NDArray[np.float64]
 
@@ -51,6 +51,7 @@ DEFAULTS: dict[str, Any] = {
     "forgetting": 1.0,
     "linear": False,
     "orthogonal": False,
+    "linear_scale": None,
     "seed": 0,
 }
 
@@ -58,6 +59,14 @@ DEFAULTS: dict[str, Any] = {
 SELECT_SCALES = (0.4, 0.5, 0.6, 0.7, 0.85, 1.0)
 #: noise/signal ratios tried by ``fit_hyperparameters(..., holdout=...)`` (besides the GP's)
 SELECT_RATIOS = tuple(float(r) for r in np.logspace(-7, -1, 13))
+
+
+#: Smallest forgetting**n_basis (see _check_params), range of signal_var / noise_var and of
+#: their ratio: measured, noise_var=1e-300 or signal_var=1e300 gave non-finite weights;
+#: ratios of 1e-16 and variances of 1e±100 stayed finite and accurate.
+FORGET_MIN = 1e-16
+VAR_RANGE = (1e-100, 1e100)
+RATIO_RANGE = (1e-16, 1e16)
 
 
 def _bad(msg: str) -> ValueError:
@@ -82,15 +91,22 @@ class SSGPR:
             (n_in + 1 more basis functions, the same prior): the kernel gains the
             linear term σ_f²(xᵀx' + 1)/D, so functions linear in some inputs (robot
             dynamics are linear in q̈) need no random features to express that.
+        linear_scale: None, or (n_in,) positive input scales s_i (with ``linear``): the
+            prior of the linear weight of input i is N(0, σ_f²/s_i²) — the same model as
+            linear features x_i/s_i, so the linear part treats inputs of any units alike
+            (:meth:`from_data` sets s = the inputs' standard deviations). Needs
+            ``forgetting`` = 1 (the prior refill of forgetting is uniform).
         orthogonal: orthogonal random features (blocks of n_in frequencies
             orthogonal in the ℓ-scaled space, norms χ-distributed; Yu et al.,
             NeurIPS 2016): the same kernel, a lower-variance estimate of it.
         seed: seed of the frequencies.
 
+    Start with :meth:`from_data` (the configuration that works; the constructor's
+    defaults — plain features, no linear part — are the textbook model).
+
     Example::
 
-        gp = SSGPR(18, 6, n_features=450, linear=True, orthogonal=True)
-        gp.fit_hyperparameters(X[:20000], Y[:20000], n_subsample=500, holdout=0.2)
+        gp = SSGPR.from_data(X[:20000], Y[:20000])   # rows in time order, any units
         for x, y in stream:
             y_before = gp.update(x, y)
         mean, var = gp.predict(X_test, return_var=True)
@@ -112,6 +128,54 @@ class SSGPR:
         self._lam = float(p["forgetting"])
         self._init_state()
 
+    @classmethod
+    def from_data(cls, X: ArrayLike, Y: ArrayLike, n_features: int = 450, *, seed: int = 0,
+                  holdout: float = 0.2, n_subsample: int = 1000, min_noise: float = 1e-8,
+                  n_select: int = 20000, forgetting: float = 1.0, learn: bool = True
+                  ) -> SSGPR:
+        """The configuration that works, in one call: the README's "SSGPR, ARD, shared
+        features" row (E1 test nMSE 0.0065 in the full run).
+
+        ``n_features`` orthogonal random features of one shared ARD kernel plus linear
+        features ``[x; 1]``; the kernel's hyper-parameters by an exact GP's marginal
+        likelihood on ``n_subsample`` rows (noise floor ``min_noise``), then the
+        length-scale factor and the noise ratio of *this* finite feature model chosen
+        on held-out blocks of the rows (``holdout``, see :meth:`fit_hyperparameters`;
+        off when X has fewer than 600 rows); with ``learn`` the rows are then learned
+        once each in a seeded shuffled order. X (N, n_in) in time order (the hold-out
+        blocks are contiguous rows: whole stretches of movement), Y (N, n_out) or (N,).
+        Inputs in any units: the length-scales are per input and the linear features'
+        prior is scaled by the inputs' standard deviations (``linear_scale``; with
+        ``forgetting`` < 1 it is left out). Needs scipy. Why these values, measured on
+        E1, the KUKA log and a synthetic set: ``benchmarks/ssgpr_defaults.py`` and
+        ``docs/ssgpr.md``.
+        """
+        Xv = _as_float_array(X, "X")
+        if Xv.ndim != 2 or Xv.shape[0] < 2 or Xv.shape[1] < 1:
+            raise _bad(f"X must be a 2-D array (N, n_in) with N ≥ 2, got shape {Xv.shape}")
+        Yv = _as_float_array(Y, "Y")
+        if Yv.ndim == 1:
+            Yv = Yv[:, None]
+        if Yv.ndim != 2 or Yv.shape[0] != Xv.shape[0]:
+            raise _bad(f"Y must be (N,) or (N, n_out) with the N = {Xv.shape[0]} rows of "
+                       f"X, got shape {np.shape(Y)}")
+        sd = Xv.std(axis=0)  # the linear features' prior in the inputs' own units
+        scale = np.where(np.isfinite(sd) & (sd > 1e-12), sd, 1.0)
+        m = cls(int(Xv.shape[1]), int(Yv.shape[1]), n_features=n_features, linear=True,
+                orthogonal=True, seed=seed, forgetting=forgetting,
+                **({"linear_scale": scale.tolist()} if forgetting == 1.0 else {}))
+        Xv = m._batch(Xv, m.n_in, "X")
+        Yv = m._batch(Yv, m.n_out, "Y")
+        block = 300
+        m.fit_hyperparameters(Xv, Yv, n_subsample=n_subsample, seed=seed,
+                              min_noise=min_noise,
+                              holdout=holdout if Xv.shape[0] >= 2 * block else 0.0,
+                              block=block, n_select=n_select)
+        if learn:
+            idx = np.random.default_rng(seed).permutation(Xv.shape[0])
+            m.partial_fit(Xv[idx], Yv[idx])
+        return m
+
     # ------------------------------------------------------------------ parameters
     def _check_params(self, p: dict[str, Any]) -> tuple[Array, Array, Array]:
         nf = p["n_features"]
@@ -120,9 +184,30 @@ class SSGPR:
         lam = p["forgetting"]
         if isinstance(lam, bool) or not isinstance(lam, numbers.Real) or not 0.0 < lam <= 1.0:
             raise _bad(f"forgetting must be a number in (0, 1], got {lam!r}")
+        # the prior is refilled one coordinate per update, so each coordinate of A decays
+        # by λ^n_basis between refills; below FORGET_MIN (double precision's resolution)
+        # A loses positive definiteness: measured, forgetting=0.5 with 200 features gave
+        # NaN after ~100 samples, 0.8 with 100 features (λ^200 = 4e-20) stayed finite
+        nb = 2 * int(nf) + (self.n_in + 1 if p["linear"] is True else 0)
+        if lam ** nb < FORGET_MIN:
+            raise _bad(f"forgetting={lam!r} is too small for {nb} basis functions: the prior, "
+                       f"refilled once every {nb} updates, would decay by forgetting**{nb} "
+                       f"< {FORGET_MIN:g} in between (NaN); use forgetting >= "
+                       f"{FORGET_MIN ** (1 / nb):.6f} or fewer features")
         for name in ("linear", "orthogonal"):
             if not isinstance(p[name], (bool, np.bool_)):
                 raise _bad(f"{name} must be True or False, got {p[name]!r}")
+        ls = p["linear_scale"]
+        if ls is not None:
+            lsa = _as_float_array(ls, "linear_scale")
+            if lsa.shape != (self.n_in,) or not (np.isfinite(lsa).all() and (lsa > 0).all()):
+                raise _bad(f"linear_scale must be None or {self.n_in} finite positive numbers, "
+                           f"got shape {lsa.shape}")
+            if not p["linear"]:
+                raise _bad("linear_scale scales the linear features: it needs linear=True")
+            if p["forgetting"] != 1.0:
+                raise _bad("linear_scale needs forgetting=1 (forgetting refills a uniform "
+                           "prior)")
         sd = p["seed"]
         if isinstance(sd, bool) or not isinstance(sd, numbers.Integral) or sd < 0:
             raise _bad(f"seed must be a non-negative integer, got {sd!r}")
@@ -143,10 +228,18 @@ class SSGPR:
                 a = np.full(self.n_out, float(a))
             if a.shape != (self.n_out,):
                 raise _bad(f"{name} must be a scalar or ({self.n_out},); got shape {a.shape}")
-            if not (np.isfinite(a).all() and (a > 0).all()):
-                raise _bad(f"{name} must be finite and positive")
+            if not (np.isfinite(a).all() and (a >= VAR_RANGE[0]).all()
+                    and (a <= VAR_RANGE[1]).all()):
+                raise _bad(f"{name} must be finite, in [{VAR_RANGE[0]:g}, {VAR_RANGE[1]:g}], "
+                           f"got {a.tolist()}")
             out.append(a.astype(np.float64))
         sf2, sn2 = out
+        r = sn2 / sf2
+        if not ((r >= RATIO_RANGE[0]) & (r <= RATIO_RANGE[1])).all():
+            raise _bad(f"noise_var / signal_var must be in [{RATIO_RANGE[0]:g}, "
+                       f"{RATIO_RANGE[1]:g}] (the prior's weight in the Cholesky factor; "
+                       f"beyond, the factor is singular to double precision), got "
+                       f"{r.tolist()}")
         G = ell.shape[0]
         ratio = (sn2 / sf2).reshape(G, -1)
         if not np.allclose(ratio, ratio[:, :1], rtol=1e-9, atol=0.0):
@@ -208,7 +301,7 @@ class SSGPR:
         self._ratio = (self._sn2 / self._sf2).reshape(G, m)[:, 0].copy()
         self._Rp = np.zeros((G, n * (n + 1) // 2))
         diag = np.array([k * n - (k * (k - 1)) // 2 for k in range(n)])
-        self._Rp[:, diag] = np.sqrt(self._ratio)[:, None]
+        self._Rp[:, diag] = np.sqrt(self._ratio)[:, None] * self._prior_scale()[None, :]
         self._W = np.zeros((G, n, m))
         self._B = np.zeros((G, n, m))
         self._st = np.zeros(2)
@@ -216,19 +309,30 @@ class SSGPR:
         self._out = np.zeros(self.n_out)
         self._var = np.zeros(G)
 
+    def _prior_scale(self) -> Array:
+        """(n_basis,) square roots of the prior precisions relative to σ_n²/σ_f²: 1, and
+        ``linear_scale`` for the linear features' inputs."""
+        sc = np.ones(self.n_basis)
+        ls = self._params.get("linear_scale")
+        if ls is not None:
+            D = 2 * int(self._params["n_features"])
+            sc[D:D + self.n_in] = np.asarray(ls, dtype=np.float64)
+        return sc
+
     def reset(self) -> None:
         """Forget everything learned (back to the prior; same frequencies)."""
         self._init_state()
 
     # ------------------------------------------------------------------ validation
     def _vec(self, a: ArrayLike, size: int, name: str) -> Array:
-        if not (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,)):
+        if not (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,)
+                and a.flags.carray):  # read-only / strided: copied (no new compilation)
             arr = _as_float_array(a, name)
             if arr.ndim == 0 and size == 1:
                 arr = arr.reshape(1)
             if arr.shape != (size,):
                 raise _bad(f"{name} must have shape ({size},), got {arr.shape}")
-            a = np.ascontiguousarray(arr)
+            a = _kernel_ready(arr)
         if not np.isfinite(a).all():
             raise _bad(f"{name} contains NaN or inf; the model was not changed")
         return a
@@ -295,7 +399,8 @@ class SSGPR:
         (same shape; an extra O(n²) triangular solve per sample and group).
         ``cutoff`` is accepted for the networks' call signature ``predict(x, cutoff)``
         (the feed-forward modules use it) and ignored: there are no activations here."""
-        if not (type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (self.n_in,)):
+        if not (type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (self.n_in,)
+                and X.flags.carray):
             arr = _as_float_array(X, "X")
             if arr.ndim > 1:
                 if out is not None:
@@ -419,7 +524,7 @@ class SSGPR:
                 cols = list(range(self.n_out)) if G == 1 else [g]
                 c, r, table = _select_scale_ratio(
                     Xv, Yv[:, cols], tr, va, E[g], ell[g], sn2[cols[0]] / sf2[cols[0]],
-                    bool(self._params["linear"]))
+                    bool(self._params["linear"]), self._params.get("linear_scale"))
                 ell[g] *= c
                 sn2[cols] = r * sf2[cols]
                 info["groups"][g].update({"gp_ratio": float(sn2[cols[0]] / sf2[cols[0]]),
@@ -445,14 +550,20 @@ class SSGPR:
         atomic_write(path, lambda fh: np.savez_compressed(fh, header=text, **arrays))
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> SSGPR:
-        """Read a file written by :meth:`save` (also reached through :func:`rlwpr.load`)."""
+    def load(cls, path: str | os.PathLike[str], *, max_bytes: int | None = None) -> SSGPR:
+        """Read a file written by :meth:`save` (also reached through :func:`rlwpr.load`).
+
+        ``max_bytes``: the most memory (arrays read and the model's own) the file may
+        make this call allocate (default: the read budget of :class:`rlwpr._files.NpzReader`,
+        64 MB + 256 × the file size)."""
         where = repr(os.fspath(path))
         need = ("Om", "Rp", "W", "B", "ratio", "st")
         # bounded reading (rlwpr._files.NpzReader: regular files only, sizes checked before
-        # decompressing); every array is read, within the budget, before the model is built,
-        # and the model's own arrays have the sizes of the arrays read (checked below)
-        with NpzReader(path, "rlwpr SSGPR model file") as z:
+        # decompressing). The shapes of every array follow from the header; they are
+        # checked against the arrays' own headers, and the memory the model needs against
+        # the budget, before any array is read or the model (whose Cholesky factor is
+        # O(n_features²)) is built.
+        with NpzReader(path, "rlwpr SSGPR model file", budget=max_bytes) as z:
             missing = sorted({"header", *need} - z.names)
             if missing:
                 raise ValueError(f"{where} is not a readable SSGPR model file: missing "
@@ -461,21 +572,27 @@ class SSGPR:
                 header = json.loads(z.read_text("header"))
             except (json.JSONDecodeError, RecursionError) as exc:
                 raise ValueError(f"corrupt model header in {where}: {exc}") from None
-            arrays = {k: z.read(k, np.float64) for k in need}
-        if not isinstance(header, dict) or header.get("format") != MODEL_FORMAT \
-                or header.get("class") != "SSGPR":
-            raise ValueError(f"{where} is not an rlwpr SSGPR model file")
-        ver = header.get("format_version")
-        if not isinstance(ver, int) or not 1 <= ver <= MODEL_FORMAT_VERSION:
-            raise ValueError(f"{where} has format version {ver!r}; this library reads "
-                             f"1..{MODEL_FORMAT_VERSION}")
-        om = arrays["Om"].shape
-        p = header.get("params")
-        wsh = arrays["W"].shape
-        if (len(om) != 3 or len(wsh) != 3 or not isinstance(p, dict)
-                or header.get("n_in") != om[2] or p.get("n_features") != om[1]
-                or header.get("n_out") != om[0] * wsh[2]):
-            raise ValueError(f"{where}: the header's sizes do not match its arrays (Om {om})")
+            if not isinstance(header, dict) or header.get("format") != MODEL_FORMAT \
+                    or header.get("class") != "SSGPR":
+                raise ValueError(f"{where} is not an rlwpr SSGPR model file")
+            ver = header.get("format_version")
+            if not isinstance(ver, int) or not 1 <= ver <= MODEL_FORMAT_VERSION:
+                raise ValueError(f"{where} has format version {ver!r}; this library reads "
+                                 f"1..{MODEL_FORMAT_VERSION}")
+            shapes = _file_shapes(header, where)
+            for k in need:
+                shp, dt = z.info(k)
+                if shp != shapes[k] or dt != np.float64:
+                    raise ValueError(f"{where}: the header's sizes do not match its arrays "
+                                     f"(entry {k} is {shp} {dt}, the header gives "
+                                     f"{shapes[k]} float64)")
+            nbytes = 2 * 8 * sum(math.prod(v) for v in shapes.values())  # read + model
+            if nbytes > z.budget:
+                raise ValueError(f"{where}: an SSGPR of this header needs {nbytes} bytes, "
+                                 f"more than the {z.budget} allowed for a file of {z.size} "
+                                 "bytes (pass max_bytes= to allow more)")
+            arrays = {k: z.read(k, np.float64, shapes[k]) for k in need}
+        p = header["params"]
         try:
             model = cls(header["n_in"], header["n_out"], **p)
         except (KeyError, TypeError, ValueError, OverflowError, MemoryError) as exc:
@@ -512,6 +629,31 @@ class SSGPR:
 
 
 
+def _file_shapes(header: dict[str, Any], where: str) -> dict[str, tuple[int, ...]]:
+    """The shapes of an SSGPR file's arrays as its header's sizes and parameters give them
+    (without building the model); ValueError for a header that gives none."""
+    n_in, n_out, p = header.get("n_in"), header.get("n_out"), header.get("params")
+    for name, v in (("n_in", n_in), ("n_out", n_out)):
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 100_000:
+            raise ValueError(f"{where}: header field {name!r} must be an integer in "
+                             f"[1, 100000], got {v!r}")
+    if not isinstance(p, dict):
+        raise ValueError(f"{where}: header field 'params' must be an object")
+    nf = p.get("n_features", DEFAULTS["n_features"])
+    if isinstance(nf, bool) or not isinstance(nf, int) or not 1 <= nf <= 20000:
+        raise ValueError(f"{where}: invalid n_features {nf!r}")
+    try:
+        ell_shape = np.shape(p.get("length_scales", DEFAULTS["length_scales"]))
+    except (TypeError, ValueError):
+        ell_shape = (-1,)
+    G = n_out if len(ell_shape) == 2 else 1
+    lin = p.get("linear", DEFAULTS["linear"])
+    n = 2 * nf + (n_in + 1 if lin is True else 0)
+    m = n_out // G
+    return {"Om": (G, nf, n_in), "Rp": (G, n * (n + 1) // 2), "W": (G, n, m), "B": (G, n, m),
+            "ratio": (G,), "st": (2,)}
+
+
 def _blas_limit(n: int | None) -> Any:
     """A context limiting BLAS to n threads (threadpoolctl), or doing nothing."""
     import contextlib
@@ -542,13 +684,15 @@ def _holdout_blocks(N: int, block: int, n_select: int, holdout: float,
 
 
 def _select_scale_ratio(X: Array, Y: Array, tr: NDArray[np.int64], va: NDArray[np.int64],
-                        E: Array, ell: Array, gp_ratio: float, linear: bool
-                        ) -> tuple[float, float, list[list[float]]]:
+                        E: Array, ell: Array, gp_ratio: float, linear: bool,
+                        linear_scale: Any = None) -> tuple[float, float, list[list[float]]]:
     """The (length-scale factor c, ratio r) of the least held-out nMSE of the batch
     posterior mean W = (ΦᵀΦ + r I)⁻¹ΦᵀY of the features D^-½[cos(Ωx); sin(Ωx)(; x; 1)],
     Ω = E/(cℓ) (E: the model's standard-normal draws), trained on rows ``tr`` and
-    scored on rows ``va`` (nMSE per output, averaged). Returns (c, r, table of
-    [c, r, nMSE] rows)."""
+    scored on rows ``va`` (nMSE per output, averaged); the linear features' inputs
+    divided by ``linear_scale`` (the model's prior, see :class:`SSGPR`). Returns (c, r,
+    table of [c, r, nMSE] rows)."""
+    ls = np.ones(X.shape[1]) if linear_scale is None else np.asarray(linear_scale, float)
     D = E.shape[0]
     ratios = sorted({*SELECT_RATIOS, float(gp_ratio)})
     var = Y[va].var(axis=0)
@@ -558,7 +702,7 @@ def _select_scale_ratio(X: Array, Y: Array, tr: NDArray[np.int64], va: NDArray[n
         A = Xr @ Om.T
         parts = [np.cos(A), np.sin(A)]
         if linear:
-            parts += [Xr, np.ones((len(Xr), 1))]
+            parts += [Xr / ls, np.ones((len(Xr), 1))]
         return np.hstack(parts) / math.sqrt(D)
 
     table: list[list[float]] = []

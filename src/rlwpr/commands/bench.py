@@ -78,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
                                       ("lwpr", args.lwpr, 3 * n, LWPR)):
             if path:
                 models[name] = loaded[name]
-                if (type(models[name]) is not cls or models[name].n_in != n_in
+                if (type(models[name]) is not cls
+                        or getattr(models[name], "n_in_raw", models[name].n_in) != n_in
                         or models[name].n_out != n):
                     raise UsageError(f"--{name} {path}: a {type(models[name]).__name__} with "
                                      f"{models[name].n_in} inputs and {models[name].n_out} "

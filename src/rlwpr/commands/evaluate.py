@@ -1,6 +1,7 @@
 """``rlwpr evaluate MODEL DATASET``: nMSE of a saved model on a data set's train/test split.
 
-LWPR models are evaluated sample by sample; RLWPR models free-running on
+LWPR (also a file of the LWPR C library) and SSGPR models are evaluated sample
+by sample; RLWPR models free-running on
 whole movements (``predict_sequence`` from a reset state). The inputs are
 chosen from the model's input dimension — the first k of the data set's
 default input fields (a PUMA set: q_d, q̇_d, q̈_d; an imported log: q, q̇, q̈),
@@ -45,24 +46,25 @@ def evaluate(model: Any, ds: Any, inputs: str | None = None, split: str = "both"
     """{split: {"nmse": mean, "nmse_per_joint": [...], "samples": N}} for a model and data set."""
     from ..experiments.e1 import _evaluate
 
+    n_in = int(getattr(model, "n_in_raw", model.n_in))  # RLWPR: before its input history
     names = inputs
     if names is None:  # the first k of the data set's default input fields, k by the model's
         own = ds.defaults["inputs"].split(",")  # size (q, q̇, q̈: LWPR 3N, RLWPR 2N)
-        k, r = divmod(model.n_in, ds.n_joints)
+        k, r = divmod(n_in, ds.n_joints)
         names = ",".join(own[:k]) if r == 0 and 1 <= k <= len(own) else None
     if names is None and ds.n_joints == 6:
-        names = _DEFAULT_INPUTS.get(model.n_in)
+        names = _DEFAULT_INPUTS.get(n_in)
     if names is None:
-        raise ValueError(f"model has {model.n_in} inputs: give --inputs")
+        raise ValueError(f"model has {n_in} inputs: give --inputs")
     out = {}
     for s in (("train", "test") if split == "both" else (split,)):
         part = getattr(ds, s)
         if len(part) == 0:
             continue
         X = part.inputs(names)
-        if X.shape[1] != model.n_in:
+        if X.shape[1] != n_in:
             raise ValueError(f"inputs {names} have {X.shape[1]} columns; the model takes "
-                             f"{model.n_in}")
+                             f"{n_in}")
         m, per = _evaluate(model, X, part.targets(), part.movement)
         out[s] = {"nmse": m, "nmse_per_joint": [float(v) for v in per], "samples": len(part)}
     return out
@@ -83,8 +85,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(res, indent=1))
         return 0
-    print(f"{type(model).__name__} {args.model} ({model.n_in} inputs, RFs per output "
-          f"{model.num_rfs}) on {args.data}:")
+    size = (f"RFs per output {model.num_rfs}" if hasattr(model, "num_rfs") else
+            f"{model.params['n_features']} random features")
+    print(f"{type(model).__name__} {args.model} ({model.n_in} inputs, {size}) on {args.data}:")
     for s, d in res.items():
         per = " ".join(f"{v:.4f}" for v in d["nmse_per_joint"])
         print(f"  {s:5s} nMSE {d['nmse']:.4f} over {d['samples']} samples (per joint: {per})")

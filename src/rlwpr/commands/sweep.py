@@ -9,10 +9,16 @@ grid file, the output directory and the resume rules are described in
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import time
 from typing import Any
+
+
+def _in(folder: str, name: str) -> str:
+    """``folder/name`` as the user will type it (``sweep/`` gives ``sweep/results.csv``)."""
+    return os.path.join(folder, name)
 
 
 def register(subparsers: Any) -> None:
@@ -111,16 +117,19 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as exc:  # GridError, SweepError, a bad data file, a full disk
         return _fail(str(exc))
     except KeyboardInterrupt:
-        print(f"\nrlwpr sweep: interrupted; the finished rows are in {args.out}/rows — run "
+        _close_half_started_clusters()
+        print(f"\nrlwpr sweep: interrupted; the finished rows are in "
+              f"{_in(args.out, 'rows')} — run "
               "the same command again to resume", file=sys.stderr)
         return 130
     finally:
         for obj in reversed(opened):
-            obj.close()
+            with contextlib.suppress(Exception):
+                obj.close()
     if not args.quiet:
         rows = res.rows
         best = min(rows, key=lambda r: r["test_nmse_full"]) if rows else None
-        print(f"{len(rows)} row(s) in {args.out}/results.csv ({res.ran} run now, "
+        print(f"{len(rows)} row(s) in {_in(args.out, 'results.csv')} ({res.ran} run now, "
               f"{res.resumed} resumed, {len(res.failures)} failed) in "
               f"{time.perf_counter() - t0:.1f} s")
         if best is not None:
@@ -128,7 +137,27 @@ def run(args: argparse.Namespace) -> int:
                   f"{best['grid_params']} seed {best['seed']} ({best['rfs_mean']:.0f} RFs "
                   "per output)")
     if res.failures:
-        print(f"rlwpr sweep: {len(res.failures)} row(s) failed (see {args.out}/failures.json); "
-              "run the same command again to retry them", file=sys.stderr)
+        print(f"rlwpr sweep: {len(res.failures)} row(s) failed (see "
+              f"{_in(args.out, 'failures.json')}); run the same command again to retry them",
+              file=sys.stderr)
         return 1
     return 0
+
+
+def _close_half_started_clusters() -> None:
+    """Ctrl-C while the local cluster starts leaves a cluster object the command never
+    got (its constructor was interrupted): distributed's exit hook then closes it and
+    prints ~28 lines of "AssertionError: Status.init". Close such clusters here, quietly,
+    and drop that hook (every cluster of this process has been closed by then)."""
+    import atexit
+    import logging
+
+    try:
+        from distributed.deploy import spec
+    except ImportError:  # pragma: no cover - the command needs distributed
+        return
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+    for cluster in list(spec.SpecCluster._instances):
+        with contextlib.suppress(BaseException):
+            cluster.close(timeout=5)
+    atexit.unregister(spec.close_clusters)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from typing import Any
@@ -44,11 +45,12 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("data", metavar="DATASET",
                    help="data set file (.npz) from 'rlwpr dataset' or 'rlwpr import'")
-    p.add_argument("--model", choices=("lwpr", "rfwr", "rlwpr", "ssgpr"), default="rlwpr",
+    p.add_argument("--model", choices=("lwpr", "rfwr", "rlwpr", "ssgpr", "semiparametric"),
+                   default="rlwpr",
                    help="which learner (default rlwpr; rfwr takes LWPR's E1 parameters; "
                         "ssgpr is configured as the peers' table: 450 orthogonal features + "
                         "linear, ARD length-scales fitted on the training split starting "
-                        "from the inputs' std, then one shuffled pass)")
+                        "from the inputs' std, then one shuffled pass; semiparametric: see --urdf)")
     p.add_argument("--out", required=True, metavar="FILE", help="output model file (.npz)")
     p.add_argument("--config", default=None, metavar="FILE",
                    help="configuration JSON deep-merged over paper.json")
@@ -63,6 +65,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=seed_type, default=0, metavar="S",
                    help=f"random seed, 0 to {MAX_SEED} (default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    p.add_argument("--urdf", default=None, metavar="FILE",
+                   help="--model semiparametric: the robot's URDF")
+    p.add_argument("--joints", default=None, metavar="NAME,NAME,...",
+                   help="--model semiparametric: the URDF joints to model (others locked)")
+    p.add_argument("--residual", default="lwpr",
+                   choices=("lwpr", "rfwr", "rlwpr", "ssgpr", "none"),
+                   help="--model semiparametric: the residual learner (default lwpr)")
     p.set_defaults(func=run)
 
 
@@ -89,8 +98,22 @@ def run(args: argparse.Namespace) -> int:
     from ..recurrent import RLWPR
     from ..ssgpr import SSGPR
 
+    if args.model == "semiparametric":
+        from . import train_semiparametric
+
+        try:
+            sp_params = _params(args.param)
+        except ValueError as exc:
+            print(f"rlwpr train: error: {exc}", file=sys.stderr)
+            return 2
+        return train_semiparametric.run(args, sp_params)
+    if args.urdf or args.joints:
+        print("rlwpr train: error: --urdf and --joints are for --model semiparametric",
+              file=sys.stderr)
+        return 2
+    existed = os.path.exists(args.out)
     try:
-        output_file(args.out)
+        output_file(args.out, suffix=".npz", what="the model")
         input_file(args.data, "dataset")
         full = load_config(args.config)
         cfg = full["e1"]
@@ -111,14 +134,25 @@ def run(args: argparse.Namespace) -> int:
         imported = ds.generation.get("source") == "robot log"
         # a simulated PUMA set: the config's inputs (the desired state); an imported
         # log: the data set's own defaults (measured q, q̇, q̈ → τ)
-        inputs = args.inputs or e1.default_inputs(ds, "rlwpr" if cls is RLWPR else "lwpr", cfg)
+        inputs = (e1.default_inputs(ds, "rlwpr" if cls is RLWPR else "lwpr", cfg)
+                  if args.inputs is None else args.inputs)
+        if not inputs.strip() or "" in [f.strip() for f in inputs.split(",")]:
+            raise UsageError(f"--inputs {inputs!r}: empty field name; give comma-separated "
+                             "fields, e.g. q,qd,qdd")
         try:
             fields = ds.field_names(inputs)
         except ValueError as exc:
             raise UsageError(f"--inputs: {exc}") from None
+        target = ds.defaults["target"]
+        if target in fields:
+            raise UsageError(f"--inputs: {target} is the learning target; it cannot be an "
+                             "input")
         cls(ds.n_joints * len(fields), ds.n_joints, **params)  # parameter values checked
         tr, te = ds.train, ds.test
         X, Y = tr.inputs(inputs), tr.targets()
+        if cls is RLWPR and "input_history" not in params:  # the config's fields → columns
+            params.update({k: v for k, v in e1.rlwpr_params(tr, spec, inputs).items()
+                           if k == "input_history"})
         model = cls(X.shape[1], Y.shape[1], **params)
     except (UsageError, ConfigError, ValueError, TypeError, OSError, KeyError) as exc:
         print(f"rlwpr train: error: {exc}", file=sys.stderr)
@@ -148,7 +182,13 @@ def run(args: argparse.Namespace) -> int:
                                               **(e1._order_of(cfg) if cls is RLWPR else {}))
         model.save(args.out)
     except KeyboardInterrupt:
-        return interrupted(f"rlwpr train: interrupted; no model written ({args.out} unchanged)")
+        left = f"{args.out} unchanged" if existed else f"{args.out} not created"
+        return interrupted(f"rlwpr train: interrupted; no model written ({left})")
+    except OSError as exc:  # a full disk, a file size limit, the folder removed meanwhile
+        left = f"{args.out} unchanged" if existed else f"{args.out} not created"
+        print(f"rlwpr train: error: {exc.strerror or exc}; no model written ({left})",
+              file=sys.stderr)
+        return 1
     if not args.quiet:
         test = f"{curve.test_nmse[-1]:.4f}" if len(te) else "— (no test split)"
         done = curve.presentations[-1]
