@@ -27,7 +27,8 @@ from ._args import UsageError, input_file, int_range, output_file, plain_help
 
 #: Input fields of the 6-output networks of ``rlwpr train`` by input count (as ``evaluate``).
 _FIELDS = {18: ("q_d", "qd_d", "qdd_d"), 12: ("q_d", "qd_d"), 6: ("q_d",)}
-_UNITS = {"q_d": "rad", "qd_d": "rad/s", "qdd_d": "rad/s^2"}
+_UNITS = {"q_d": "rad", "qd_d": "rad/s", "qdd_d": "rad/s^2", "q": "rad", "qd": "rad/s",
+          "qdd": "rad/s^2"}
 #: Rules of the default summary.
 SUMMARY_RULES = 10
 #: Consequent input terms of the default summary.
@@ -43,15 +44,20 @@ def default_names(model: object) -> tuple[list[str] | None, list[str] | None, st
     """(input names, input units, output name, output unit) of a model trained by
     ``rlwpr train`` / ``reproduce`` (6 outputs and 6, 12 or 18 inputs); Nones otherwise."""
     n_raw = int(getattr(model, "n_in_raw", model.n_in))  # type: ignore[attr-defined]
-    fields = _FIELDS.get(n_raw) if model.n_out == 6 else None  # type: ignore[attr-defined]
+    n_out = model.n_out  # type: ignore[attr-defined]
+    if n_out == 6:
+        fields, target = _FIELDS.get(n_raw), "tau_ff"
+    else:  # an imported robot log's (N ≥ 2 joints): measured q, q̇, q̈ → τ
+        k = n_raw // n_out if n_out >= 2 and n_raw % n_out == 0 else 0
+        fields, target = (("q", "qd", "qdd")[:k] if 1 <= k <= 3 else None), "tau"
     if fields is None:
         return None, None, None, None
-    names = [f"{f}{j}" for f in fields for j in range(1, 7)]
-    units = [_UNITS[f] for f in fields for _ in range(6)]
+    names = [f"{f}{j}" for f in fields for j in range(1, n_out + 1)]
+    units = [_UNITS[f] for f in fields for _ in range(n_out)]
     for i in getattr(model, "input_history", ()):  # RLWPR's input differences (rlwpr.md §1b)
         names.append(f"Δ{names[i]}")
         units.append(f"{units[i]} per sample")
-    return names, units, "tau_ff{j}", "N m"
+    return names, units, target + "{j}", "N m"
 
 
 def run(args: argparse.Namespace) -> int:
