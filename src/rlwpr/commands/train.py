@@ -36,10 +36,13 @@ def register(subparsers: Any) -> None:
         "train",
         help="train LWPR or RLWPR on a data set (.npz) and save the model",
         description=(
-            "Train on the training split of a data set written by 'rlwpr dataset': LWPR on "
-            "the desired (q, q̇, q̈) (18 inputs) or RLWPR on (q, q̇) (12 inputs, presented as "
-            "the config's e1.rlwpr.presentation says), target the gravity-free feed-forward "
-            "torque tau_ff, with the E1 hyper-parameters of the configuration. Prints the "
+            "Train on the training split of a data set written by 'rlwpr dataset' or "
+            "'rlwpr import', with the E1 hyper-parameters of the configuration. On a "
+            "simulated PUMA set: LWPR, RFWR or SSGPR on the desired (q, q̇, q̈), RLWPR on "
+            "(q, q̇), target the gravity-free feed-forward torque tau_ff; on an imported "
+            "robot log: the set's inputs (q, q̇, q̈; --inputs picks fields), target the "
+            "measured torque, 10 shuffled epochs. --model semiparametric: the URDF's "
+            "rigid-body model identified on-line plus a residual learner. Prints the "
             "train/test nMSE and saves the model (.npz, read with rlwpr.load)."
         ),
     )
