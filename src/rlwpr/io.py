@@ -61,7 +61,7 @@ from . import _layout as L
 from . import lwpr_c
 from ._files import NpzReader, atomic_write, check_max_bytes, read_head
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
-from .network import NETWORK_CLASSES, Network
+from .network import NETWORK_CLASSES, Network, register_pickle_converter
 from .ssgpr import SSGPR
 
 FORMAT_NAME = MODEL_FORMAT
@@ -526,3 +526,6 @@ def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -
                 ids = G[j, kk, onb:onb + int(nnb[kk])]
                 if not integral(ids, 0, c - 1):
                     raise ValueError(f"output {j} in {where}: neighbour index out of range")
+
+
+register_pickle_converter(from_pickled_state)

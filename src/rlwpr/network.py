@@ -901,9 +901,10 @@ class Network:
         # shorter F rows crashed the kernels) is converted and validated as a file of
         # that version, or refused (ValueError).
         if state.get("_pickle_version") != self._PICKLE_VERSION:
-            from . import io  # io imports this module
-
-            state = io.from_pickled_state(type(self), state).__dict__
+            if not _PICKLE_CONVERTERS:  # pragma: no cover - rlwpr.io registers it on import
+                raise ValueError(f"a pickled {type(self).__name__} of an earlier version "
+                                 "needs rlwpr.io to be converted")
+            state = _PICKLE_CONVERTERS[0](type(self), state).__dict__
         for k, v in state.items():
             if isinstance(v, np.ndarray) and not v.flags.writeable:
                 state[k] = v.copy()
@@ -915,6 +916,16 @@ class Network:
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(n_in={self.n_in}, n_out={self.n_out}, "
                 f"num_rfs={self.num_rfs}, n_data={self.n_data})")
+
+
+#: The converter of pickles of earlier versions, ``(cls, state) -> model``
+#: (:func:`rlwpr.io.from_pickled_state`, registered by rlwpr.io, which imports this module).
+_PICKLE_CONVERTERS: list[Any] = []
+
+
+def register_pickle_converter(fn: Any) -> None:
+    """Set the function that converts (or refuses) a pickle of an earlier version."""
+    _PICKLE_CONVERTERS[:] = [fn]
 
 
 #: The network classes by name: what a model file's "class" (rlwpr.io) and a rule base's
