@@ -542,6 +542,32 @@ def test_mutated_files_load_into_a_model_that_learns_or_are_refused(cls, tmp_pat
     assert 0 < refused < 80
 
 
+@pytest.mark.parametrize("cls", [LWPR, RLWPR])
+def test_trained_models_with_subnormal_metric_entries_load(cls, tmp_path):
+    """Training can leave tiny and subnormal entries in M (an RLWPR trained on the KUKA
+    log had 12): such a model must save and load (a first version of the range checks
+    refused it)."""
+    X, y = _data()
+    m = cls(2, 1, diag_only=False)
+    for i in range(600):
+        m.update(X[i], y[i])
+    lay, n, k = m._lay, 2, m.num_rfs[0]
+    om, od = int(lay[rlwpr._layout.L_MM]), int(lay[rlwpr._layout.L_DD])
+    for r in range(0, k, max(1, k // 12))[:12]:  # M's upper off-diagonal entry, and D = MᵀM
+        M = m._F[0, r, om:om + n * n].reshape(n, n)
+        M[0, 1] = 3e-320
+        m._F[0, r, od:od + n * n] = (M.T @ M).ravel()
+        m._G[0, r, n:2 * n] = np.diag(M.T @ M)  # D's diagonal, mirrored in G
+    assert np.sum((m._F != 0) & (np.abs(m._F) < np.finfo(float).tiny)) >= 12
+    m.save(tmp_path / "m.npz")
+    m2 = load(tmp_path / "m.npz")
+    rec = cls is RLWPR
+    for x in X[:20]:
+        a = m.predict_one(x, advance=False) if rec else m.predict(x)
+        b = m2.predict_one(x, advance=False) if rec else m2.predict(x)
+        np.testing.assert_array_equal(a, b)
+
+
 # ============================================================== files
 def test_save_refuses_what_it_would_destroy_and_follows_links(tmp_path):
     """0.2.0: save() onto a FIFO or device replaced it with a regular file; onto a 0444

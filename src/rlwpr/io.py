@@ -324,6 +324,8 @@ def _assemble(cls: type[Network], n_in: int, n_out: int, params: dict[str, Any],
 #: below VALUE_MAX (1e20) and the statistics products of a few of them; 1e300 in an F
 #: entry (a mutated file) predicted ±inf.
 VALUE_BOUND = 1e200
+#: Smallest normal double: a divisor below it (a subnormal sum_w) is a division by ~0.
+_TINY = float(np.finfo(np.float64).tiny)
 #: RF centres at which a loaded model is tried (see _trial).
 _TRIAL_POINTS = 8
 
@@ -427,14 +429,12 @@ def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -
         if not np.isfinite(a).all():
             raise ValueError(f"state array {name} in {where} has NaN or inf")
         # ranges, not only finiteness: a value near the overflow bound makes the first
-        # prediction or update overflow; a subnormal one is a division by ~0 waiting
+        # prediction or update overflow. (Tiny and subnormal values are legitimate: learning
+        # produces them, e.g. in M; divisors are checked below, the rest by _trial.)
         big = np.abs(a).max() if a.size else 0.0
         if big > VALUE_BOUND:
             raise ValueError(f"state array {name} in {where} has a value of {big:.3g}, beyond "
                              f"the {VALUE_BOUND:g} a model's state can reach")
-        if np.any((a != 0.0) & (np.abs(a) < np.finfo(np.float64).tiny)):
-            raise ValueError(f"state array {name} in {where} has a subnormal value (below "
-                             f"{np.finfo(np.float64).tiny:.3g} in magnitude)")
     o = L.prm_slice("norm_in", n, model.n_out).start  # the parameters before the normalisation
     # init_M may be the factor a C library file held (to_lwpr keeps its bits): a Cholesky
     # factor of init_D to that file's precision (XML: 7 digits), not necessarily ours
@@ -491,7 +491,7 @@ def _validate_state(model: Network, arrays: dict[str, np.ndarray], where: str) -
             raise ValueError(f"output {j} in {where}: an RF has an invalid number of "
                              "projections")
         used = np.arange(n)[None, :] < nreg[:, None]  # the projections in use, per RF
-        for slot, what, ok in ((L.L_SUM_W, "sum_w", lambda v: v > 0),
+        for slot, what, ok in ((L.L_SUM_W, "sum_w", lambda v: v >= _TINY),
                                (L.L_LAMBDA, "forgetting factor", lambda v: (v > 0) & (v <= 1))):
             o = int(lay[slot])
             if not np.all(ok(rows[:, o:o + n]) | ~used):
