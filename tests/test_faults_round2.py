@@ -44,6 +44,7 @@ def _trained(cls=LWPR, n=600, **kw):
     if cls is RLWPR:
         for i in range(n):
             m.update(X[i], y[i])
+        m.end_warmup()  # fewer samples than norm_warmup: estimate the norms and learn them
     else:
         m.fit(X, y, seed=0)
     return m
@@ -860,3 +861,49 @@ def test_sweep_interrupted_while_its_cluster_starts_prints_one_line(tmp_path):
         assert "Traceback" not in err and "AssertionError" not in err, err[-1500:]
         if p.returncode == 130:  # the progress lines of a started sweep, then one line
             assert "interrupted" in err.strip().splitlines()[-1], err[-1500:]
+
+
+# ============================================================== the semiparametric model's files
+def test_semiparametric_files_fuzzed_load_or_raise_value_error(tmp_path):
+    """SemiparametricDynamics files (new this turn) inside the file contract: 60 corrupted
+    copies (40 bit flips, 20 truncations) and one whose URDF declares entities: each a ValueError
+    or a model that predicts finite values; nothing else escapes."""
+    pytest.importorskip("pinocchio")
+    from rlwpr.robots import from_urdf
+    from rlwpr.semiparametric import SemiparametricDynamics
+
+    urdf = Path(rlwpr.__file__).parent / "robots" / "data" / "planar2.urdf"
+    if not urdf.exists():
+        pytest.skip("planar2.urdf not in the package")
+    m = SemiparametricDynamics(from_urdf(urdf), residual=None)
+    rng = np.random.default_rng(0)
+    X = rng.uniform(-1, 1, (40, 3 * m.n_out)) if hasattr(m, "n_out") else None
+    if X is None:
+        pytest.skip("no n_out")
+    for x in X:
+        m.update(x, np.sin(x[:m.n_out]))
+    m.save(tmp_path / "s.npz")
+    raw = (tmp_path / "s.npz").read_bytes()
+    cases = []
+    for _ in range(40):
+        b = bytearray(raw)
+        b[rng.integers(len(b))] ^= 1 << rng.integers(8)
+        cases.append(bytes(b))
+    cases += [raw[:int(c)] for c in np.linspace(0, len(raw) - 1, 20)]
+    z = dict(np.load(tmp_path / "s.npz"))
+    z["urdf"] = np.array("<?xml version='1.0'?><!DOCTYPE r [<!ENTITY a 'aaaaaaaaaa'>"
+                         "<!ENTITY b '&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;'>]><robot name='&b;'/>")
+    np.savez(tmp_path / "ent.npz", **z)
+    cases.append((tmp_path / "ent.npz").read_bytes())
+    errors = valid = 0
+    for data in cases:
+        (tmp_path / "c.npz").write_bytes(data)
+        try:
+            m2 = load(tmp_path / "c.npz")
+        except ValueError:
+            errors += 1
+            continue
+        assert np.isfinite(m2.predict(X[:5])).all()
+        valid += 1
+    _tally("semiparametric files (fuzzed)", len(cases), errors, valid)
+    assert errors + valid == len(cases)

@@ -38,7 +38,11 @@ RLWPR of version 1 is refused, saying why); a file from a newer format
 version is refused with a message saying so. ``class`` "SSGPR"
 (:class:`rlwpr.SSGPR`) holds ``Om``, ``Rp``, ``W``, ``B``, ``ratio``, ``st``
 instead of the network arrays (read by :meth:`rlwpr.SSGPR.load`, through the
-same bounded reader); an LWPR/RFWR with ``linear=True`` adds ``LW``, ``LP``
+same bounded reader); ``class`` "SemiparametricDynamics"
+(:class:`rlwpr.SemiparametricDynamics`) holds ``urdf`` (the URDF text), ``R``, ``b``,
+``theta0``, ``prior_sd``, ``w`` and the residual learner's own model file as the bytes
+``residual`` (read by :meth:`rlwpr.SemiparametricDynamics.load`); an LWPR/RFWR with
+``linear=True`` adds ``LW``, ``LP``
 (its global linear part, :mod:`rlwpr.linear_part`).
 
 :func:`load` also reads the model files of the reference LWPR C library
@@ -62,6 +66,7 @@ from . import lwpr_c
 from ._files import NpzReader, atomic_write, check_max_bytes, read_head
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
 from .network import NETWORK_CLASSES, Network, register_pickle_converter
+from .semiparametric import SemiparametricDynamics
 from .ssgpr import SSGPR
 
 FORMAT_NAME = MODEL_FORMAT
@@ -99,7 +104,9 @@ def save(model: Network, path: str | os.PathLike[str], format: str = "npz") -> N
     if format not in SAVE_FORMATS:
         raise ValueError(f"format must be one of {', '.join(SAVE_FORMATS)}; got {format!r}")
     name = type(model).__name__
-    if name == "SSGPR":
+    if name in ("SSGPR", "SemiparametricDynamics"):
+        if format != "npz":
+            raise ValueError(f"a {name} is saved in the npz format only, not {format!r}")
         model.save(path)  # type: ignore[attr-defined]
         return
     if name not in NETWORK_CLASSES:
@@ -212,6 +219,10 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         if header.get("class") == "SSGPR":  # another learner's arrays: its own reader
             z.close()
             return SSGPR.load(path, max_bytes=max_bytes)
+        if header.get("class") == "SemiparametricDynamics":
+            z.close()
+            return SemiparametricDynamics.load(  # type: ignore[return-value]
+                path, max_bytes=max_bytes)
         missing = sorted(set(_NEED) - z.names)
         if missing:
             raise ValueError(f"{where} is not a complete rlwpr model file: missing entries "
@@ -285,7 +296,11 @@ def _assemble(cls: type[Network], n_in: int, n_out: int, params: dict[str, Any],
         raise ValueError(f"state layout in {where} does not match a "
                          f"{cname}({n_in}, {n_out}) of this version")
     try:
-        model = cls(n_in, n_out, **params)
+        n_arg = n_in
+        if cname == "RLWPR":  # n_in counts the input-history differences (rlwpr.md §1b)
+            taps = params.get("input_history") or ()
+            n_arg = n_in - (len(taps) if isinstance(taps, (list, tuple)) else 0)
+        model = cls(n_arg, n_out, **params)
     except (KeyError, TypeError, ValueError, OverflowError, np.linalg.LinAlgError) as exc:
         raise ValueError(f"invalid parameters in {where}: {exc}") from None
     if not np.array_equal(model._lay, lay):
@@ -338,8 +353,8 @@ def _trial(model: Network, where: str) -> None:
     refused here, naming the step."""
     import copy
 
-    n = model.n_in
-    pts = [model._G[j, k, :n] * model.norm_in
+    n = int(getattr(model, "n_in_raw", model.n_in))  # RLWPR: without its input history
+    pts = [(model._G[j, k, :model.n_in] * model.norm_in)[:n]
            for j in range(model.n_out) for k in range(min(model.num_rfs[j], _TRIAL_POINTS))]
     if not pts:
         return
