@@ -40,6 +40,8 @@ def _data(n=600, seed=0, d=2):
 
 def _trained(cls=LWPR, n=600, **kw):
     X, y = _data(n)
+    if cls is RLWPR:  # learn from the first sample (no held-back norm estimation)
+        kw.setdefault("norm_warmup", 0)
     m = cls(2, 1, **kw)
     if cls is RLWPR:
         for i in range(n):
@@ -549,7 +551,7 @@ def test_trained_models_with_subnormal_metric_entries_load(cls, tmp_path):
     log had 12): such a model must save and load (a first version of the range checks
     refused it)."""
     X, y = _data()
-    m = cls(2, 1, diag_only=False)
+    m = cls(2, 1, diag_only=False, **({"norm_warmup": 0} if cls is RLWPR else {}))
     for i in range(600):
         m.update(X[i], y[i])
     lay, n, k = m._lay, 2, m.num_rfs[0]
