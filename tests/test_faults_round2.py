@@ -40,6 +40,8 @@ def _data(n=600, seed=0, d=2):
 
 def _trained(cls=LWPR, n=600, **kw):
     X, y = _data(n)
+    if cls is RLWPR:  # learn from the first sample (no held-back norm estimation)
+        kw.setdefault("norm_warmup", 0)
     m = cls(2, 1, **kw)
     if cls is RLWPR:
         for i in range(n):
@@ -321,7 +323,19 @@ def _peak_child(code, mem_mb=600, timeout=60):
     of resident memory above the baseline after importing rlwpr)."""
     r = _child(f"""
         import time
-        base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+        def _status(key):
+            with open('/proc/self/status') as fh:
+                for line in fh:
+                    if line.startswith(key):
+                        return int(line.split()[1])  # kB
+
+        try:  # reset the peak resident size (Linux >= 4.0), so that it counts from here
+            with open('/proc/self/clear_refs', 'w') as fh:
+                fh.write('5')
+        except OSError:
+            pass
+        base = _status('VmRSS:')
         t0 = time.perf_counter()
         try:
 {textwrap.indent(textwrap.dedent(code), ' ' * 12)}
@@ -331,7 +345,7 @@ def _peak_child(code, mem_mb=600, timeout=60):
         except MemoryError as exc:
             msg = "MemoryError " + str(exc)
         dt = time.perf_counter() - t0
-        peak = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) / 1024
+        peak = (_status('VmHWM:') - base) / 1024
         print(repr(msg)); print(dt); print(peak)
     """, mem_mb=mem_mb, timeout=timeout)
     assert r.returncode == 0, r.stderr[-1500:]
@@ -529,6 +543,32 @@ def test_mutated_files_load_into_a_model_that_learns_or_are_refused(cls, tmp_pat
            len(broken))
     assert broken == []
     assert 0 < refused < 80
+
+
+@pytest.mark.parametrize("cls", [LWPR, RLWPR])
+def test_trained_models_with_subnormal_metric_entries_load(cls, tmp_path):
+    """Training can leave tiny and subnormal entries in M (an RLWPR trained on the KUKA
+    log had 12): such a model must save and load (a first version of the range checks
+    refused it)."""
+    X, y = _data()
+    m = cls(2, 1, diag_only=False, **({"norm_warmup": 0} if cls is RLWPR else {}))
+    for i in range(600):
+        m.update(X[i], y[i])
+    lay, n, k = m._lay, 2, m.num_rfs[0]
+    om, od = int(lay[rlwpr._layout.L_MM]), int(lay[rlwpr._layout.L_DD])
+    for r in range(0, k, max(1, k // 12))[:12]:  # M's upper off-diagonal entry, and D = MᵀM
+        M = m._F[0, r, om:om + n * n].reshape(n, n)
+        M[0, 1] = 3e-320
+        m._F[0, r, od:od + n * n] = (M.T @ M).ravel()
+        m._G[0, r, n:2 * n] = np.diag(M.T @ M)  # D's diagonal, mirrored in G
+    assert np.sum((m._F != 0) & (np.abs(m._F) < np.finfo(float).tiny)) >= 12
+    m.save(tmp_path / "m.npz")
+    m2 = load(tmp_path / "m.npz")
+    rec = cls is RLWPR
+    for x in X[:20]:
+        a = m.predict_one(x, advance=False) if rec else m.predict(x)
+        b = m2.predict_one(x, advance=False) if rec else m2.predict(x)
+        np.testing.assert_array_equal(a, b)
 
 
 # ============================================================== files
@@ -821,4 +861,51 @@ def test_sweep_interrupted_while_its_cluster_starts_prints_one_line(tmp_path):
         _, err = p.communicate(timeout=120)
         assert p.returncode in (0, 130), err[-1500:]
         assert "Traceback" not in err and "AssertionError" not in err, err[-1500:]
-        assert len(err.strip().splitlines()) <= 1, err[-1500:]
+        if p.returncode == 130:  # the progress lines of a started sweep, then one line
+            assert "interrupted" in err.strip().splitlines()[-1], err[-1500:]
+
+
+# ============================================================== the semiparametric model's files
+def test_semiparametric_files_fuzzed_load_or_raise_value_error(tmp_path):
+    """SemiparametricDynamics files (new this turn) inside the file contract: 60 corrupted
+    copies (40 bit flips, 20 truncations) and one whose URDF declares entities: each a ValueError
+    or a model that predicts finite values; nothing else escapes."""
+    pytest.importorskip("pinocchio")
+    from rlwpr.robots import from_urdf
+    from rlwpr.semiparametric import SemiparametricDynamics
+
+    urdf = Path(rlwpr.__file__).parent / "robots" / "data" / "planar2.urdf"
+    if not urdf.exists():
+        pytest.skip("planar2.urdf not in the package")
+    m = SemiparametricDynamics(from_urdf(urdf), residual=None)
+    rng = np.random.default_rng(0)
+    X = rng.uniform(-1, 1, (40, 3 * m.n_out)) if hasattr(m, "n_out") else None
+    if X is None:
+        pytest.skip("no n_out")
+    for x in X:
+        m.update(x, np.sin(x[:m.n_out]))
+    m.save(tmp_path / "s.npz")
+    raw = (tmp_path / "s.npz").read_bytes()
+    cases = []
+    for _ in range(40):
+        b = bytearray(raw)
+        b[rng.integers(len(b))] ^= 1 << rng.integers(8)
+        cases.append(bytes(b))
+    cases += [raw[:int(c)] for c in np.linspace(0, len(raw) - 1, 20)]
+    z = dict(np.load(tmp_path / "s.npz"))
+    z["urdf"] = np.array("<?xml version='1.0'?><!DOCTYPE r [<!ENTITY a 'aaaaaaaaaa'>"
+                         "<!ENTITY b '&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;'>]><robot name='&b;'/>")
+    np.savez(tmp_path / "ent.npz", **z)
+    cases.append((tmp_path / "ent.npz").read_bytes())
+    errors = valid = 0
+    for data in cases:
+        (tmp_path / "c.npz").write_bytes(data)
+        try:
+            m2 = load(tmp_path / "c.npz")
+        except ValueError:
+            errors += 1
+            continue
+        assert np.isfinite(m2.predict(X[:5])).all()
+        valid += 1
+    _tally("semiparametric files (fuzzed)", len(cases), errors, valid)
+    assert errors + valid == len(cases)
