@@ -129,31 +129,48 @@ class LinearPart:
             self._LW = np.zeros((n + 1, n_out))
             self._LP = np.eye(n + 1) * float(p0)
             self._lws = np.zeros(4 * n_out + 2 * (n + 1))
-            self._lp = np.zeros(n_out)
-            self._lres = np.zeros(n_out)
         else:
             self._LW = self._LP = None
+        self._set_plain()  # type: ignore[attr-defined]  # the fast path: no linear part
 
     def _nin(self) -> np.ndarray:
         return self._prm[L.prm_slice("norm_in", self.n_in, self.n_out)]  # type: ignore[attr-defined]
 
     # -------------------------------------------------------------- hooks
-    def update(self, x: Any, y: Any, out: Any = None) -> np.ndarray:
+    # Threads: the linear part is state like the RFs. It changes only under the model's
+    # writer lock, together with the RF update of the same sample, and is read inside the
+    # same version check as the RFs (Network, "Threads"): a prediction, a save or a pickle
+    # sees both parts of one state. A refused update restores it (nothing changed).
+    def _update(self, x: Any, y: Any, out: Any) -> np.ndarray:
         if self._LW is None:
-            return super().update(x, y, out)  # type: ignore[misc]
+            return super()._update(x, y, out)  # type: ignore[misc]
         xv = self._vec(x, self.n_in, "x")  # type: ignore[attr-defined]
         yv = self._vec(y, self.n_out, "y")  # type: ignore[attr-defined]
         if not np.isfinite(xv).all():
             raise ValueError("x contains NaN or inf; the model was not changed")
         if not np.isfinite(yv).all():
             raise ValueError("y contains NaN or inf; the model was not changed")
-        nin = self._nin()
-        lin_update(self._LW, self._LP, self._lam_lin, nin, xv, yv, self._lws)
-        lin_predict(self._LW, nin, xv, self._lp)
-        np.subtract(yv, self._lp, out=self._lres)
-        r = super().update(xv, self._lres, out)  # type: ignore[misc]
-        r += self._lp
-        return r
+        buf = np.empty(self.n_out) if out is None else self._check_out(out)  # type: ignore
+        lp = np.empty(self.n_out)  # type: ignore[attr-defined]
+        with self._writer:  # type: ignore[attr-defined]
+            LW0, LP0 = self._LW.copy(), self._LP.copy()
+            nin = self._nin()
+            lin_update(self._LW, self._LP, self._lam_lin, nin, xv, yv, self._lws)
+            lin_predict(self._LW, nin, xv, lp)
+            res = yv - lp
+            if self._robust:  # type: ignore[attr-defined]
+                res = self._robust_target(xv, res)  # type: ignore[attr-defined]
+            r = K.update(self._F, self._G, self._S, self._prm, self._lay,  # type: ignore
+                         self._ws, xv, res, buf)  # type: ignore[attr-defined]
+            if r < 0:  # refused (x or the residual too large): the linear part as it was
+                self._LW[...] = LW0
+                self._LP[...] = LP0
+            elif r >= self.capacity:  # type: ignore[attr-defined]
+                self._ensure_capacity(r)  # type: ignore[attr-defined]
+        if r < 0:
+            self._raise_status(r)  # type: ignore[attr-defined]
+        buf += lp
+        return buf
 
     def _learn_batch(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
         if self._LW is None:
@@ -167,28 +184,43 @@ class LinearPart:
             self._ensure_capacity(int(self._S[:, L.S_NUM_RFS].max()))  # type: ignore
         return out
 
+    def _read(self, f: Any) -> Any:
+        """f() (reads the state) as one state: repeated under the lock if an update overlapped."""
+        v = self._ver  # type: ignore[attr-defined]
+        r = f()
+        if v & 1 or self._ver != v:  # type: ignore[attr-defined]
+            with self._lock:  # type: ignore[attr-defined]
+                r = f()
+        return r
+
     def _predict(self, X: Any, cutoff: float, return_conf: bool, advance: bool,
                  out: Any = None) -> Any:
-        res = super()._predict(X, cutoff, return_conf, advance, out)  # type: ignore[misc]
         if self._LW is None:
-            return res
-        y = res[0] if return_conf else res
-        nin = self._nin()
-        if y.ndim == 1:
-            lin_predict(self._LW, nin, np.ascontiguousarray(X, dtype=np.float64)
-                        if not isinstance(X, np.ndarray) or X.dtype != np.float64 else X,
-                        self._lp)
-            y += self._lp
-        else:
-            Xa = np.asarray(X, dtype=np.float64)
-            y += (Xa / nin) @ self._LW[:-1] + self._LW[-1]
+            return super()._predict(X, cutoff, return_conf, advance, out)  # type: ignore[misc]
+        sup = super()._predict  # type: ignore[misc]
+
+        def both() -> tuple[Any, np.ndarray]:
+            res = sup(X, cutoff, return_conf, advance, out)
+            y = res[0] if return_conf else res
+            LW, nin = self._LW, self._nin()
+            Xa = X if type(X) is np.ndarray and X.dtype == np.float64 else \
+                np.asarray(X, dtype=np.float64)
+            if y.ndim == 1:
+                lp = np.empty(self.n_out)  # type: ignore[attr-defined]
+                lin_predict(LW, nin, np.ascontiguousarray(Xa.reshape(-1)), lp)
+            else:
+                lp = (Xa / nin) @ LW[:-1] + LW[-1]
+            return res, lp
+
+        res, lp = self._read(both)
+        (res[0] if return_conf else res)[...] += lp
         return res
 
     def jacobian(self, x: Any, cutoff: float = 0.001) -> np.ndarray:
-        J = super().jacobian(x, cutoff)  # type: ignore[misc]
-        if self._LW is not None:
-            J += (self._LW[:-1] / self._nin()[:, None]).T
-        return J
+        if self._LW is None:
+            return super().jacobian(x, cutoff)  # type: ignore[misc]
+        sup = super().jacobian  # type: ignore[misc]
+        return self._read(lambda: sup(x, cutoff) + (self._LW[:-1] / self._nin()[:, None]).T)
 
     # -------------------------------------------------------------- views and state
     def linear_part(self, output: int = 0) -> tuple[np.ndarray, float]:
@@ -197,12 +229,13 @@ class LinearPart:
         j = self._check_output(output)  # type: ignore[attr-defined]
         if self._LW is None:
             return np.zeros(self.n_in), 0.0  # type: ignore[attr-defined]
-        return self._LW[:-1, j] / self._nin(), float(self._LW[-1, j])
+        return self._read(lambda: (self._LW[:-1, j] / self._nin(), float(self._LW[-1, j])))
 
     def _state(self) -> dict[str, np.ndarray]:
-        st = super()._state()  # type: ignore[misc]
-        if self._LW is not None:
-            st["LW"], st["LP"] = self._LW.copy(), self._LP.copy()
+        with self._lock:  # type: ignore[attr-defined]  # RFs and linear part of one state
+            st = super()._state()  # type: ignore[misc]
+            if self._LW is not None:
+                st["LW"], st["LP"] = self._LW.copy(), self._LP.copy()
         return st
 
     def _set_extra_state(self, arrays: dict[str, np.ndarray], where: str) -> None:

@@ -44,6 +44,39 @@ def _bad(msg: str) -> ValueError:
 #: One parallel batch prediction at a time in the process (see _predict_rows).
 _PARALLEL = threading.Lock()
 
+# The fast path (docs/architecture.md, "Where the microseconds go"): the control loop's
+# call — float64 C-contiguous vectors of the right shape — is checked with a few attribute
+# reads and handed to the compiled entry points of K.update / K.predict_one for the
+# state's exact types, skipping numba's per-call type dispatch. Every other input takes
+# the validating path, unchanged.
+_ND = np.ndarray
+_F64 = np.dtype(np.float64)
+_empty = np.empty
+_ENTRY: list[Any] = []  # [update, predict_one] entry points, filled on first use
+
+
+def _entry_points() -> list[Any]:
+    """The compiled entry points (CPython-callable, no type dispatch) of K.update and
+    K.predict_one for C-contiguous float64 state, int64 ``lay`` and float64 vectors.
+    Only called with arguments of exactly these types (``Network._plain``)."""
+    if not _ENTRY:
+        from numba import types as T
+
+        a1, a2, a3 = T.float64[::1], T.float64[:, ::1], T.float64[:, :, ::1]
+        state = (a3, a3, a2, a1, T.int64[::1], a1)
+        up = K.update.compile((*state, a1, a1, a1))
+        pr = K.predict_one.compile((*state, a1, T.float64, T.boolean, T.boolean, a1, a1))
+        _ENTRY[:] = [up, pr]
+    return _ENTRY
+
+
+def _canonical(*arrays: np.ndarray) -> bool:
+    """Every array a writable C-contiguous ndarray of float64 (the last: int64)."""
+    *fl, lay = arrays
+    return all(type(a) is _ND and a.dtype is _F64 and a.flags.c_contiguous
+               and a.flags.writeable for a in fl) and type(lay) is _ND \
+        and lay.dtype == np.int64 and lay.flags.c_contiguous
+
 
 class _Scratch(threading.local):
     """Per-thread scratch of the read-only kernels (prediction, Jacobian): one per
@@ -202,6 +235,15 @@ class Network:
         self._ver = 0
         self._writer = _Writer(self)
         self._tls = _Scratch()
+        self._set_plain()
+
+    def _set_plain(self) -> None:
+        """``_plain``: update/predict may take the fast path (no robust target, no linear
+        part, state arrays of the entry points' types); the vector shapes it checks."""
+        self._shx, self._shy = (self.n_in,), (self.n_out,)
+        self._plain = (not self._robust and getattr(self, "_LW", None) is None
+                       and _canonical(self._F, self._G, self._S, self._prm, self._ws,
+                                      self._lay))
 
     def _scratch(self, F: Array) -> tuple[Array, Array]:
         """This thread's workspace for kernels on the state arrays whose F is ``F``,
@@ -420,6 +462,33 @@ class Network:
         return) instead of a new array — a control loop then allocates nothing.
         Raises ValueError/TypeError on bad input, leaving the model unchanged.
         """
+        if (self._plain and type(x) is _ND and type(y) is _ND and x.dtype is _F64
+                and y.dtype is _F64 and x.shape == self._shx and y.shape == self._shy
+                and x.flags.c_contiguous and y.flags.c_contiguous):
+            # the fast path: finiteness and range are the kernel's checks (status codes)
+            if out is None:
+                buf = _empty(self._shy)
+            elif (type(out) is _ND and out.dtype is _F64 and out.shape == self._shy
+                  and (fl := out.flags).c_contiguous and fl.writeable):
+                buf = out
+            else:
+                return self._update(x, y, out)
+            ku = (_ENTRY or _entry_points())[0]
+            with self._lock:  # the writer protocol of _Writer, inlined
+                self._ver += 1
+                try:
+                    r = ku(self._F, self._G, self._S, self._prm, self._lay, self._ws, x, y, buf)
+                    if r >= self._F.shape[1]:
+                        self._ensure_capacity(r)
+                finally:
+                    self._ver += 1
+            if r < 0:
+                self._raise_status(r)
+            return buf
+        return self._update(x, y, out)
+
+    def _update(self, x: ArrayLike, y: ArrayLike, out: Array | None) -> Array:
+        """update() for any input: validated and converted first."""
         xv = self._vec(x, self.n_in, "x")
         yv = self._vec(y, self.n_out, "y")
         buf = np.empty(self.n_out) if out is None else self._check_out(out)
@@ -580,6 +649,8 @@ class Network:
         (inf where no trustworthy RF is active).
         out: for one sample, a float64 array (n_out,) to write the prediction into.
         """
+        if self._plain:  # straight to the fast path (no subclass hook to pass through)
+            return _network_predict(self, X, cutoff, return_conf, False, out)
         return self._predict(X, cutoff, return_conf, advance=False, out=out)
 
     def _check_cutoff(self, cutoff: float) -> float:
@@ -590,6 +661,41 @@ class Network:
 
     def _predict(self, X: ArrayLike, cutoff: float, return_conf: bool, advance: bool,
                  out: Array | None = None):
+        if (self._plain and type(X) is _ND and X.dtype is _F64 and X.shape == self._shx
+                and X.flags.c_contiguous and type(cutoff) is float and 0.0 <= cutoff < 1.0
+                and (return_conf is False or return_conf is True)):
+            # the fast path: one float64 sample; finiteness is the kernel's check
+            if out is None:
+                buf = _empty(self._shy)
+            elif (type(out) is _ND and out.dtype is _F64 and out.shape == self._shy
+                  and (fl := out.flags).c_contiguous and fl.writeable):
+                buf = out
+            else:
+                buf = self._check_out(out)  # raises
+            kp = (_ENTRY or _entry_points())[1]
+            if advance:
+                with self._writer:
+                    conf = _empty(self._shy)
+                    r = kp(self._F, self._G, self._S, self._prm, self._lay, self._ws, X, cutoff,
+                           True, return_conf, buf, conf)
+            else:
+                v = self._ver
+                F = self._F
+                sc = self._tls.sc
+                if sc[0] is not F:
+                    self._scratch(F)
+                    sc = self._tls.sc
+                conf = sc[2]
+                r = kp(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff, False,
+                       return_conf, buf, conf)
+                if v & 1 or self._ver != v:
+                    with self._lock:
+                        ws, conf = self._scratch(self._F)
+                        r = kp(self._F, self._G, self._S, self._prm, self._lay, ws, X, cutoff,
+                               False, return_conf, buf, conf)
+            if r < 0:
+                self._raise_status(r)
+            return (buf, conf.copy()) if return_conf else buf
         if not (type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (self.n_in,)
                 and type(cutoff) is float and 0.0 <= cutoff < 1.0):
             # the control loop's call (one float64 sample, a float cut-off) skips these checks
@@ -777,7 +883,8 @@ class Network:
             return {"F": self._F[:, :k].copy(), "G": self._G[:, :k].copy(),
                     "S": self._S.copy(), "prm": self._prm.copy()}
 
-    _UNPICKLED: ClassVar[tuple[str, ...]] = ("_lock", "_depth", "_ver", "_writer", "_tls")
+    _UNPICKLED: ClassVar[tuple[str, ...]] = ("_lock", "_depth", "_ver", "_writer", "_tls",
+                                             "_shx", "_shy", "_plain")
 
     def __getstate__(self) -> dict[str, Any]:
         with self._lock:  # a consistent copy, not one taken half-way through an update
@@ -798,6 +905,8 @@ class Network:
         return (f"{type(self).__name__}(n_in={self.n_in}, n_out={self.n_out}, "
                 f"num_rfs={self.num_rfs}, n_data={self.n_data})")
 
+
+_network_predict = Network._predict
 
 #: The network classes by name: what a model file's "class" (rlwpr.io) and a rule base's
 #: ``kind`` (rlwpr.fuzzy) refer to. lwpr.py and recurrent.py add theirs with

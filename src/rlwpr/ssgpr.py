@@ -27,6 +27,7 @@ import json
 import math
 import numbers
 import os
+import threading
 import time
 from typing import Any
 
@@ -37,7 +38,7 @@ from . import _ssgpr_kernels as K
 from ._files import NpzReader, atomic_write
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
 from .gp_hyper import fit_gp_hyperparameters  # scipy only when called
-from .network import _as_batch, _as_float_array
+from .network import _as_batch, _as_float_array, _Writer
 
 Array = NDArray[np.float64]
 
@@ -110,6 +111,7 @@ class SSGPR:
         self._params = p
         self._ell, self._sf2, self._sn2 = ell, sf2, sn2
         self._lam = float(p["forgetting"])
+        self._init_sync()
         self._init_state()
 
     # ------------------------------------------------------------------ parameters
@@ -216,9 +218,29 @@ class SSGPR:
         self._out = np.zeros(self.n_out)
         self._var = np.zeros(G)
 
+    def _init_sync(self) -> None:
+        """The lock, state version and per-thread scratch (not pickled). Threads: as the
+        networks (rlwpr.network.Network, "Threads"): calls that change the state hold
+        the lock; a prediction uses its thread's own workspace and output arrays, and is
+        repeated under the lock if an update overlapped it (a version counter), so it
+        returns the answer of the state before or after that update."""
+        self._lock = threading.RLock()
+        self._depth = 0
+        self._ver = 0
+        self._writer = _Writer(self)  # type: ignore[arg-type]
+        self._tls = threading.local()
+
+    def _scratch(self) -> Array:
+        """This thread's workspace for the prediction kernels."""
+        ws = getattr(self._tls, "ws", None)
+        if ws is None or ws.shape[0] != self._ws.shape[0]:
+            ws = self._tls.ws = np.zeros(self._ws.shape[0])
+        return ws
+
     def reset(self) -> None:
         """Forget everything learned (back to the prior; same frequencies)."""
-        self._init_state()
+        with self._writer:
+            self._init_state()
 
     # ------------------------------------------------------------------ validation
     def _vec(self, a: ArrayLike, size: int, name: str) -> Array:
@@ -254,12 +276,13 @@ class SSGPR:
         """
         xv = self._vec(x, self.n_in, "x")
         yv = self._vec(y, self.n_out, "y")
-        buf = self._out if out is None else self._check_out(out)
-        r = K.update(self._Om, self._Rp, self._W, self._B, self._ratio, self._st, self._lam,
-                     xv, yv, self._ws, buf)
+        buf = np.empty(self.n_out) if out is None else self._check_out(out)
+        with self._writer:
+            r = K.update(self._Om, self._Rp, self._W, self._B, self._ratio, self._st,
+                         self._lam, xv, yv, self._ws, buf)
         if r < 0:  # pragma: no cover - impossible with a positive prior
             raise FloatingPointError("SSGPR: the Cholesky factor became singular")
-        return buf.copy() if out is None else buf
+        return buf
 
     def partial_fit(self, X: ArrayLike, Y: ArrayLike) -> Array:
         """Learn the rows of (X, Y) once each, in order; returns the predictions made
@@ -270,8 +293,9 @@ class SSGPR:
             raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
                        f"{Yv.shape[0]})")
         out = np.empty((Xv.shape[0], self.n_out))
-        r = K.update_batch(self._Om, self._Rp, self._W, self._B, self._ratio, self._st,
-                           self._lam, Xv, Yv, self._ws, out)
+        with self._writer:
+            r = K.update_batch(self._Om, self._Rp, self._W, self._B, self._ratio, self._st,
+                               self._lam, Xv, Yv, self._ws, out)
         if r < 0:  # pragma: no cover
             raise FloatingPointError("SSGPR: the Cholesky factor became singular")
         return out
@@ -285,7 +309,8 @@ class SSGPR:
     def refresh_weights(self) -> None:
         """Recompute the weights exactly, W = A⁻¹b, from the factor and b (the batch
         solution; the recursive update agrees with it to rounding)."""
-        K.exact_weights(self._Rp, self._B, self._W, self._ws)
+        with self._writer:
+            K.exact_weights(self._Rp, self._B, self._W, self._ws)
 
     # ------------------------------------------------------------------ prediction
     def predict(self, X: ArrayLike, cutoff: float | None = None, return_var: bool = False,
@@ -303,21 +328,31 @@ class SSGPR:
                 Xv = self._batch(arr, self.n_in, "X")
                 mean = np.empty((Xv.shape[0], self.n_out))
                 v = np.empty((Xv.shape[0], self.n_groups))
-                K.predict_batch(self._Om, self._Rp, self._W, Xv, self._ws, mean, v,
-                                bool(return_var))
+                want = bool(return_var)
+                self._read(lambda: K.predict_batch(self._Om, self._Rp, self._W, Xv,
+                                                   self._scratch(), mean, v, want))
                 if not return_var:
                     return mean
                 return mean, self._sn2 * (1.0 + np.repeat(v, self.n_out // self.n_groups, 1))
             X = self._vec(arr, self.n_in, "x")
         elif not np.isfinite(X).all():
             raise _bad("x contains NaN or inf")
-        buf = self._out if out is None else self._check_out(out)
+        buf = np.empty(self.n_out) if out is None else self._check_out(out)
         if return_var:
-            K.predict_var_one(self._Om, self._Rp, self._W, X, self._ws, buf, self._var)
-            var = self._sn2 * (1.0 + np.repeat(self._var, self.n_out // self.n_groups))
-            return (buf.copy() if out is None else buf), var
-        K.predict_one(self._Om, self._W, X, self._ws, buf)
-        return buf.copy() if out is None else buf
+            var = np.empty(self.n_groups)
+            self._read(lambda: K.predict_var_one(self._Om, self._Rp, self._W, X,
+                                                 self._scratch(), buf, var))
+            return buf, self._sn2 * (1.0 + np.repeat(var, self.n_out // self.n_groups))
+        self._read(lambda: K.predict_one(self._Om, self._W, X, self._scratch(), buf))
+        return buf
+
+    def _read(self, f: Any) -> None:
+        """Run the read-only kernel call f(); again under the lock if an update overlapped."""
+        v = self._ver
+        f()
+        if v & 1 or self._ver != v:
+            with self._lock:
+                f()
 
     # ------------------------------------------------------------------ hyper-parameters
     def fit_hyperparameters(self, X: ArrayLike, Y: ArrayLike, n_subsample: int = 1000,
@@ -382,10 +417,12 @@ class SSGPR:
                                                   n_select)
         new = {**self._params, "length_scales": ell if self.n_groups > 1 else ell[0],
                "signal_var": sf2, "noise_var": sn2}
-        self._ell, self._sf2, self._sn2 = self._check_params(new)
-        self._params = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
-                        for k, v in new.items()}
-        self._init_state()
+        ell, sf2, sn2 = self._check_params(new)
+        with self._writer:
+            self._ell, self._sf2, self._sn2 = ell, sf2, sn2
+            self._params = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                            for k, v in new.items()}
+            self._init_state()
         self.hyperparameter_fit = info
         return self
 
@@ -436,12 +473,13 @@ class SSGPR:
     def save(self, path: str | os.PathLike[str]) -> None:
         """Save to a versioned, code-free ``.npz`` (the format of :mod:`rlwpr.io`,
         class "SSGPR"; entries Om, Rp, W, B, ratio, st)."""
-        header = {"format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION,
-                  "class": "SSGPR",
-                  "n_in": self.n_in, "n_out": self.n_out, "params": self.params,
-                  "library_version": __version__}
-        text, arrays = np.array(json.dumps(header)), {k: v.copy() for k, v in
-                                                    self._arrays().items()}
+        with self._lock:  # one state, not one taken half-way through an update
+            header = {"format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION,
+                      "class": "SSGPR",
+                      "n_in": self.n_in, "n_out": self.n_out, "params": self.params,
+                      "library_version": __version__}
+            text = np.array(json.dumps(header))
+            arrays = {k: v.copy() for k, v in self._arrays().items()}
         atomic_write(path, lambda fh: np.savez_compressed(fh, header=text, **arrays))
 
     @classmethod
@@ -498,13 +536,21 @@ class SSGPR:
             setattr(model, f"_{k}", np.ascontiguousarray(a))
         return model
 
+    _UNPICKLED = ("_lock", "_depth", "_ver", "_writer", "_tls")
+
+    def __getstate__(self) -> dict[str, Any]:
+        with self._lock:  # a consistent copy, not one taken half-way through an update
+            return {k: (v.copy() if isinstance(v, np.ndarray) else v)
+                    for k, v in self.__dict__.items() if k not in self._UNPICKLED}
+
     def __setstate__(self, state: dict[str, Any]) -> None:
         # pickling works (joblib, multiprocessing) but is not the file format (save/load);
         # unpickled arrays may be read-only, which the compiled kernels cannot write
         for k, v in state.items():
             if isinstance(v, np.ndarray) and not v.flags.writeable:
                 state[k] = v.copy()
-        self.__dict__.update(state)
+        self.__dict__.update({k: v for k, v in state.items() if k not in self._UNPICKLED})
+        self._init_sync()
 
     def __repr__(self) -> str:
         return (f"SSGPR(n_in={self.n_in}, n_out={self.n_out}, n_features="

@@ -1,0 +1,236 @@
+"""Threads contract (docs/robustness.md) for SSGPR and LWPR(linear=True), and the refused
+update of a linear model that changes nothing.
+
+Each read taken while another thread updates must be the answer of one state the model
+went through: the states' answers are recorded first by replaying the same updates in
+one thread, and every concurrent read is looked up among them (bit for bit).
+"""
+
+from __future__ import annotations
+
+import pickle
+import threading
+
+import numpy as np
+import pytest
+
+from rlwpr import LWPR, SSGPR
+from rlwpr.io import load
+
+
+def _run(fns):
+    errors = []
+
+    def wrap(f):
+        try:
+            f()
+        except BaseException as exc:
+            errors.append(exc)
+
+    ts = [threading.Thread(target=wrap, args=(f,)) for f in fns]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    assert not errors, errors
+
+
+def _data(n, seed=0):
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(-1, 1, (n, 2))
+    Y = np.column_stack([np.sin(3 * X[:, 0]) * X[:, 1], 0.5 * X[:, 0] + np.cos(2 * X[:, 1])])
+    return X, Y
+
+
+def _ssgpr():
+    return SSGPR(2, 2, n_features=60, length_scales=0.5, noise_var=0.01, linear=True)
+
+
+def _linear():
+    return LWPR(2, 2, init_D=30.0, init_alpha=100.0, w_gen=0.2, linear=True)
+
+
+MAKERS = {"SSGPR": _ssgpr, "LWPR linear": _linear}
+P = np.random.default_rng(7).uniform(-1, 1, (8, 2))
+
+
+def _trained(name, n=300):
+    m = MAKERS[name]()
+    X, Y = _data(n, seed=1)
+    for x, y in zip(X, Y, strict=True):
+        m.update(x, y)
+    return m
+
+
+def _state_answers(name, X, Y, start):
+    """The predictions at the probes P after each of the updates (X, Y), from ``start``
+    updates on (t = 0: before the first), computed in one thread: a batch prediction and
+    single ones (they may differ in rounding), each (T+1, len(P), n_out)."""
+    m = _trained(name, start)
+    batch, single = [], []
+    for t in range(len(X) + 1):
+        if t:
+            m.update(X[t - 1], Y[t - 1])
+        batch.append(m.predict(P))
+        single.append([m.predict(p) for p in P])
+    return np.array(batch), np.array(single)
+
+
+@pytest.mark.parametrize("name", list(MAKERS))
+def test_reads_from_threads_equal_one_thread(name):
+    m = _trained(name)
+    Q = np.random.default_rng(2).uniform(-1, 1, (400, 2))
+    ref = np.array([m.predict(q) for q in Q])
+    ref_b = m.predict(Q)
+    var = name == "SSGPR"
+    ref_v = np.array([m.predict(q, return_var=True)[1] for q in Q]) if var else None
+    bad = []
+
+    def f():
+        for k, q in enumerate(Q):
+            if not np.array_equal(m.predict(q), ref[k]):
+                bad.append("single")
+            if var and not np.array_equal(m.predict(q, return_var=True)[1], ref_v[k]):
+                bad.append("var")
+            if k % 50 == 0 and not np.array_equal(m.predict(Q), ref_b):
+                bad.append("batch")
+
+    _run([f] * 4)
+    assert not bad, f"{len(bad)} wrong reads: {sorted(set(bad))}"
+
+
+@pytest.mark.parametrize("name", list(MAKERS))
+def test_reads_during_updates_are_states_of_the_model(name):
+    start, T = 300, 300
+    X, Y = _data(T, seed=3)
+    batch, single = _state_answers(name, X, Y, start)
+    m = _trained(name, start)
+    stop = threading.Event()
+    seen = []
+
+    def writer():
+        try:
+            for x, y in zip(X, Y, strict=True):
+                m.update(x, y)
+        finally:
+            stop.set()
+
+    def reader(seed):
+        def f():
+            r = np.random.default_rng(seed)
+            while not stop.is_set():
+                k = int(r.integers(len(P)))
+                if seed % 2:
+                    seen.append((k, m.predict(P[k])))
+                else:
+                    seen.append((None, m.predict(P)))
+        return f
+
+    _run([writer, reader(0), reader(1), reader(2)])
+    assert seen
+    wrong = 0
+    for k, v in seen:
+        cand = batch if k is None else single[:, k]
+        wrong += not any(np.array_equal(c, v) for c in cand)
+    assert wrong == 0, f"{wrong}/{len(seen)} reads match no state of the model"
+
+
+@pytest.mark.parametrize("how", ["save", "pickle"])
+@pytest.mark.parametrize("name", list(MAKERS))
+def test_saves_and_pickles_during_updates_are_states(name, how, tmp_path):
+    start, T = 300, 300
+    X, Y = _data(T, seed=4)
+    states, _ = _state_answers(name, X, Y, start)
+    m = _trained(name, start)
+    stop = threading.Event()
+    copies = []
+
+    def writer():
+        try:
+            for x, y in zip(X, Y, strict=True):
+                m.update(x, y)
+        finally:
+            stop.set()
+
+    def saver():
+        i = 0
+        while not stop.is_set() and i < (40 if how == "save" else 400):
+            if how == "save":
+                p = tmp_path / f"m{i}.npz"
+                m.save(p)
+                copies.append(p)
+            else:
+                copies.append(pickle.dumps(m))
+            i += 1
+
+    _run([writer, saver])
+    assert copies
+    wrong = 0
+    for c in copies:
+        mc = load(c) if how == "save" else pickle.loads(c)
+        v = mc.predict(P)
+        wrong += not any(np.array_equal(s, v) for s in states)
+    assert wrong == 0, f"{wrong}/{len(copies)} copies are no state of the model"
+
+
+def test_two_ssgpr_writers_give_the_serial_posterior():
+    X, Y = _data(1200, seed=5)
+    serial = _ssgpr()
+    serial.partial_fit(X, Y)
+    m = _ssgpr()
+
+    def part(lo):
+        def f():
+            for i in range(lo, len(X), 2):
+                m.update(X[i], Y[i])
+        return f
+
+    _run([part(0), part(1)])
+    assert m.n_data == len(X)
+    # the posterior of a set of samples does not depend on their order (rounding apart)
+    np.testing.assert_allclose(m.predict(P), serial.predict(P), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(m._B, serial._B, rtol=0, atol=1e-11)
+
+
+def _linear_state(m):
+    return {k: getattr(m, k).copy() for k in ("_F", "_G", "_S", "_prm", "_LW", "_LP")}
+
+
+@pytest.mark.parametrize("bad", [
+    ("y too large", lambda x: (x, np.array([1e30, 0.0]), None), ValueError),
+    ("out of the wrong shape", lambda x: (x, np.array([0.1, 0.2]), np.zeros(3)), ValueError),
+    ("out of the wrong dtype", lambda x: (x, np.array([0.1, 0.2]), np.zeros(2, np.float32)),
+     TypeError),
+    ("x too large", lambda x: (np.array([1e30, 0.0]), np.array([0.1, 0.2]), None), ValueError),
+])
+def test_refused_linear_update_changes_nothing(bad):
+    _, args, exc = bad
+    m = _trained("LWPR linear")
+    before = _linear_state(m)
+    ref = m.predict(P)
+    with pytest.raises(exc):
+        m.update(*args(np.array([0.3, -0.2])))
+    after = _linear_state(m)
+    for k in before:
+        assert np.array_equal(before[k], after[k]), f"{k} changed"
+    assert np.array_equal(m.predict(P), ref)
+
+
+def test_ssgpr_regressor_predictions_from_threads_equal_one_thread():
+    from rlwpr.sklearn import SSGPRRegressor
+
+    X, Y = _data(400, seed=6)
+    est = SSGPRRegressor(n_features=60, optimize=False).fit(X, Y)
+    Q = [np.random.default_rng(s).uniform(-1, 1, (n, 2)) for s, n in enumerate((1, 7, 60))]
+    refs = [est.predict(q, return_std=True) for q in Q]
+    bad = []
+
+    def f():
+        for _ in range(60):
+            for q, (rm, rs) in zip(Q, refs, strict=True):
+                mean, std = est.predict(q, return_std=True)
+                if not (np.array_equal(mean, rm) and np.array_equal(std, rs)):
+                    bad.append(1)
+
+    _run([f] * 4)
+    assert not bad, f"{len(bad)} wrong predictions"
