@@ -77,6 +77,31 @@ def features(Om, x, z):
 
 
 @numba.njit(**_JIT_FMA)
+def _rotate_row(Rp, o, r, n, v):
+    """Rotate row r of R (at Rp[o:]) with v so that v[r] becomes 0 (one step of
+    chol_update); False if the diagonal became 0."""
+    L = n - r
+    row = Rp[o:o + L]  # slices (index 0 = the diagonal): the loop vectorises
+    vv = v[r:n]
+    vk = vv[0]
+    if vk == 0.0:
+        return True
+    rkk = row[0]
+    rr = math.hypot(rkk, vk)
+    if rr == 0.0:
+        return False
+    c = rkk / rr
+    s = vk / rr
+    row[0] = rr
+    for j in range(1, L):
+        a = row[j]
+        b = vv[j]
+        row[j] = c * a + s * b
+        vv[j] = c * b - s * a
+    return True
+
+
+@numba.njit(**_JIT_FMA)
 def chol_update(Rp, n, v, scale, k0):
     """R ← chol(scale²·RᵀR + vvᵀ) in place (packed upper R); v is destroyed.
 
@@ -85,28 +110,17 @@ def chol_update(Rp, n, v, scale, k0):
     if scale != 1.0:
         for k in range(k0):
             o = _row(k, n)
+            row = Rp[o:o + n - k]
             for j in range(n - k):
-                Rp[o + j] *= scale
+                row[j] *= scale
     for k in range(k0, n):
         o = _row(k, n)
         if scale != 1.0:
+            row = Rp[o:o + n - k]
             for j in range(n - k):
-                Rp[o + j] *= scale
-        vk = v[k]
-        if vk == 0.0:
-            continue
-        rkk = Rp[o]
-        r = math.hypot(rkk, vk)
-        if r == 0.0:
+                row[j] *= scale
+        if not _rotate_row(Rp, o, k, n, v):
             return False
-        c = rkk / r
-        s = vk / r
-        Rp[o] = r
-        for j in range(k + 1, n):
-            a = Rp[o + j - k]
-            b = v[j]
-            Rp[o + j - k] = c * a + s * b
-            v[j] = c * b - s * a
     return True
 
 
@@ -115,34 +129,39 @@ def chol_update_solve(Rp, n, v, scale, u):
     """chol_update(Rp, n, v, scale, 0) fused with u ← R'⁻ᵀu (the forward solve with
     the *updated* factor): row k of R' is final once rotated, so it is used for the
     forward substitution in the same pass (one sweep through R instead of two)."""
+    # rows and vector tails as slices (index 0 = the diagonal): the loops vectorise
     for k in range(n):
         o = _row(k, n)
+        L = n - k
+        row = Rp[o:o + L]
+        vv = v[k:n]
+        uu = u[k:n]
         if scale != 1.0:
-            for j in range(n - k):
-                Rp[o + j] *= scale
-        vk = v[k]
-        rkk = Rp[o]
+            for j in range(L):
+                row[j] *= scale
+        vk = vv[0]
+        rkk = row[0]
         if vk == 0.0:
-            uk = u[k] / rkk
-            u[k] = uk
-            for j in range(k + 1, n):
-                u[j] -= Rp[o + j - k] * uk
+            uk = uu[0] / rkk
+            uu[0] = uk
+            for j in range(1, L):
+                uu[j] -= row[j] * uk
             continue
         r = math.hypot(rkk, vk)
         if r == 0.0:
             return False
         c = rkk / r
         s = vk / r
-        Rp[o] = r
-        uk = u[k] / r
-        u[k] = uk
-        for j in range(k + 1, n):
-            a = Rp[o + j - k]
-            b = v[j]
+        row[0] = r
+        uk = uu[0] / r
+        uu[0] = uk
+        for j in range(1, L):
+            a = row[j]
+            b = vv[j]
             rn = c * a + s * b
-            Rp[o + j - k] = rn
-            v[j] = c * b - s * a
-            u[j] -= rn * uk
+            row[j] = rn
+            vv[j] = c * b - s * a
+            uu[j] -= rn * uk
     return True
 
 
@@ -155,11 +174,14 @@ def solve_rt(Rp, n, b, u, k0):
         u[i] = 0.0
     for k in range(k0, n):
         o = _row(k, n)
-        uk = u[k] / Rp[o]
-        u[k] = uk
+        L = n - k
+        row = Rp[o:o + L]
+        uu = u[k:n]
+        uk = uu[0] / row[0]
+        uu[0] = uk
         if uk != 0.0:
-            for j in range(k + 1, n):
-                u[j] -= Rp[o + j - k] * uk
+            for j in range(1, L):
+                uu[j] -= row[j] * uk
 
 
 @numba.njit(cache=True, nogil=True, boundscheck=False, fastmath={"reassoc", "contract"})
@@ -167,10 +189,13 @@ def solve_r(Rp, n, u, g):
     """g ← R⁻¹ u (back substitution, row dot products)."""
     for k in range(n - 1, -1, -1):
         o = _row(k, n)
+        L = n - k
+        row = Rp[o:o + L]
+        gg = g[k:n]
         a = u[k]
-        for j in range(k + 1, n):
-            a -= Rp[o + j - k] * g[j]
-        g[k] = a / Rp[o]
+        for j in range(1, L):
+            a -= row[j] * gg[j]
+        g[k] = a / row[0]
 
 
 @numba.njit(**_JIT)
@@ -322,3 +347,192 @@ def dense_from_packed(Rp: np.ndarray, n: int) -> np.ndarray:
         o = k * n - (k * (k - 1)) // 2
         R[k, k:] = Rp[o:o + n - k]
     return R
+
+
+# ------------------------------------------------------------------ blocks of samples
+# k samples learned as one block touch the factor R (the update's memory traffic) twice
+# instead of 2k times: one pass applies every sample's rotation to a row of R while the
+# row is in cache (the same operations, in the same order per element, as k calls of
+# ``update``), one back-substitution pass gives W = A⁻¹B for every output at once.
+
+@numba.njit(**_JIT_FMA)
+def _givens(a, b):
+    """(c, s, r) of the rotation taking (a, b) to (r, 0); the identity (1, 0, a) when b
+    is 0 (then applying it changes nothing: c·x + 0·y = x exactly). r = 0: singular."""
+    if b == 0.0:
+        return 1.0, 0.0, a
+    r = math.hypot(a, b)
+    if r == 0.0:
+        return 1.0, 0.0, 0.0
+    return a / r, b / r, r
+
+
+@numba.njit(**_JIT_FMA)
+def chol_update_block(Rp, n, V, sc, Q, U, Yq):
+    """R ← the factor after Q rank-one updates in order, R ← chol(sc_q²·RᵀR + v_q v_qᵀ)
+    for q < Q, in one pass over R. V (≥ Q, n): the vectors (rows; destroyed).
+
+    Row r of R is final once every vector has been rotated into it, and a vector
+    reaching row r has met every earlier row in the state the sequential updates give
+    it: per element, the same operations in the same order as Q calls of
+    chol_update (a zero v_q[r] skips the rotation there as well), so the same factor
+    up to the rounding of fused multiply-adds. Two vectors per pass over a row (the
+    row is loaded once for both).
+
+    U (m, n), Yq (≥ Q, m): the right-hand sides U = R⁻ᵀB, rotated along (QR form of
+    recursive least squares: [R | Uᵀ] and [v_qᵀ | y_qᵀ] get the same rotations, so
+    that RᵀU'ᵀ = sc²·B + v yᵀ stays R⁻ᵀ of the updated B). Returns False if a
+    diagonal became 0."""
+    ok = True
+    m = U.shape[0]
+    for r in range(n):
+        o = _row(r, n)
+        L = n - r
+        row = Rp[o:o + L]
+        q = 0
+        while q < Q:
+            s1 = sc[q]
+            v1 = V[q, r:n]
+            d = row[0] * s1
+            c1, t1, d = _givens(d, v1[0])
+            ok &= d != 0.0
+            y1 = Yq[q]
+            for i in range(m):
+                x = U[i, r] * s1
+                U[i, r] = c1 * x + t1 * y1[i]
+                y1[i] = c1 * y1[i] - t1 * x
+            if q + 1 < Q:
+                s2 = sc[q + 1]
+                v2 = V[q + 1, r:n]
+                d = d * s2
+                c2, t2, d = _givens(d, v2[0])
+                ok &= d != 0.0
+                y2 = Yq[q + 1]
+                for i in range(m):
+                    x = U[i, r] * s2
+                    U[i, r] = c2 * x + t2 * y2[i]
+                    y2[i] = c2 * y2[i] - t2 * x
+                row[0] = d
+                v1[0] = 0.0
+                v2[0] = 0.0
+                for j in range(1, L):
+                    x = row[j] * s1
+                    b = v1[j]
+                    x1 = c1 * x + t1 * b
+                    v1[j] = c1 * b - t1 * x
+                    x1 = x1 * s2
+                    b = v2[j]
+                    row[j] = c2 * x1 + t2 * b
+                    v2[j] = c2 * b - t2 * x1
+                q += 2
+            else:
+                row[0] = d
+                v1[0] = 0.0
+                for j in range(1, L):
+                    x = row[j] * s1
+                    b = v1[j]
+                    row[j] = c1 * x + t1 * b
+                    v1[j] = c1 * b - t1 * x
+                q += 1
+    return ok
+
+
+@numba.njit(**_JIT)
+def solve_rt_multi(Rp, n, U):
+    """U (m, n) ← rows of R⁻ᵀ Uᵀ: m forward substitutions in one pass over R."""
+    m = U.shape[0]
+    for k in range(n):
+        o = _row(k, n)
+        row = Rp[o:o + n - k]
+        d = row[0]
+        for i in range(m):
+            uu = U[i, k:]
+            uk = uu[0] / d
+            uu[0] = uk
+            if uk != 0.0:
+                for j in range(1, n - k):
+                    uu[j] -= row[j] * uk
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False, fastmath={"reassoc", "contract"})
+def solve_r_multi(Rp, n, U):
+    """U (m, n) ← rows of R⁻¹ Uᵀ: m back substitutions in one pass over R."""
+    m = U.shape[0]
+    for k in range(n - 1, -1, -1):
+        o = _row(k, n)
+        row = Rp[o:o + n - k]
+        d = row[0]
+        for i in range(m):
+            uu = U[i, k:]
+            a = uu[0]
+            for j in range(1, n - k):
+                a -= row[j] * uu[j]
+            U[i, k] = a / d
+
+
+@numba.njit(**_JIT)
+def update_block(Om, Rp, W, B, ratio, st, lam, X, Y, bws, out, U, have_u):
+    """Learn the rows of (X, Y) (k samples) as one block in every group; out (k, n_out)
+    ← the predictions of the model before the block.
+
+    The factor and B are those of k calls of ``update`` (the same operations, up to
+    the rounding of fused multiply-adds); the weights are then solved, W = R⁻¹U with
+    U = R⁻ᵀB carried through the block's rotations (U (G, m, n): given when have_u,
+    else computed from B first), where the recursion reaches the same W up to
+    rounding. bws: ≥ (2k + m)·n + 2k + 2k·m floats. Returns 0, or -1 if a factor
+    became singular."""
+    G = Om.shape[0]
+    n = W.shape[1]
+    m = W.shape[2]
+    k = X.shape[0]
+    refill = lam < 1.0
+    Q = 2 * k if refill else k  # refill: sample s's data vector, then its prior refill
+    V = bws[:Q * n].reshape((Q, n))
+    sc = bws[Q * n:Q * n + Q]
+    Yq = bws[Q * n + Q:Q * n + Q + Q * m].reshape((Q, m))
+    o = Q * n + Q + Q * m
+    Wt = bws[o:o + m * n].reshape((m, n))  # W by output, for the back substitution
+    sl = math.sqrt(lam)
+    kp0 = int(st[1])
+    status = 0
+    for g in range(G):
+        Wg = W[g]
+        Bg = B[g]
+        Ug = U[g]
+        if not have_u:
+            for i in range(m):
+                for kk in range(n):
+                    Ug[i, kk] = Bg[kk, i]
+            solve_rt_multi(Rp[g], n, Ug)
+        for s in range(k):
+            q = 2 * s if refill else s
+            sc[q] = sl
+            z = V[q]
+            _predict_group(Om[g], Wg, X[s], z, out[s], g * m)
+            for i in range(m):
+                Yq[q, i] = Y[s, g * m + i]
+            for kk in range(n):
+                zk = z[kk]
+                for i in range(m):
+                    Bg[kk, i] = lam * Bg[kk, i] + zk * Y[s, g * m + i]
+            if refill:
+                sc[q + 1] = 1.0
+                f = V[q + 1]
+                for kk in range(n):
+                    f[kk] = 0.0
+                f[(kp0 + s) % n] = math.sqrt((1.0 - lam) * ratio[g] * n)
+                for i in range(m):
+                    Yq[q + 1, i] = 0.0
+        if not chol_update_block(Rp[g], n, V, sc, Q, Ug, Yq):
+            status = -1
+        for i in range(m):
+            for kk in range(n):
+                Wt[i, kk] = Ug[i, kk]
+        solve_r_multi(Rp[g], n, Wt)
+        for kk in range(n):
+            for i in range(m):
+                Wg[kk, i] = Wt[i, kk]
+    st[0] += k
+    if refill:
+        st[1] = float((kp0 + k) % n)
+    return status

@@ -273,7 +273,18 @@ class SSGPR:
         x: (n_in,), y: (n_out,) (a scalar when n_out == 1). out: optional float64
         (n_out,) array to write the prediction into (no allocation). Bad input →
         ValueError/TypeError, model unchanged.
+
+        A block of samples, x (k, n_in) and y (k, n_out): learned as one block, in
+        order — the factor R is streamed through once per block instead of twice per
+        sample (the update's cost on a large model is that memory traffic), and the
+        state equals that of k single updates to rounding (the factor and Φᵀy are the
+        same operations; the weights are solved exactly, W = A⁻¹Φᵀy, where the
+        recursion reaches them up to rounding). Returns the predictions of the model
+        *before* the block (k, n_out): what a controller had while the samples were
+        taken. ``out`` is for single samples only.
         """
+        if isinstance(x, np.ndarray) and x.ndim == 2:
+            return self._update_block(x, y, out)
         xv = self._vec(x, self.n_in, "x")
         yv = self._vec(y, self.n_out, "y")
         buf = np.empty(self.n_out) if out is None else self._check_out(out)
@@ -283,6 +294,47 @@ class SSGPR:
         if r < 0:  # pragma: no cover - impossible with a positive prior
             raise FloatingPointError("SSGPR: the Cholesky factor became singular")
         return buf
+
+    #: rows learned per call of the block kernel (its scratch: ~2·BLOCK·n floats)
+    BLOCK = 32
+
+    def _update_block(self, X: Array, Y: ArrayLike, out: Any) -> Array:
+        if out is not None:
+            raise _bad("out= is for a single sample; a block returns a new array")
+        Xv = self._batch(X, self.n_in, "X")
+        Yv = self._batch(Y, self.n_out, "Y")
+        if Xv.shape[0] != Yv.shape[0]:
+            raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
+                       f"{Yv.shape[0]})")
+        res = np.empty((Xv.shape[0], self.n_out))
+        n, m = self.n_basis, self._W.shape[2]
+        b = min(self.BLOCK, Xv.shape[0])
+        need = 2 * b * n + 2 * b + 2 * b * m + m * n
+        r = 0
+        with self._writer:
+            bws = getattr(self, "_bws", None)
+            if bws is None or bws.shape[0] < need:
+                bws = self._bws = np.zeros(need)
+            # U = R⁻ᵀB, carried from block to block while nothing else changed R or B
+            rp, at, U = getattr(self, "_ucache", (None, -1.0, None))
+            have = rp is self._Rp and at == self._st[0]
+            if not have:
+                U = np.empty((self.n_groups, m, n))
+            many = Xv.shape[0] > self.BLOCK  # learned in chunks; predicted before all
+            if many:
+                K.predict_batch(self._Om, self._Rp, self._W, Xv, self._ws, res,
+                                np.empty((Xv.shape[0], self.n_groups)), False)
+            sink = np.empty((self.BLOCK, self.n_out)) if many else res
+            for i in range(0, Xv.shape[0], self.BLOCK):
+                j = min(i + self.BLOCK, Xv.shape[0])
+                r = min(r, K.update_block(self._Om, self._Rp, self._W, self._B, self._ratio,
+                                          self._st, self._lam, Xv[i:j], Yv[i:j], bws,
+                                          sink[:j - i] if many else res[i:j], U, have))
+                have = True
+            self._ucache = (self._Rp, float(self._st[0]), U)
+        if r < 0:  # pragma: no cover - impossible with a positive prior
+            raise FloatingPointError("SSGPR: the Cholesky factor became singular")
+        return res
 
     def partial_fit(self, X: ArrayLike, Y: ArrayLike) -> Array:
         """Learn the rows of (X, Y) once each, in order; returns the predictions made
@@ -536,7 +588,7 @@ class SSGPR:
             setattr(model, f"_{k}", np.ascontiguousarray(a))
         return model
 
-    _UNPICKLED = ("_lock", "_depth", "_ver", "_writer", "_tls")
+    _UNPICKLED = ("_lock", "_depth", "_ver", "_writer", "_tls", "_bws", "_ucache")
 
     def __getstate__(self) -> dict[str, Any]:
         with self._lock:  # a consistent copy, not one taken half-way through an update
