@@ -16,8 +16,9 @@ Both models get the same parameters and the same stream; the RF counts and the l
 prediction difference are printed (the two are the same algorithm: tests/test_reference_c.py).
 Timing: ``--rounds`` rounds, each timing ``--calls`` calls of C update, rlwpr update, C
 predict, rlwpr predict one after the other (the update calls continue the stream, so both
-models keep learning alike); the figure is the median over rounds of the per-round
-ratio rlwpr / C, with its range. On a loaded machine only these in-process ratios mean
+models keep learning alike); times are CPU time of this thread (``time.thread_time``:
+a shared machine's preemption is not counted); the figure is the median over rounds of
+the per-round ratio rlwpr / C, with its range. On a loaded machine only these in-process ratios mean
 something. Cases: ``2d`` (the 2-D cross of learner_speed.py, ~20-60 RFs), ``21d`` (21
 inputs on a 4-D manifold, 6 outputs, hundreds of RFs per output; ~1-2 min).
 """
@@ -114,34 +115,34 @@ def _streams(case: str):
 
 def _loop_c_update(lib, ptr, rows):
     upd = lib.lwpr_update
-    t = time.perf_counter()
+    t = time.thread_time()
     for xp, yp, op in rows:
         upd(ptr, xp, yp, op, None)
-    return (time.perf_counter() - t) / len(rows) * 1e6
+    return (time.thread_time() - t) / len(rows) * 1e6
 
 
 def _loop_c_predict(lib, ptr, rows):
     pred = lib.lwpr_predict
-    t = time.perf_counter()
+    t = time.thread_time()
     for xp, op in rows:
         pred(ptr, xp, 0.001, op, None, None)
-    return (time.perf_counter() - t) / len(rows) * 1e6
+    return (time.thread_time() - t) / len(rows) * 1e6
 
 
 def _loop_update(m, rows, out):
     upd = m.update
-    t = time.perf_counter()
+    t = time.thread_time()
     for x, y in rows:
         upd(x, y, out=out)
-    return (time.perf_counter() - t) / len(rows) * 1e6
+    return (time.thread_time() - t) / len(rows) * 1e6
 
 
 def _loop_predict(m, rows, out):
     pred = m.predict
-    t = time.perf_counter()
+    t = time.thread_time()
     for x in rows:
         pred(x, out=out)
-    return (time.perf_counter() - t) / len(rows) * 1e6
+    return (time.thread_time() - t) / len(rows) * 1e6
 
 
 def run_case(lib, case: str, rounds: int, calls: int) -> None:

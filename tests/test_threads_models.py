@@ -106,9 +106,11 @@ def test_reads_during_updates_are_states_of_the_model(name):
     batch, single = _state_answers(name, X, Y, start)
     m = _trained(name, start)
     stop = threading.Event()
+    ready = threading.Barrier(4)  # the writer starts once every reader runs
     seen = []
 
     def writer():
+        ready.wait(30)
         try:
             for x, y in zip(X, Y, strict=True):
                 m.update(x, y)
@@ -118,6 +120,7 @@ def test_reads_during_updates_are_states_of_the_model(name):
     def reader(seed):
         def f():
             r = np.random.default_rng(seed)
+            ready.wait(30)
             while not stop.is_set():
                 k = int(r.integers(len(P)))
                 if seed % 2:
@@ -143,9 +146,11 @@ def test_saves_and_pickles_during_updates_are_states(name, how, tmp_path):
     states, _ = _state_answers(name, X, Y, start)
     m = _trained(name, start)
     stop = threading.Event()
+    ready = threading.Event()  # the writer starts once the first copy is being taken
     copies = []
 
     def writer():
+        ready.wait(30)
         try:
             for x, y in zip(X, Y, strict=True):
                 m.update(x, y)
@@ -154,6 +159,7 @@ def test_saves_and_pickles_during_updates_are_states(name, how, tmp_path):
 
     def saver():
         i = 0
+        ready.set()
         while not stop.is_set() and i < (40 if how == "save" else 400):
             if how == "save":
                 p = tmp_path / f"m{i}.npz"

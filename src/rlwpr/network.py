@@ -467,24 +467,10 @@ class Network:
                 and x.flags.c_contiguous and y.flags.c_contiguous):
             # the fast path: finiteness and range are the kernel's checks (status codes)
             if out is None:
-                buf = _empty(self._shy)
-            elif (type(out) is _ND and out.dtype is _F64 and out.shape == self._shy
-                  and (fl := out.flags).c_contiguous and fl.writeable):
-                buf = out
-            else:
-                return self._update(x, y, out)
-            ku = (_ENTRY or _entry_points())[0]
-            with self._lock:  # the writer protocol of _Writer, inlined
-                self._ver += 1
-                try:
-                    r = ku(self._F, self._G, self._S, self._prm, self._lay, self._ws, x, y, buf)
-                    if r >= self._F.shape[1]:
-                        self._ensure_capacity(r)
-                finally:
-                    self._ver += 1
-            if r < 0:
-                self._raise_status(r)
-            return buf
+                return self._learn_one((_ENTRY or _entry_points())[0], x, y, _empty(self._shy))
+            if (type(out) is _ND and out.dtype is _F64 and out.shape == self._shy
+                    and (fl := out.flags).c_contiguous and fl.writeable):
+                return self._learn_one((_ENTRY or _entry_points())[0], x, y, out)
         return self._update(x, y, out)
 
     def _update(self, x: ArrayLike, y: ArrayLike, out: Array | None) -> Array:
@@ -492,14 +478,18 @@ class Network:
         xv = self._vec(x, self.n_in, "x")
         yv = self._vec(y, self.n_out, "y")
         buf = np.empty(self.n_out) if out is None else self._check_out(out)
-        with self._lock:  # the writer protocol of _Writer, inlined on the hot path
+        return self._learn_one(K.update, xv, yv, buf)
+
+    def _learn_one(self, ku: Any, x: Array, y: Array, buf: Array) -> Array:
+        """K.update (``ku``: its dispatcher or entry point) of validated vectors under the
+        writer protocol of _Writer (inlined: the hot path); raises on a refused sample."""
+        with self._lock:
             self._ver += 1
             try:
                 if self._robust:
-                    yv = self._robust_target(xv, yv)
-                r = K.update(self._F, self._G, self._S, self._prm, self._lay, self._ws, xv, yv,
-                             buf)
-                if r >= self.capacity:
+                    y = self._robust_target(x, y)
+                r = ku(self._F, self._G, self._S, self._prm, self._lay, self._ws, x, y, buf)
+                if r >= self._F.shape[1]:
                     self._ensure_capacity(r)
             finally:
                 self._ver += 1
@@ -673,46 +663,26 @@ class Network:
             else:
                 buf = self._check_out(out)  # raises
             kp = (_ENTRY or _entry_points())[1]
-            if advance:
-                with self._writer:
-                    conf = _empty(self._shy)
-                    r = kp(self._F, self._G, self._S, self._prm, self._lay, self._ws, X, cutoff,
-                           True, return_conf, buf, conf)
-            else:
-                v = self._ver
-                F = self._F
-                sc = self._tls.sc
-                if sc[0] is not F:
-                    self._scratch(F)
-                    sc = self._tls.sc
-                conf = sc[2]
-                r = kp(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff, False,
-                       return_conf, buf, conf)
-                if v & 1 or self._ver != v:
-                    with self._lock:
-                        ws, conf = self._scratch(self._F)
-                        r = kp(self._F, self._G, self._S, self._prm, self._lay, ws, X, cutoff,
-                               False, return_conf, buf, conf)
-            if r < 0:
-                self._raise_status(r)
-            return (buf, conf.copy()) if return_conf else buf
-        if not (type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (self.n_in,)
-                and type(cutoff) is float and 0.0 <= cutoff < 1.0):
-            # the control loop's call (one float64 sample, a float cut-off) skips these checks
-            cutoff = self._check_cutoff(cutoff)
-            arr = _as_float_array(X, "X")
-            if arr.ndim > 1:
-                if out is not None:
-                    raise _bad("out= is for a single sample; a batch returns a new array")
-                return self._predict_batch(arr, cutoff, return_conf, advance)
-            X = self._vec(arr, self.n_in, "x")
-        buf = np.empty(self.n_out) if out is None else self._check_out(out)
-        want = bool(return_conf)
+            want = return_conf
+        else:
+            if not (type(X) is np.ndarray and X.dtype == np.float64
+                    and X.shape == (self.n_in,) and type(cutoff) is float
+                    and 0.0 <= cutoff < 1.0):
+                cutoff = self._check_cutoff(cutoff)
+                arr = _as_float_array(X, "X")
+                if arr.ndim > 1:
+                    if out is not None:
+                        raise _bad("out= is for a single sample; a batch returns a new array")
+                    return self._predict_batch(arr, cutoff, return_conf, advance)
+                X = self._vec(arr, self.n_in, "x")
+            buf = np.empty(self.n_out) if out is None else self._check_out(out)
+            kp = K.predict_one
+            want = bool(return_conf)
         if advance:  # moves a recurrent model's time: a state change
             with self._writer:
                 conf = np.empty(self.n_out)
-                r = K.predict_one(self._F, self._G, self._S, self._prm, self._lay, self._ws, X,
-                                  cutoff, True, want, buf, conf)
+                r = kp(self._F, self._G, self._S, self._prm, self._lay, self._ws, X, cutoff,
+                       True, want, buf, conf)
         else:  # read-only: this thread's scratch, repeated under the lock if an update overlapped
             v = self._ver
             F = self._F
@@ -721,13 +691,13 @@ class Network:
                 self._scratch(F)
                 sc = self._tls.sc
             conf = sc[2]
-            r = K.predict_one(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff, False,
-                              want, buf, conf)
+            r = kp(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff, False, want, buf,
+                   conf)
             if v & 1 or self._ver != v:
                 with self._lock:
                     ws, conf = self._scratch(self._F)
-                    r = K.predict_one(self._F, self._G, self._S, self._prm, self._lay, ws, X,
-                                      cutoff, False, want, buf, conf)
+                    r = kp(self._F, self._G, self._S, self._prm, self._lay, ws, X, cutoff, False,
+                           want, buf, conf)
         if r < 0:
             self._raise_status(r)
         return (buf, conf.copy()) if want else buf

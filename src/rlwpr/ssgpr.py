@@ -258,6 +258,15 @@ class SSGPR:
     def _batch(self, a: ArrayLike, size: int, name: str) -> Array:
         return _as_batch(a, size, name)
 
+    def _pairs(self, X: ArrayLike, Y: ArrayLike) -> tuple[Array, Array]:
+        """Validated (N, n_in), (N, n_out) float64 batches of equal length."""
+        Xv = self._batch(X, self.n_in, "X")
+        Yv = self._batch(Y, self.n_out, "Y")
+        if Xv.shape[0] != Yv.shape[0]:
+            raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
+                       f"{Yv.shape[0]})")
+        return Xv, Yv
+
     def _check_out(self, out: Any) -> Array:
         if type(out) is not np.ndarray or out.dtype != np.float64:
             raise TypeError(f"out must be a float64 numpy array, got {type(out).__name__}")
@@ -301,11 +310,7 @@ class SSGPR:
     def _update_block(self, X: Array, Y: ArrayLike, out: Any) -> Array:
         if out is not None:
             raise _bad("out= is for a single sample; a block returns a new array")
-        Xv = self._batch(X, self.n_in, "X")
-        Yv = self._batch(Y, self.n_out, "Y")
-        if Xv.shape[0] != Yv.shape[0]:
-            raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
-                       f"{Yv.shape[0]})")
+        Xv, Yv = self._pairs(X, Y)
         res = np.empty((Xv.shape[0], self.n_out))
         n, m = self.n_basis, self._W.shape[2]
         b = min(self.BLOCK, Xv.shape[0])
@@ -339,11 +344,7 @@ class SSGPR:
     def partial_fit(self, X: ArrayLike, Y: ArrayLike) -> Array:
         """Learn the rows of (X, Y) once each, in order; returns the predictions made
         before each row was learned (N, n_out)."""
-        Xv = self._batch(X, self.n_in, "X")
-        Yv = self._batch(Y, self.n_out, "Y")
-        if Xv.shape[0] != Yv.shape[0]:
-            raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
-                       f"{Yv.shape[0]})")
+        Xv, Yv = self._pairs(X, Y)
         out = np.empty((Xv.shape[0], self.n_out))
         with self._writer:
             r = K.update_batch(self._Om, self._Rp, self._W, self._B, self._ratio, self._st,
