@@ -1,6 +1,7 @@
 """The ``rlwpr`` command line: one entry point, one module per subcommand.
 
-Each module listed in ``COMMANDS`` (under ``rlwpr.commands``) defines
+Each subcommand listed in ``COMMANDS`` has a module under ``rlwpr.commands`` (of the
+same name, or ``_MODULE[name]``) that defines
 ``register(subparsers)``, which adds its sub-parser and sets ``func`` to the
 callable that runs it. Subcommands import their optional dependencies when they
 run, so ``rlwpr --help`` works without the robot stack; :func:`main` turns a
@@ -23,6 +24,7 @@ from collections.abc import Sequence
 COMMANDS: list[str] = [
     "reproduce",
     "dataset",
+    "import",
     "train",
     "evaluate",
     "rules",
@@ -30,6 +32,8 @@ COMMANDS: list[str] = [
     "demo",
     "sweep",
 ]
+#: Subcommands whose module name differs (``import`` is a Python keyword).
+_MODULE = {"import": "import_"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         try:
-            mod = importlib.import_module(f"rlwpr.commands.{name}")
+            mod = importlib.import_module(f"rlwpr.commands.{_MODULE.get(name, name)}")
         except ModuleNotFoundError as exc:  # a missing module of ours is a bug: re-raise
             if exc.name and exc.name.startswith("rlwpr"):
                 raise
@@ -72,6 +76,11 @@ def _missing(pkg: str):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the process exit code."""
+    import signal
+
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler and getattr(
+            signal.getsignal(signal.SIGINT), "__name__", "") == "_interrupted_at_start":
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # see rlwpr/__init__.py
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 import threading
+import weakref
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -116,6 +118,54 @@ class _Writer:
         net._lock.release()
 
 
+# ---------------------------------------------------------------------------- fork
+# os.fork() copies only the calling thread: a model's lock held by another thread at that
+# moment (an update in progress) would stay held for ever in the child, and its state be
+# half-updated. Before a fork, the forking thread therefore takes every live model's lock
+# (waiting for updates in progress to finish; models in id order, so two forking threads
+# cannot deadlock), releases them in the parent afterwards, and gives the child fresh
+# locks (and scratch). Applies to os.fork and to multiprocessing's "fork" context.
+_LIVE: weakref.WeakSet[Any] = weakref.WeakSet()
+_LIVE_LOCK = threading.Lock()
+_FORK_HELD: list[Any] = []
+
+
+def fork_safe(obj: Any) -> None:
+    """Track ``obj`` (an object with a re-entrant ``_lock`` and an ``_init_sync()`` that
+    makes fresh locks) so that forking never copies its lock held (see above)."""
+    with _LIVE_LOCK:
+        _LIVE.add(obj)
+
+
+def _before_fork() -> None:
+    _LIVE_LOCK.acquire()
+    held = sorted(_LIVE, key=id)
+    for obj in held:
+        obj._lock.acquire()
+    _FORK_HELD[:] = held
+
+
+def _after_fork_parent() -> None:
+    for obj in reversed(_FORK_HELD):
+        obj._lock.release()
+    _FORK_HELD.clear()
+    _LIVE_LOCK.release()
+
+
+def _after_fork_child() -> None:
+    global _PARALLEL, _LIVE_LOCK
+    _PARALLEL = threading.Lock()  # a parallel batch of another thread is not in the child
+    _LIVE_LOCK = threading.Lock()
+    for obj in _FORK_HELD:
+        obj._init_sync()
+    _FORK_HELD.clear()
+
+
+if hasattr(os, "register_at_fork"):  # POSIX
+    os.register_at_fork(before=_before_fork, after_in_parent=_after_fork_parent,
+                        after_in_child=_after_fork_child)
+
+
 def _as_batch(a: ArrayLike, size: int, name: str) -> np.ndarray:
     """A batch of samples (N, size) as a C-contiguous float64 array: (N,) is taken as
     (N, 1) when size is 1; empty, wrong-shaped or non-finite input → ValueError
@@ -130,11 +180,35 @@ def _as_batch(a: ArrayLike, size: int, name: str) -> np.ndarray:
     bad = ~np.isfinite(arr).all(axis=1)
     if bad.any():
         raise _bad(f"{name} contains NaN or inf (first in row {int(np.argmax(bad))})")
-    return np.ascontiguousarray(arr)
+    return _kernel_ready(arr)
+
+
+def _feature_names(X: Any) -> np.ndarray | None:
+    """The column names of a table (a pandas DataFrame: string names only), else None."""
+    cols = getattr(X, "columns", None)
+    if cols is None or isinstance(X, np.ndarray):
+        return None
+    names = [c for c in cols]
+    return np.asarray(names, dtype=object) if all(isinstance(c, str) for c in names) else None
+
+
+def _kernel_ready(arr: np.ndarray) -> np.ndarray:
+    """``arr`` as the kernels are compiled for: C-contiguous, aligned and writable
+    float64 (a read-only or strided array would make numba compile, and cache, a new
+    specialisation: 8.5 s on the first call). A copy only when needed."""
+    if arr.flags.carray:
+        return arr
+    return np.array(arr, dtype=np.float64, order="C", copy=True)
 
 
 def _as_float_array(a: ArrayLike, name: str) -> np.ndarray:
-    """Convert to a float64 array, raising TypeError on non-numeric data."""
+    """Convert to a float64 array, raising TypeError on non-numeric data (and ValueError
+    on a masked array with masked entries: the kernels would read the values beneath)."""
+    if isinstance(a, np.ma.MaskedArray):
+        if np.ma.getmaskarray(a).any():
+            raise _bad(f"{name} is a masked array with masked entries: fill or drop them "
+                       "first (the values beneath the mask would be learned)")
+        a = np.ma.getdata(a)
     if isinstance(a, np.ndarray):
         if a.dtype.kind not in "fiub":
             raise TypeError(f"{name} must be numeric, got an array of dtype {a.dtype}")
@@ -235,6 +309,7 @@ class Network:
         self._ver = 0
         self._writer = _Writer(self)
         self._tls = _Scratch()
+        fork_safe(self)
         self._set_plain()
 
     def _set_plain(self) -> None:
@@ -290,6 +365,10 @@ class Network:
         D = _square_param(p["init_D"], n, "init_D", True)
         if p["diag_only"] and not np.allclose(D, np.diag(np.diag(D))):
             raise _bad("init_D must be diagonal when diag_only=True")
+        if np.diag(D).max() > K.M_MAX ** 2:  # |M| <= M_MAX is kept by learning and loading
+            raise _bad(f"init_D must be at most {K.M_MAX ** 2:g} on its diagonal (RFs no "
+                       f"narrower than 1/M_MAX = {1 / K.M_MAX:g} normalised units), got "
+                       f"{np.diag(D).max():g}")
         M = np.linalg.cholesky(D).T  # upper triangular, D = MᵀM
         alpha = _square_param(p["init_alpha"], n, "init_alpha", False)
         prm[L.prm_slice("init_d", n, n_out)] = D.ravel()
@@ -355,14 +434,15 @@ class Network:
     # ------------------------------------------------------------------ validation
     def _vec(self, a: ArrayLike, size: int, name: str) -> Array:
         """One sample as a float64 vector of `size` (finiteness is checked by the kernel)."""
-        if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,):
+        if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,) \
+                and a.flags.carray:
             return a
         arr = _as_float_array(a, name)
         if arr.ndim == 0 and size == 1:
             arr = arr.reshape(1)
         if arr.shape != (size,):
             raise _bad(f"{name} must have shape ({size},), got {arr.shape}")
-        return np.ascontiguousarray(arr)
+        return _kernel_ready(arr)
 
     def _batch(self, a: ArrayLike, size: int, name: str) -> Array:
         return _as_batch(a, size, name)
@@ -548,9 +628,13 @@ class Network:
 
     @staticmethod
     def _spread(A: Array) -> Array:
+        """Standard deviation per column; 1 for a column that is constant to rounding (its
+        spread at most 1e-12 of its magnitude: relative, so that data of any scale, even
+        × 1e-13, is normalised by its own spread)."""
         with np.errstate(over="ignore", invalid="ignore"):
             s = A.std(axis=0)
-        return np.where(s > 1e-12, s, 1.0)
+            scale = np.abs(A).max(axis=0)
+        return np.where((s > 0) & (s > 1e-12 * scale), s, 1.0)
 
     @staticmethod
     def _robust_spread(A: Array) -> Array:
@@ -558,7 +642,9 @@ class Network:
         (the standard deviation for normal data, unmoved by a few outliers)."""
         with np.errstate(over="ignore", invalid="ignore"):
             mad = 1.4826 * np.median(np.abs(A - np.median(A, axis=0)), axis=0)
-        return np.where(mad > 1e-12, mad, Network._spread(A))
+        with np.errstate(over="ignore", invalid="ignore"):
+            scale = np.abs(A).max(axis=0)
+        return np.where((mad > 0) & (mad > 1e-12 * scale), mad, Network._spread(A))
 
     def partial_fit(self, X: ArrayLike, Y: ArrayLike) -> Array:
         """Learn from the rows of (X, Y) once each, in the given order; returns the
@@ -619,8 +705,11 @@ class Network:
                        f"{Yv.shape[0]})")
         epochs = self._check_epochs(epochs)
         rng = self._rng(seed)
+        names = _feature_names(X)
         with self._writer:
             self._estimate_norms(Xv, Yv)
+            if names is not None or self.n_data == 0:  # as scikit-learn: from the first fit
+                self.feature_names_in_ = names
             for _ in range(epochs):
                 if shuffle:
                     idx = rng.permutation(Xv.shape[0])
@@ -667,8 +756,11 @@ class Network:
         else:
             if not (type(X) is np.ndarray and X.dtype == np.float64
                     and X.shape == (self.n_in,) and type(cutoff) is float
-                    and 0.0 <= cutoff < 1.0):
+                    and 0.0 <= cutoff < 1.0 and X.flags.carray):
+                # (carray: a read-only or strided sample is copied by _vec; passed as it is
+                # it would make numba compile a new specialisation, 8.5 s)
                 cutoff = self._check_cutoff(cutoff)
+                self._check_feature_names(X)
                 arr = _as_float_array(X, "X")
                 if arr.ndim > 1:
                     if out is not None:
@@ -701,6 +793,18 @@ class Network:
         if r < 0:
             self._raise_status(r)
         return (buf, conf.copy()) if want else buf
+
+    def _check_feature_names(self, X: Any) -> None:
+        """A table (pandas DataFrame) whose column names differ from those ``fit`` saw —
+        e.g. the same columns reordered — is refused (positional results would be
+        wrong without a sign), as scikit-learn does."""
+        want = getattr(self, "feature_names_in_", None)
+        if want is None:
+            return
+        got = _feature_names(X)
+        if got is not None and list(got) != list(want):
+            raise _bad(f"the feature names of X, {list(got)}, differ from those seen by fit, "
+                       f"{list(want)} (same names, same order)")
 
     def _predict_batch(self, arr: np.ndarray, cut: float, return_conf: bool, advance: bool):
         Xv = self._batch(arr, self.n_in, "X")
@@ -856,18 +960,32 @@ class Network:
     _UNPICKLED: ClassVar[tuple[str, ...]] = ("_lock", "_depth", "_ver", "_writer", "_tls",
                                              "_shx", "_shy", "_plain")
 
+    #: Version of the pickled state (``__getstate__``); a pickle without it or with another
+    #: is converted through the file loader's checks (rlwpr.io.from_pickled_state).
+    _PICKLE_VERSION: ClassVar[int] = 2
+
     def __getstate__(self) -> dict[str, Any]:
         with self._lock:  # a consistent copy, not one taken half-way through an update
             d = {k: v for k, v in self.__dict__.items() if k not in self._UNPICKLED}
-            return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in d.items()}
+            d = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in d.items()}
+        d["_pickle_version"] = self._PICKLE_VERSION
+        return d
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         # pickling is supported (joblib, multiprocessing), but is not the file format
         # (see save/load). Unpickled arrays may be read-only (memory maps): copy them.
+        # A pickle of another version (rlwpr 0.1 has none: its 59-entry layout and
+        # shorter F rows crashed the kernels) is converted and validated as a file of
+        # that version, or refused (ValueError).
+        if state.get("_pickle_version") != self._PICKLE_VERSION:
+            from . import io  # io imports this module
+
+            state = io.from_pickled_state(type(self), state).__dict__
         for k, v in state.items():
             if isinstance(v, np.ndarray) and not v.flags.writeable:
                 state[k] = v.copy()
-        state = {k: v for k, v in state.items() if k not in self._UNPICKLED}
+        state = {k: v for k, v in state.items()
+                 if k not in self._UNPICKLED and k != "_pickle_version"}
         self.__dict__.update(state)
         self._init_sync()
 
