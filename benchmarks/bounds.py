@@ -72,8 +72,8 @@ def _lwpr_stream(case: str):
     r = np.random.default_rng(1234)
     A, b, C = r.normal(0, 1, (21, 4)), r.uniform(0, np.pi, 21), r.normal(0, 1, (6, 4))
     Z = rng.uniform(-1, 1, (6000, 4))
-    return np.sin(Z @ A.T + b), np.sin(Z @ C.T), dict(init_D=8.0, init_alpha=5.0,
-                                                      w_gen=0.2), 2000
+    return np.sin(Z @ A.T + b), np.sin(Z @ C.T), dict(init_D=2.0, init_alpha=5.0,
+                                                      w_gen=0.2), 3000
 
 
 def lwpr_rows(rounds: int) -> None:

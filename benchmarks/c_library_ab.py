@@ -55,7 +55,10 @@ class _CModel(ct.Structure):
 
 
 class _CSub(ct.Structure):
-    _fields_ = [("numRFS", ct.c_int), ("numPointers", ct.c_int), ("n_pruned", ct.c_int)]
+    """LWPR_SubModel (lwpr.h)."""
+
+    _fields_ = [("numRFS", ct.c_int), ("numPointers", ct.c_int), ("n_pruned", ct.c_int),
+                ("rf", ct.c_void_p), ("model", ct.c_void_p)]
 
 
 def load_library(path: str | None) -> ct.CDLL | None:
@@ -90,7 +93,7 @@ class CLWPR:
         self.ptr = ct.addressof(self.model)
 
     def num_rfs(self) -> list[int]:
-        size = ct.sizeof(ct.c_void_p) * 5  # numRFS, numPointers, n_pruned, rf, model
+        size = ct.sizeof(_CSub)
         return [_CSub.from_address(self.model.sub + j * size).numRFS for j in range(self.m)]
 
     def __del__(self) -> None:
@@ -110,7 +113,7 @@ def _streams(case: str):
     Z = rng.uniform(-1, 1, (8000, 4))
     X = np.sin(Z @ A.T + b)
     Y = np.sin(Z @ C.T) + rng.normal(0, 0.02, (len(Z), 6))
-    return X, Y, dict(init_D=8.0, init_alpha=5.0, w_gen=0.2), 2000
+    return X, Y, dict(init_D=2.0, init_alpha=5.0, w_gen=0.2), 3000
 
 
 def _loop_c_update(lib, ptr, rows):
@@ -159,13 +162,14 @@ def run_case(lib, case: str, rounds: int, calls: int) -> None:
     for i in range(n_train):
         lib.lwpr_update(c.ptr, vp(X[i].ctypes.data), vp(Y[i].ctypes.data), po, None)
         py.update(X[i], Y[i])
-    probe = X[-500:]
+    probe = X[n_train - 500:n_train]  # where both models have RFs
     Pc = np.zeros((len(probe), m))
     for i, x in enumerate(probe):
         lib.lwpr_predict(c.ptr, vp(x.ctypes.data), 0.001, vp(Pc[i].ctypes.data), None, None)
     diff = float(np.abs(py.predict(probe) - Pc).max())
     print(f"\n{case}: {n} inputs, {m} outputs, after {n_train} updates RFs C {c.num_rfs()} "
-          f"rlwpr {py.num_rfs}; max |prediction difference| {diff:.1e}")
+          f"rlwpr {py.num_rfs}; max |prediction difference| {diff:.1e} (predictions up to "
+          f"{float(np.abs(Pc).max()):.2f})")
     rows_py = [(X[i].copy(), Y[i].copy()) for i in range(n_train, n_train + rounds * calls)]
     keep = [(x, y, vp(x.ctypes.data), vp(y.ctypes.data)) for x, y in rows_py]
     rows_c = [(xp, yp, po) for _, _, xp, yp in keep]

@@ -240,3 +240,36 @@ def test_ssgpr_regressor_predictions_from_threads_equal_one_thread():
 
     _run([f] * 4)
     assert not bad, f"{len(bad)} wrong predictions"
+
+
+@pytest.mark.parametrize("cls", ["LWPR", "RFWR", "RLWPR"])
+def test_fast_path_equals_the_validating_path(cls):
+    """update/predict with float64 vectors (the fast path) learn and answer exactly as
+    the validating path every other input takes (lists here)."""
+    import rlwpr
+
+    X, Y = _data(600, seed=8)
+    Y = Y[:, :1]
+    a, b = (getattr(rlwpr, cls)(2, 1, init_D=30.0, init_alpha=100.0, w_gen=0.2)
+            for _ in range(2))
+    assert a._plain
+    out = np.empty(1)
+    for x, y in zip(X, Y, strict=True):
+        ya = a.update(x, y, out=out).copy()
+        yb = b.update(x.tolist(), y.tolist())
+        assert np.array_equal(ya, yb)
+    for k in ("_F", "_G", "_S"):
+        assert np.array_equal(getattr(a, k), getattr(b, k)), k
+    for x in P:
+        if cls == "RLWPR":
+            pa = a.predict_one(x, advance=False, return_conf=True)
+            pb = b.predict_one(x.tolist(), advance=False, return_conf=True)
+        else:
+            pa, pb = a.predict(x, return_conf=True), b.predict(x.tolist(), return_conf=True)
+        assert all(np.array_equal(u, v) for u, v in zip(pa, pb, strict=True))
+    for bad in (np.array([np.nan, 0.0]), np.array([1e30, 0.0])):
+        with pytest.raises(ValueError) as ea:
+            a.update(bad, Y[0])
+        with pytest.raises(ValueError) as eb:
+            b.update(bad.tolist(), Y[0].tolist())
+        assert str(ea.value) == str(eb.value)
