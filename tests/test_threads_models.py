@@ -16,23 +16,7 @@ import pytest
 
 from rlwpr import LWPR, SSGPR
 from rlwpr.io import load
-
-
-def _run(fns):
-    errors = []
-
-    def wrap(f):
-        try:
-            f()
-        except BaseException as exc:
-            errors.append(exc)
-
-    ts = [threading.Thread(target=wrap, args=(f,)) for f in fns]
-    for t in ts:
-        t.start()
-    for t in ts:
-        t.join()
-    assert not errors, errors
+from test_faults import _run_threads as _run
 
 
 def _data(n, seed=0):
@@ -60,6 +44,19 @@ def _trained(name, n=300):
     for x, y in zip(X, Y, strict=True):
         m.update(x, y)
     return m
+
+
+def _writer(m, X, Y, ready, stop):
+    """A thread body: once ``ready`` lets it (a Barrier or an Event), update m with every
+    row of (X, Y), then set ``stop``."""
+    def f():
+        ready.wait(30)
+        try:
+            for x, y in zip(X, Y, strict=True):
+                m.update(x, y)
+        finally:
+            stop.set()
+    return f
 
 
 def _state_answers(name, X, Y, start):
@@ -109,14 +106,6 @@ def test_reads_during_updates_are_states_of_the_model(name):
     ready = threading.Barrier(4)  # the writer starts once every reader runs
     seen = []
 
-    def writer():
-        ready.wait(30)
-        try:
-            for x, y in zip(X, Y, strict=True):
-                m.update(x, y)
-        finally:
-            stop.set()
-
     def reader(seed):
         def f():
             r = np.random.default_rng(seed)
@@ -129,7 +118,7 @@ def test_reads_during_updates_are_states_of_the_model(name):
                     seen.append((None, m.predict(P)))
         return f
 
-    _run([writer, reader(0), reader(1), reader(2)])
+    _run([_writer(m, X, Y, ready, stop), reader(0), reader(1), reader(2)])
     assert seen
     wrong = 0
     for k, v in seen:
@@ -149,14 +138,6 @@ def test_saves_and_pickles_during_updates_are_states(name, how, tmp_path):
     ready = threading.Event()  # the writer starts once the first copy is being taken
     copies = []
 
-    def writer():
-        ready.wait(30)
-        try:
-            for x, y in zip(X, Y, strict=True):
-                m.update(x, y)
-        finally:
-            stop.set()
-
     def saver():
         i = 0
         ready.set()
@@ -169,7 +150,7 @@ def test_saves_and_pickles_during_updates_are_states(name, how, tmp_path):
                 copies.append(pickle.dumps(m))
             i += 1
 
-    _run([writer, saver])
+    _run([_writer(m, X, Y, ready, stop), saver])
     assert copies
     wrong = 0
     for c in copies:
