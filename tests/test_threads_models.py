@@ -248,6 +248,12 @@ def test_fast_path_equals_the_validating_path(cls):
         else:
             pa, pb = a.predict(x, return_conf=True), b.predict(x.tolist(), return_conf=True)
         assert all(np.array_equal(u, v) for u, v in zip(pa, pb, strict=True))
+    c = pickle.loads(pickle.dumps(a))  # unpickled arrays: float64, another dtype object
+    assert c._plain
+    xp = pickle.loads(pickle.dumps(X[0]))
+    assert np.array_equal(c.predict_one(xp, advance=False) if cls == "RLWPR" else c.predict(xp),
+                          b.predict_one(X[0], advance=False) if cls == "RLWPR"
+                          else b.predict(X[0]))
     for bad in (np.array([np.nan, 0.0]), np.array([1e30, 0.0])):
         with pytest.raises(ValueError) as ea:
             a.update(bad, Y[0])

@@ -75,7 +75,7 @@ def _entry_points() -> list[Any]:
 def _canonical(*arrays: np.ndarray) -> bool:
     """Every array a writable C-contiguous ndarray of float64 (the last: int64)."""
     *fl, lay = arrays
-    return all(type(a) is _ND and a.dtype is _F64 and a.flags.c_contiguous
+    return all(type(a) is _ND and a.dtype == _F64 and a.flags.c_contiguous
                and a.flags.writeable for a in fl) and type(lay) is _ND \
         and lay.dtype == np.int64 and lay.flags.c_contiguous
 
@@ -316,9 +316,11 @@ class Network:
         """``_plain``: update/predict may take the fast path (no robust target, no linear
         part, state arrays of the entry points' types); the vector shapes it checks."""
         self._shx, self._shy = (self.n_in,), (self.n_out,)
-        self._plain = (not self._robust and getattr(self, "_LW", None) is None
-                       and _canonical(self._F, self._G, self._S, self._prm, self._ws,
-                                      self._lay))
+        # getattr: also on a state being unpickled (whatever it holds, the fast path is
+        # only taken with state arrays of the entry points' exact types)
+        arrays = [getattr(self, k, None) for k in ("_F", "_G", "_S", "_prm", "_ws", "_lay")]
+        self._plain = (not getattr(self, "_robust", 0.0) and getattr(self, "_LW", None) is None
+                       and _canonical(*arrays))
 
     def _scratch(self, F: Array) -> tuple[Array, Array]:
         """This thread's workspace for kernels on the state arrays whose F is ``F``,
@@ -542,14 +544,16 @@ class Network:
         return) instead of a new array — a control loop then allocates nothing.
         Raises ValueError/TypeError on bad input, leaving the model unchanged.
         """
-        if (self._plain and type(x) is _ND and type(y) is _ND and x.dtype is _F64
-                and y.dtype is _F64 and x.shape == self._shx and y.shape == self._shy
+        if (self._plain and type(x) is _ND and type(y) is _ND
+                and (x.dtype is _F64 or x.dtype == _F64) and (y.dtype is _F64 or y.dtype == _F64)
+                and x.shape == self._shx and y.shape == self._shy
                 and x.flags.c_contiguous and y.flags.c_contiguous):
             # the fast path: finiteness and range are the kernel's checks (status codes)
             if out is None:
                 return self._learn_one((_ENTRY or _entry_points())[0], x, y, _empty(self._shy))
-            if (type(out) is _ND and out.dtype is _F64 and out.shape == self._shy
-                    and (fl := out.flags).c_contiguous and fl.writeable):
+            if (type(out) is _ND and (out.dtype is _F64 or out.dtype == _F64)
+                    and out.shape == self._shy and (fl := out.flags).c_contiguous
+                    and fl.writeable):
                 return self._learn_one((_ENTRY or _entry_points())[0], x, y, out)
         return self._update(x, y, out)
 
@@ -740,14 +744,16 @@ class Network:
 
     def _predict(self, X: ArrayLike, cutoff: float, return_conf: bool, advance: bool,
                  out: Array | None = None):
-        if (self._plain and type(X) is _ND and X.dtype is _F64 and X.shape == self._shx
+        if (self._plain and type(X) is _ND and (X.dtype is _F64 or X.dtype == _F64)
+                and X.shape == self._shx
                 and X.flags.c_contiguous and type(cutoff) is float and 0.0 <= cutoff < 1.0
                 and (return_conf is False or return_conf is True)):
             # the fast path: one float64 sample; finiteness is the kernel's check
             if out is None:
                 buf = _empty(self._shy)
-            elif (type(out) is _ND and out.dtype is _F64 and out.shape == self._shy
-                  and (fl := out.flags).c_contiguous and fl.writeable):
+            elif (type(out) is _ND and (out.dtype is _F64 or out.dtype == _F64)
+                  and out.shape == self._shy and (fl := out.flags).c_contiguous
+                  and fl.writeable):
                 buf = out
             else:
                 buf = self._check_out(out)  # raises
