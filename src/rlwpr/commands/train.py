@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from typing import Any
@@ -43,7 +44,7 @@ def register(subparsers: Any) -> None:
         ),
     )
     p.add_argument("data", metavar="DATASET", help="data set file (.npz) from 'rlwpr dataset'")
-    p.add_argument("--model", choices=("lwpr", "rlwpr"), default="rlwpr",
+    p.add_argument("--model", choices=("lwpr", "rlwpr", "semiparametric"), default="rlwpr",
                    help="which network (default rlwpr)")
     p.add_argument("--out", required=True, metavar="FILE", help="output model file (.npz)")
     p.add_argument("--config", default=None, metavar="FILE",
@@ -59,6 +60,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=seed_type, default=0, metavar="S",
                    help=f"random seed, 0 to {MAX_SEED} (default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    p.add_argument("--urdf", default=None, metavar="FILE",
+                   help="--model semiparametric: the robot's URDF")
+    p.add_argument("--joints", default=None, metavar="NAME,NAME,...",
+                   help="--model semiparametric: the URDF joints to model (others locked)")
+    p.add_argument("--residual", default="lwpr",
+                   choices=("lwpr", "rfwr", "rlwpr", "ssgpr", "none"),
+                   help="--model semiparametric: the residual learner (default lwpr)")
     p.set_defaults(func=run)
 
 
@@ -84,8 +92,22 @@ def run(args: argparse.Namespace) -> int:
     from ..lwpr import LWPR
     from ..recurrent import RLWPR
 
+    if args.model == "semiparametric":
+        from . import train_semiparametric
+
+        try:
+            sp_params = _params(args.param)
+        except ValueError as exc:
+            print(f"rlwpr train: error: {exc}", file=sys.stderr)
+            return 2
+        return train_semiparametric.run(args, sp_params)
+    if args.urdf or args.joints:
+        print("rlwpr train: error: --urdf and --joints are for --model semiparametric",
+              file=sys.stderr)
+        return 2
+    existed = os.path.exists(args.out)
     try:
-        output_file(args.out)
+        output_file(args.out, suffix=".npz", what="the model")
         input_file(args.data, "dataset")
         cfg = load_config(args.config)["e1"]
         spec = cfg[args.model]
@@ -143,10 +165,12 @@ def run(args: argparse.Namespace) -> int:
                                               **(e1._order_of(cfg) if cls is RLWPR else {}))
         model.save(args.out)
     except KeyboardInterrupt:
-        return interrupted(f"rlwpr train: interrupted; no model written ({args.out} unchanged)")
+        left = f"{args.out} unchanged" if existed else f"{args.out} not created"
+        return interrupted(f"rlwpr train: interrupted; no model written ({left})")
     except OSError as exc:  # a full disk, a file size limit, the folder removed meanwhile
-        print(f"rlwpr train: error: {exc.strerror or exc}; no model written ({args.out} "
-              "unchanged)", file=sys.stderr)
+        left = f"{args.out} unchanged" if existed else f"{args.out} not created"
+        print(f"rlwpr train: error: {exc.strerror or exc}; no model written ({left})",
+              file=sys.stderr)
         return 1
     if not args.quiet:
         test = f"{curve.test_nmse[-1]:.4f}" if len(te) else "— (no test split)"
