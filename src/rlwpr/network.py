@@ -46,6 +46,39 @@ def _bad(msg: str) -> ValueError:
 #: One parallel batch prediction at a time in the process (see _predict_rows).
 _PARALLEL = threading.Lock()
 
+# The fast path (docs/architecture.md, "Where the microseconds go"): the control loop's
+# call — float64 C-contiguous vectors of the right shape — is checked with a few attribute
+# reads and handed to the compiled entry points of K.update / K.predict_one for the
+# state's exact types, skipping numba's per-call type dispatch. Every other input takes
+# the validating path, unchanged.
+_ND = np.ndarray
+_F64 = np.dtype(np.float64)
+_empty = np.empty
+_ENTRY: list[Any] = []  # [update, predict_one] entry points, filled on first use
+
+
+def _entry_points() -> list[Any]:
+    """The compiled entry points (CPython-callable, no type dispatch) of K.update and
+    K.predict_one for C-contiguous float64 state, int64 ``lay`` and float64 vectors.
+    Only called with arguments of exactly these types (``Network._plain``)."""
+    if not _ENTRY:
+        from numba import types as T
+
+        a1, a2, a3 = T.float64[::1], T.float64[:, ::1], T.float64[:, :, ::1]
+        state = (a3, a3, a2, a1, T.int64[::1], a1)
+        up = K.update.compile((*state, a1, a1, a1))
+        pr = K.predict_one.compile((*state, a1, T.float64, T.boolean, T.boolean, a1, a1))
+        _ENTRY[:] = [up, pr]
+    return _ENTRY
+
+
+def _canonical(*arrays: np.ndarray) -> bool:
+    """Every array a writable C-contiguous ndarray of float64 (the last: int64)."""
+    *fl, lay = arrays
+    return all(type(a) is _ND and a.dtype == _F64 and a.flags.c_contiguous
+               and a.flags.writeable for a in fl) and type(lay) is _ND \
+        and lay.dtype == np.int64 and lay.flags.c_contiguous
+
 
 class _Scratch(threading.local):
     """Per-thread scratch of the read-only kernels (prediction, Jacobian): one per
@@ -277,6 +310,17 @@ class Network:
         self._writer = _Writer(self)
         self._tls = _Scratch()
         fork_safe(self)
+        self._set_plain()
+
+    def _set_plain(self) -> None:
+        """``_plain``: update/predict may take the fast path (no robust target, no linear
+        part, state arrays of the entry points' types); the vector shapes it checks."""
+        self._shx, self._shy = (self.n_in,), (self.n_out,)
+        # getattr: also on a state being unpickled (whatever it holds, the fast path is
+        # only taken with state arrays of the entry points' exact types)
+        arrays = [getattr(self, k, None) for k in ("_F", "_G", "_S", "_prm", "_ws", "_lay")]
+        self._plain = (not getattr(self, "_robust", 0.0) and getattr(self, "_LW", None) is None
+                       and _canonical(*arrays))
 
     def _scratch(self, F: Array) -> tuple[Array, Array]:
         """This thread's workspace for kernels on the state arrays whose F is ``F``,
@@ -500,17 +544,36 @@ class Network:
         return) instead of a new array — a control loop then allocates nothing.
         Raises ValueError/TypeError on bad input, leaving the model unchanged.
         """
+        if (self._plain and type(x) is _ND and type(y) is _ND
+                and (x.dtype is _F64 or x.dtype == _F64) and (y.dtype is _F64 or y.dtype == _F64)
+                and x.shape == self._shx and y.shape == self._shy
+                and x.flags.c_contiguous and y.flags.c_contiguous):
+            # the fast path: finiteness and range are the kernel's checks (status codes)
+            if out is None:
+                return self._learn_one((_ENTRY or _entry_points())[0], x, y, _empty(self._shy))
+            if (type(out) is _ND and (out.dtype is _F64 or out.dtype == _F64)
+                    and out.shape == self._shy and (fl := out.flags).c_contiguous
+                    and fl.writeable):
+                return self._learn_one((_ENTRY or _entry_points())[0], x, y, out)
+        return self._update(x, y, out)
+
+    def _update(self, x: ArrayLike, y: ArrayLike, out: Array | None) -> Array:
+        """update() for any input: validated and converted first."""
         xv = self._vec(x, self.n_in, "x")
         yv = self._vec(y, self.n_out, "y")
         buf = np.empty(self.n_out) if out is None else self._check_out(out)
-        with self._lock:  # the writer protocol of _Writer, inlined on the hot path
+        return self._learn_one(K.update, xv, yv, buf)
+
+    def _learn_one(self, ku: Any, x: Array, y: Array, buf: Array) -> Array:
+        """K.update (``ku``: its dispatcher or entry point) of validated vectors under the
+        writer protocol of _Writer (inlined: the hot path); raises on a refused sample."""
+        with self._lock:
             self._ver += 1
             try:
                 if self._robust:
-                    yv = self._robust_target(xv, yv)
-                r = K.update(self._F, self._G, self._S, self._prm, self._lay, self._ws, xv, yv,
-                             buf)
-                if r >= self.capacity:
+                    y = self._robust_target(x, y)
+                r = ku(self._F, self._G, self._S, self._prm, self._lay, self._ws, x, y, buf)
+                if r >= self._F.shape[1]:
                     self._ensure_capacity(r)
             finally:
                 self._ver += 1
@@ -673,6 +736,8 @@ class Network:
         the RFs agree, the difference of the last two sums is rounding noise.
         out: for one sample, a float64 array (n_out,) to write the prediction into.
         """
+        if self._plain:  # straight to the fast path (no subclass hook to pass through)
+            return _network_predict(self, X, cutoff, return_conf, False, out)
         return self._predict(X, cutoff, return_conf, advance=False, out=out)
 
     def _check_cutoff(self, cutoff: float) -> float:
@@ -683,26 +748,43 @@ class Network:
 
     def _predict(self, X: ArrayLike, cutoff: float, return_conf: bool, advance: bool,
                  out: Array | None = None):
-        if not (type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (self.n_in,)
-                and type(cutoff) is float and 0.0 <= cutoff < 1.0 and X.flags.carray):
-            # (carray: a read-only or strided sample is copied by _vec; passed as it is it
-            # would make numba compile a new specialisation, 8.5 s)
-            # the control loop's call (one float64 sample, a float cut-off) skips these checks
-            cutoff = self._check_cutoff(cutoff)
-            self._check_feature_names(X)
-            arr = _as_float_array(X, "X")
-            if arr.ndim > 1:
-                if out is not None:
-                    raise _bad("out= is for a single sample; a batch returns a new array")
-                return self._predict_batch(arr, cutoff, return_conf, advance)
-            X = self._vec(arr, self.n_in, "x")
-        buf = np.empty(self.n_out) if out is None else self._check_out(out)
-        want = bool(return_conf)
+        if (self._plain and type(X) is _ND and (X.dtype is _F64 or X.dtype == _F64)
+                and X.shape == self._shx
+                and X.flags.c_contiguous and type(cutoff) is float and 0.0 <= cutoff < 1.0
+                and (return_conf is False or return_conf is True)):
+            # the fast path: one float64 sample; finiteness is the kernel's check
+            if out is None:
+                buf = _empty(self._shy)
+            elif (type(out) is _ND and (out.dtype is _F64 or out.dtype == _F64)
+                  and out.shape == self._shy and (fl := out.flags).c_contiguous
+                  and fl.writeable):
+                buf = out
+            else:
+                buf = self._check_out(out)  # raises
+            kp = (_ENTRY or _entry_points())[1]
+            want = return_conf
+        else:
+            if not (type(X) is np.ndarray and X.dtype == np.float64
+                    and X.shape == (self.n_in,) and type(cutoff) is float
+                    and 0.0 <= cutoff < 1.0 and X.flags.carray):
+                # (carray: a read-only or strided sample is copied by _vec; passed as it is
+                # it would make numba compile a new specialisation, 8.5 s)
+                cutoff = self._check_cutoff(cutoff)
+                self._check_feature_names(X)
+                arr = _as_float_array(X, "X")
+                if arr.ndim > 1:
+                    if out is not None:
+                        raise _bad("out= is for a single sample; a batch returns a new array")
+                    return self._predict_batch(arr, cutoff, return_conf, advance)
+                X = self._vec(arr, self.n_in, "x")
+            buf = np.empty(self.n_out) if out is None else self._check_out(out)
+            kp = K.predict_one
+            want = bool(return_conf)
         if advance:  # moves a recurrent model's time: a state change
             with self._writer:
                 conf = np.empty(self.n_out)
-                r = K.predict_one(self._F, self._G, self._S, self._prm, self._lay, self._ws, X,
-                                  cutoff, True, want, buf, conf)
+                r = kp(self._F, self._G, self._S, self._prm, self._lay, self._ws, X, cutoff,
+                       True, want, buf, conf)
         else:  # read-only: this thread's scratch, repeated under the lock if an update overlapped
             v = self._ver
             F = self._F
@@ -711,13 +793,13 @@ class Network:
                 self._scratch(F)
                 sc = self._tls.sc
             conf = sc[2]
-            r = K.predict_one(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff, False,
-                              want, buf, conf)
+            r = kp(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff, False, want, buf,
+                   conf)
             if v & 1 or self._ver != v:
                 with self._lock:
                     ws, conf = self._scratch(self._F)
-                    r = K.predict_one(self._F, self._G, self._S, self._prm, self._lay, ws, X,
-                                      cutoff, False, want, buf, conf)
+                    r = kp(self._F, self._G, self._S, self._prm, self._lay, ws, X, cutoff, False,
+                           want, buf, conf)
         if r < 0:
             self._raise_status(r)
         return (buf, conf.copy()) if want else buf
@@ -885,7 +967,8 @@ class Network:
             return {"F": self._F[:, :k].copy(), "G": self._G[:, :k].copy(),
                     "S": self._S.copy(), "prm": self._prm.copy()}
 
-    _UNPICKLED: ClassVar[tuple[str, ...]] = ("_lock", "_depth", "_ver", "_writer", "_tls")
+    _UNPICKLED: ClassVar[tuple[str, ...]] = ("_lock", "_depth", "_ver", "_writer", "_tls",
+                                             "_shx", "_shy", "_plain")
 
     #: Version of the pickled state (``__getstate__``); a pickle without it or with another
     #: is converted through the file loader's checks (rlwpr.io.from_pickled_state).
@@ -931,6 +1014,8 @@ def register_pickle_converter(fn: Any) -> None:
     """Set the function that converts (or refuses) a pickle of an earlier version."""
     _PICKLE_CONVERTERS[:] = [fn]
 
+
+_network_predict = Network._predict
 
 #: The network classes by name: what a model file's "class" (rlwpr.io) and a rule base's
 #: ``kind`` (rlwpr.fuzzy) refer to. lwpr.py and recurrent.py add theirs with

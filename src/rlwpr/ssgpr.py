@@ -27,6 +27,7 @@ import json
 import math
 import numbers
 import os
+import threading
 import time
 from typing import Any
 
@@ -37,7 +38,7 @@ from . import _ssgpr_kernels as K
 from ._files import NpzReader, atomic_write
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
 from .gp_hyper import fit_gp_hyperparameters  # scipy only when called
-from .network import _as_batch, _as_float_array, _kernel_ready
+from .network import _as_batch, _as_float_array, _kernel_ready, _Writer, fork_safe
 
 Array = NDArray[np.float64]
 
@@ -126,6 +127,7 @@ class SSGPR:
         self._params = p
         self._ell, self._sf2, self._sn2 = ell, sf2, sn2
         self._lam = float(p["forgetting"])
+        self._init_sync()
         self._init_state()
 
     @classmethod
@@ -309,6 +311,26 @@ class SSGPR:
         self._out = np.zeros(self.n_out)
         self._var = np.zeros(G)
 
+    def _init_sync(self) -> None:
+        """The lock, state version and per-thread scratch (not pickled). Threads: as the
+        networks (rlwpr.network.Network, "Threads"): calls that change the state hold
+        the lock; a prediction uses its thread's own workspace and output arrays, and is
+        repeated under the lock if an update overlapped it (a version counter), so it
+        returns the answer of the state before or after that update."""
+        self._lock = threading.RLock()
+        self._depth = 0
+        self._ver = 0
+        self._writer = _Writer(self)  # type: ignore[arg-type]
+        self._tls = threading.local()
+        fork_safe(self)  # a fork never copies the lock held (rlwpr.network)
+
+    def _scratch(self) -> Array:
+        """This thread's workspace for the prediction kernels."""
+        ws = getattr(self._tls, "ws", None)
+        if ws is None or ws.shape[0] != self._ws.shape[0]:
+            ws = self._tls.ws = np.zeros(self._ws.shape[0])
+        return ws
+
     def _prior_scale(self) -> Array:
         """(n_basis,) square roots of the prior precisions relative to σ_n²/σ_f²: 1, and
         ``linear_scale`` for the linear features' inputs."""
@@ -321,7 +343,8 @@ class SSGPR:
 
     def reset(self) -> None:
         """Forget everything learned (back to the prior; same frequencies)."""
-        self._init_state()
+        with self._writer:
+            self._init_state()
 
     # ------------------------------------------------------------------ validation
     def _vec(self, a: ArrayLike, size: int, name: str) -> Array:
@@ -340,6 +363,15 @@ class SSGPR:
     def _batch(self, a: ArrayLike, size: int, name: str) -> Array:
         return _as_batch(a, size, name)
 
+    def _pairs(self, X: ArrayLike, Y: ArrayLike) -> tuple[Array, Array]:
+        """Validated (N, n_in), (N, n_out) float64 batches of equal length."""
+        Xv = self._batch(X, self.n_in, "X")
+        Yv = self._batch(Y, self.n_out, "Y")
+        if Xv.shape[0] != Yv.shape[0]:
+            raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
+                       f"{Yv.shape[0]})")
+        return Xv, Yv
+
     def _check_out(self, out: Any) -> Array:
         if type(out) is not np.ndarray or out.dtype != np.float64:
             raise TypeError(f"out must be a float64 numpy array, got {type(out).__name__}")
@@ -355,27 +387,73 @@ class SSGPR:
         x: (n_in,), y: (n_out,) (a scalar when n_out == 1). out: optional float64
         (n_out,) array to write the prediction into (no allocation). Bad input →
         ValueError/TypeError, model unchanged.
+
+        A block of samples, x (k, n_in) and y (k, n_out): learned as one block, in
+        order — the factor R is streamed through once per block instead of twice per
+        sample (the update's cost on a large model is that memory traffic), and the
+        state equals that of k single updates to rounding (the factor and Φᵀy are the
+        same operations; the weights are solved exactly, W = A⁻¹Φᵀy, where the
+        recursion reaches them up to rounding). Returns the predictions of the model
+        *before* the block (k, n_out): what a controller had while the samples were
+        taken. ``out`` is for single samples only.
         """
+        if isinstance(x, np.ndarray) and x.ndim == 2:
+            return self._update_block(x, y, out)
         xv = self._vec(x, self.n_in, "x")
         yv = self._vec(y, self.n_out, "y")
-        buf = self._out if out is None else self._check_out(out)
-        r = K.update(self._Om, self._Rp, self._W, self._B, self._ratio, self._st, self._lam,
-                     xv, yv, self._ws, buf)
+        buf = np.empty(self.n_out) if out is None else self._check_out(out)
+        with self._writer:
+            r = K.update(self._Om, self._Rp, self._W, self._B, self._ratio, self._st,
+                         self._lam, xv, yv, self._ws, buf)
         if r < 0:  # pragma: no cover - impossible with a positive prior
             raise FloatingPointError("SSGPR: the Cholesky factor became singular")
-        return buf.copy() if out is None else buf
+        return buf
+
+    #: rows learned per call of the block kernel (its scratch: ~2·BLOCK·n floats)
+    BLOCK = 32
+
+    def _update_block(self, X: Array, Y: ArrayLike, out: Any) -> Array:
+        if out is not None:
+            raise _bad("out= is for a single sample; a block returns a new array")
+        Xv, Yv = self._pairs(X, Y)
+        res = np.empty((Xv.shape[0], self.n_out))
+        n, m = self.n_basis, self._W.shape[2]
+        b = min(self.BLOCK, Xv.shape[0])
+        need = 2 * b * n + 2 * b + 2 * b * m + m * n
+        r = 0
+        with self._writer:
+            bws = getattr(self, "_bws", None)
+            if bws is None or bws.shape[0] < need:
+                bws = self._bws = np.zeros(need)
+            # U = R⁻ᵀB, carried from block to block while nothing else changed R or B
+            rp, at, U = getattr(self, "_ucache", (None, -1.0, None))
+            have = rp is self._Rp and at == self._st[0]
+            if not have:
+                U = np.empty((self.n_groups, m, n))
+            many = Xv.shape[0] > self.BLOCK  # learned in chunks; predicted before all
+            if many:
+                K.predict_batch(self._Om, self._Rp, self._W, Xv, self._ws, res,
+                                np.empty((Xv.shape[0], self.n_groups)), False)
+            sink = np.empty((self.BLOCK, self.n_out)) if many else res
+            for i in range(0, Xv.shape[0], self.BLOCK):
+                j = min(i + self.BLOCK, Xv.shape[0])
+                r = min(r, K.update_block(self._Om, self._Rp, self._W, self._B, self._ratio,
+                                          self._st, self._lam, Xv[i:j], Yv[i:j], bws,
+                                          sink[:j - i] if many else res[i:j], U, have))
+                have = True
+            self._ucache = (self._Rp, float(self._st[0]), U)
+        if r < 0:  # pragma: no cover - impossible with a positive prior
+            raise FloatingPointError("SSGPR: the Cholesky factor became singular")
+        return res
 
     def partial_fit(self, X: ArrayLike, Y: ArrayLike) -> Array:
         """Learn the rows of (X, Y) once each, in order; returns the predictions made
         before each row was learned (N, n_out)."""
-        Xv = self._batch(X, self.n_in, "X")
-        Yv = self._batch(Y, self.n_out, "Y")
-        if Xv.shape[0] != Yv.shape[0]:
-            raise _bad(f"X and Y have different numbers of samples ({Xv.shape[0]} != "
-                       f"{Yv.shape[0]})")
+        Xv, Yv = self._pairs(X, Y)
         out = np.empty((Xv.shape[0], self.n_out))
-        r = K.update_batch(self._Om, self._Rp, self._W, self._B, self._ratio, self._st,
-                           self._lam, Xv, Yv, self._ws, out)
+        with self._writer:
+            r = K.update_batch(self._Om, self._Rp, self._W, self._B, self._ratio, self._st,
+                               self._lam, Xv, Yv, self._ws, out)
         if r < 0:  # pragma: no cover
             raise FloatingPointError("SSGPR: the Cholesky factor became singular")
         return out
@@ -389,7 +467,8 @@ class SSGPR:
     def refresh_weights(self) -> None:
         """Recompute the weights exactly, W = A⁻¹b, from the factor and b (the batch
         solution; the recursive update agrees with it to rounding)."""
-        K.exact_weights(self._Rp, self._B, self._W, self._ws)
+        with self._writer:
+            K.exact_weights(self._Rp, self._B, self._W, self._ws)
 
     # ------------------------------------------------------------------ prediction
     def predict(self, X: ArrayLike, cutoff: float | None = None, return_var: bool = False,
@@ -408,21 +487,31 @@ class SSGPR:
                 Xv = self._batch(arr, self.n_in, "X")
                 mean = np.empty((Xv.shape[0], self.n_out))
                 v = np.empty((Xv.shape[0], self.n_groups))
-                K.predict_batch(self._Om, self._Rp, self._W, Xv, self._ws, mean, v,
-                                bool(return_var))
+                want = bool(return_var)
+                self._read(lambda: K.predict_batch(self._Om, self._Rp, self._W, Xv,
+                                                   self._scratch(), mean, v, want))
                 if not return_var:
                     return mean
                 return mean, self._sn2 * (1.0 + np.repeat(v, self.n_out // self.n_groups, 1))
             X = self._vec(arr, self.n_in, "x")
         elif not np.isfinite(X).all():
             raise _bad("x contains NaN or inf")
-        buf = self._out if out is None else self._check_out(out)
+        buf = np.empty(self.n_out) if out is None else self._check_out(out)
         if return_var:
-            K.predict_var_one(self._Om, self._Rp, self._W, X, self._ws, buf, self._var)
-            var = self._sn2 * (1.0 + np.repeat(self._var, self.n_out // self.n_groups))
-            return (buf.copy() if out is None else buf), var
-        K.predict_one(self._Om, self._W, X, self._ws, buf)
-        return buf.copy() if out is None else buf
+            var = np.empty(self.n_groups)
+            self._read(lambda: K.predict_var_one(self._Om, self._Rp, self._W, X,
+                                                 self._scratch(), buf, var))
+            return buf, self._sn2 * (1.0 + np.repeat(var, self.n_out // self.n_groups))
+        self._read(lambda: K.predict_one(self._Om, self._W, X, self._scratch(), buf))
+        return buf
+
+    def _read(self, f: Any) -> None:
+        """Run the read-only kernel call f(); again under the lock if an update overlapped."""
+        v = self._ver
+        f()
+        if v & 1 or self._ver != v:
+            with self._lock:
+                f()
 
     # ------------------------------------------------------------------ hyper-parameters
     def fit_hyperparameters(self, X: ArrayLike, Y: ArrayLike, n_subsample: int = 1000,
@@ -487,10 +576,12 @@ class SSGPR:
                                                   n_select)
         new = {**self._params, "length_scales": ell if self.n_groups > 1 else ell[0],
                "signal_var": sf2, "noise_var": sn2}
-        self._ell, self._sf2, self._sn2 = self._check_params(new)
-        self._params = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
-                        for k, v in new.items()}
-        self._init_state()
+        ell, sf2, sn2 = self._check_params(new)
+        with self._writer:
+            self._ell, self._sf2, self._sn2 = ell, sf2, sn2
+            self._params = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                            for k, v in new.items()}
+            self._init_state()
         self.hyperparameter_fit = info
         return self
 
@@ -541,12 +632,13 @@ class SSGPR:
     def save(self, path: str | os.PathLike[str]) -> None:
         """Save to a versioned, code-free ``.npz`` (the format of :mod:`rlwpr.io`,
         class "SSGPR"; entries Om, Rp, W, B, ratio, st)."""
-        header = {"format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION,
-                  "class": "SSGPR",
-                  "n_in": self.n_in, "n_out": self.n_out, "params": self.params,
-                  "library_version": __version__}
-        text, arrays = np.array(json.dumps(header)), {k: v.copy() for k, v in
-                                                    self._arrays().items()}
+        with self._lock:  # one state, not one taken half-way through an update
+            header = {"format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION,
+                      "class": "SSGPR",
+                      "n_in": self.n_in, "n_out": self.n_out, "params": self.params,
+                      "library_version": __version__}
+            text = np.array(json.dumps(header))
+            arrays = {k: v.copy() for k, v in self._arrays().items()}
         atomic_write(path, lambda fh: np.savez_compressed(fh, header=text, **arrays))
 
     @classmethod
@@ -615,13 +707,21 @@ class SSGPR:
             setattr(model, f"_{k}", np.ascontiguousarray(a))
         return model
 
+    _UNPICKLED = ("_lock", "_depth", "_ver", "_writer", "_tls", "_bws", "_ucache")
+
+    def __getstate__(self) -> dict[str, Any]:
+        with self._lock:  # a consistent copy, not one taken half-way through an update
+            return {k: (v.copy() if isinstance(v, np.ndarray) else v)
+                    for k, v in self.__dict__.items() if k not in self._UNPICKLED}
+
     def __setstate__(self, state: dict[str, Any]) -> None:
         # pickling works (joblib, multiprocessing) but is not the file format (save/load);
         # unpickled arrays may be read-only, which the compiled kernels cannot write
         for k, v in state.items():
             if isinstance(v, np.ndarray) and not v.flags.writeable:
                 state[k] = v.copy()
-        self.__dict__.update(state)
+        self.__dict__.update({k: v for k, v in state.items() if k not in self._UNPICKLED})
+        self._init_sync()
 
     def __repr__(self) -> str:
         return (f"SSGPR(n_in={self.n_in}, n_out={self.n_out}, n_features="
