@@ -67,9 +67,28 @@ def _entry_points() -> list[Any]:
         a1, a2, a3 = T.float64[::1], T.float64[:, ::1], T.float64[:, :, ::1]
         state = (a3, a3, a2, a1, T.int64[::1], a1)
         up = K.update.compile((*state, a1, a1, a1))
-        pr = K.predict_one.compile((*state, a1, T.float64, T.boolean, T.boolean, a1, a1))
+        pr = K.predict_one.compile((*state, a1, T.float64, T.boolean, T.int64, a1, a1))
         _ENTRY[:] = [up, pr]
     return _ENTRY
+
+
+#: predict(conf_form=...): the kernels' confidence code (lwpr.md §7)
+CONF_FORMS = {"c": 1, "two_pass": 2}
+
+
+def conf_code(return_conf: Any, conf_form: Any) -> Any:
+    """``return_conf`` as the kernels' code: False (no confidence), True (the C
+    library's formula) or 2 (the two-pass form); ValueError on an unknown form."""
+    if conf_form == "c" and type(conf_form) is str:
+        return return_conf
+    if type(conf_form) is not str or conf_form not in CONF_FORMS:
+        raise _bad(f"conf_form must be one of {sorted(CONF_FORMS)}, got {conf_form!r}")
+    return CONF_FORMS[conf_form] if return_conf else False
+
+
+def _want(return_conf: Any) -> int:
+    """The kernels' code of an internal ``return_conf`` (a truth value, or 2)."""
+    return 2 if type(return_conf) is int and return_conf == 2 else 1 if return_conf else 0
 
 
 def _canonical(*arrays: np.ndarray) -> bool:
@@ -591,7 +610,7 @@ class Network:
         yh = np.empty(self.n_out)
         conf = np.empty(self.n_out)
         K.predict_one(self._F, self._G, self._S, self._prm, self._lay, self._ws, x,
-                      float(self._prm[L.P_W_CUTOFF]), False, True, yh, conf)
+                      float(self._prm[L.P_W_CUTOFF]), False, 1, yh, conf)
         scale = np.where(np.isfinite(conf) & (conf > 0), conf, self.norm_out)
         c = self._robust
         return np.clip(y, yh - c * scale, yh + c * scale)
@@ -724,7 +743,8 @@ class Network:
 
     # ------------------------------------------------------------------ prediction
     def predict(self, X: ArrayLike, cutoff: float = 0.001, return_conf: bool = False,
-                out: Array | None = None) -> Array | tuple[Array, Array]:
+                out: Array | None = None, conf_form: str = "c"
+                ) -> Array | tuple[Array, Array]:
         """Predict one sample (X of shape (n_in,) → (n_out,)) or a batch ((N, n_in) → (N, n_out)).
 
         cutoff: RFs with activation w <= cutoff are left out (lwpr.md §1); with 0,
@@ -734,8 +754,13 @@ class Network:
         (inf where no trustworthy RF is active). It is the C library's one-pass
         formula, sqrt(Σw s² + Σw ŷ_k² − (Σw) ŷ²)/Σw: on noise-free targets, where
         the RFs agree, the difference of the last two sums is rounding noise.
+        conf_form: "c" (default) that formula, bit for bit; "two_pass" the same
+        quantity as sqrt(Σw s² + Σw (ŷ_k − ŷ)²)/Σw, the spread summed after ŷ is
+        known (no cancellation: the true small value on noise-free targets).
         out: for one sample, a float64 array (n_out,) to write the prediction into.
         """
+        if conf_form != "c" or type(conf_form) is not str:
+            return_conf = conf_code(return_conf, conf_form)
         if self._plain:  # straight to the fast path (no subclass hook to pass through)
             return _network_predict(self, X, cutoff, return_conf, False, out)
         return self._predict(X, cutoff, return_conf, advance=False, out=out)
@@ -779,7 +804,7 @@ class Network:
                 X = self._vec(arr, self.n_in, "x")
             buf = np.empty(self.n_out) if out is None else self._check_out(out)
             kp = K.predict_one
-            want = bool(return_conf)
+            want = _want(return_conf)
         if advance:  # moves a recurrent model's time: a state change
             with self._writer:
                 conf = np.empty(self.n_out)
@@ -820,7 +845,7 @@ class Network:
         Xv = self._batch(arr, self.n_in, "X")
         out = np.empty((Xv.shape[0], self.n_out))
         conf = np.empty((Xv.shape[0], self.n_out))
-        want = bool(return_conf)
+        want = _want(return_conf)
         if advance:
             with self._writer:
                 K.predict_batch(self._F, self._G, self._S, self._prm, self._lay, self._ws, Xv,
@@ -833,7 +858,7 @@ class Network:
                 self._predict_rows(Xv, cut, want, out, conf)
         return (out, conf) if return_conf else out
 
-    def _predict_rows(self, Xv: Array, cut: float, want: bool, out: Array, conf: Array) -> None:
+    def _predict_rows(self, Xv: Array, cut: float, want: int, out: Array, conf: Array) -> None:
         F = self._F
         ws, _ = self._scratch(F)
         if Xv.shape[0] < 4096 or numba.get_num_threads() < 2:

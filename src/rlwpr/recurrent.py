@@ -65,7 +65,7 @@ from . import _kernels as K
 from . import _layout as L
 from . import _params as P
 from ._mixins import SaveAndRules
-from .network import Array, Network, _bad, network_class
+from .network import Array, Network, _bad, conf_code, network_class
 
 _RECURRENCE = {"local": 0, "global": 1}
 _SCHEDULE = {"all": 0, "cyclic": 1}
@@ -343,8 +343,12 @@ class RLWPR(SaveAndRules, Network):
 
     def predict_one(self, x: ArrayLike, cutoff: float = 0.001, return_conf: bool = False,
                     advance: bool = True, out: Array | None = None,
-                    history: ArrayLike | None = None) -> Array | tuple[Array, Array]:
+                    history: ArrayLike | None = None, conf_form: str = "c"
+                    ) -> Array | tuple[Array, Array]:
         """Predict at one input (no learning) and, by default, advance time one step.
+
+        ``return_conf``/``conf_form``: the one-sigma confidence, as
+        :meth:`Network.predict <rlwpr.network.Network.predict>`.
 
         ``advance=False`` looks at what the next step would give, recurrent
         inputs resolved exactly as a step would, but changes no recurrent state
@@ -360,6 +364,8 @@ class RLWPR(SaveAndRules, Network):
         ``docs/rlwpr-e1.md``: in E1 plain persistence of the true past torque
         beats any model given it).
         """
+        if conf_form != "c" or type(conf_form) is not str:
+            return_conf = conf_code(return_conf, conf_form)
         if not (type(x) is np.ndarray and x.ndim == 1):
             arr = np.asarray(x) if not isinstance(x, np.ndarray) else x
             if arr.ndim > 1:
@@ -388,9 +394,10 @@ class RLWPR(SaveAndRules, Network):
     def predict_sequence(self, X: ArrayLike, cutoff: float = 0.001,
                          return_conf: bool = False,
                          y_prev: ArrayLike | None = None,
-                         history: ArrayLike | None = None) -> Array | tuple[Array, Array]:
+                         history: ArrayLike | None = None, conf_form: str = "c"
+                         ) -> Array | tuple[Array, Array]:
         """Predict a whole trajectory X (N, n_in), in time order, from a reset state
-        (``reset(y_prev)``).
+        (``reset(y_prev)``). ``conf_form``: as :meth:`predict_one`.
 
         Free-running by default (the recurrent input is the network's own past
         output). ``history``: the true outputs Y (N, n_out) of this trajectory
@@ -401,6 +408,7 @@ class RLWPR(SaveAndRules, Network):
         Leaves the network at the end of the trajectory (call :meth:`reset`
         before starting another one with :meth:`predict_one`).
         """
+        return_conf = conf_code(return_conf, conf_form)
         Xv = self.with_input_history(X)
         r = self._predict_seq(Xv, cutoff, return_conf, y_prev, history)
         if len(self._taps) and len(Xv):
@@ -432,12 +440,13 @@ class RLWPR(SaveAndRules, Network):
             for i in range(Xv.shape[0]):
                 K.reset_recurrence(self._S, self._lay,
                                    (past[i:i + m][::-1] / self.norm_out).T.copy())
-                r = self._predict(Xv[i], cutoff, True, advance=True)
+                r = self._predict(Xv[i], cutoff, return_conf or True, advance=True)
                 out[i], conf[i] = r  # type: ignore[misc]
         return (out, conf) if return_conf else out
 
     def predict(self, X: ArrayLike, cutoff: float = 0.001, return_conf: bool = False,
-                *, sequence: bool | None = None) -> Array | tuple[Array, Array]:
+                *, sequence: bool | None = None, conf_form: str = "c"
+                ) -> Array | tuple[Array, Array]:
         """Only with ``sequence=True``: X is one trajectory, predicted from a reset state.
 
         A recurrent network's output depends on what came before, so an
@@ -448,7 +457,7 @@ class RLWPR(SaveAndRules, Network):
             raise _bad("RLWPR is recurrent: predict(X) needs sequence=True (X is one trajectory "
                        "in time order, predicted from a reset state); or use "
                        "predict_sequence(X), or predict_one(x) step by step")
-        return self.predict_sequence(X, cutoff, return_conf)
+        return self.predict_sequence(X, cutoff, return_conf, conf_form=conf_form)
 
     # ------------------------------------------------------------------ learning
     def _check_sequences(self, sequences: Iterable[Any]) -> list[tuple[Array, Array]]:

@@ -27,6 +27,37 @@ from .recurrence import (
 
 
 @jit(**_JIT)
+def _spread(ws, iw, iy, na, yhat):
+    """Σ w_k (y_k − ȳ)² over the RFs taking part (the second pass of §7's two-pass
+    form): ws[iw + q] the activations, ws[iy + q] the predictions (NaN: left out).
+    ȳ is the weighted mean taken relative to the first y_k (y_1 + Σw(y_k − y_1)/Σw),
+    so that it is not off by the rounding of Σw y_k/Σw (one ulp of ŷ would count
+    Σw·ulp² in the sum: with one RF the spread is exactly 0). NaN when ŷ is."""
+    if math.isnan(yhat):
+        return math.nan
+    y1 = math.nan
+    sw = 0.0
+    swd = 0.0
+    for q in range(na):
+        yq = ws[iy + q]
+        if not math.isnan(yq):
+            if math.isnan(y1):
+                y1 = yq
+            sw += ws[iw + q]
+            swd += ws[iw + q] * (yq - y1)
+    if not sw > 0.0:
+        return 0.0
+    ybar = swd / sw
+    acc = 0.0
+    for q in range(na):
+        yq = ws[iy + q]
+        if not math.isnan(yq):
+            d = (yq - y1) - ybar
+            acc += ws[iw + q] * d * d
+    return acc
+
+
+@jit(**_JIT)
 def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv):
     """Prediction of sub-model j at normalised x (§7). Returns (yhat, conf, sum_w).
 
@@ -35,6 +66,10 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
     it, the recurrent inputs are resolved the same way but nothing is stored.
     nv: the neighbour search may be used (it records the winner for the next
     step); False for read-only callers (parallel batches).
+    want_conf: 0 no confidence (inf), 1 the C library's one-pass formula, 2 the
+    two-pass form (§7): the RF predictions y_k are kept in the workspace's
+    queue buffer (free once the active set is found) and Σw(y_k − ŷ)² is summed
+    after ŷ is known, so that agreeing RFs give no cancellation.
     """
     L = as_layout(lay)
     n = L.n
@@ -52,9 +87,13 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
         S[j, S_PREV_WIN] = imax if wmax > cutoff else -1.0
     ia = L.ws_size
     iw = ia + F.shape[1]
+    iy = iw + F.shape[1]  # two-pass: y_k of the RFs taking part, NaN for the others
+    two = want_conf == 2
     for q in range(na):
         k = int(ws[ia + q])
         w = ws[iw + q]
+        if two:
+            ws[iy + q] = math.nan
         row = F[j, k]
         g = G[j, k]
         trust = row[F_TRUST] != 0.0
@@ -79,6 +118,8 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
             continue
         sw += w
         swy += w * yk
+        if two:
+            ws[iy + q] = yk
         if want_conf:
             # the statistics of the last projection taking part (C library)
             R1 = lm_conf_index(row, L, R, n)
@@ -88,7 +129,9 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
             swy2 += w * yk * yk
     yhat = swy / sw if sw > 0.0 else 0.0
     conf = math.inf
-    if want_conf and sw > 0.0:
+    if two and sw > 0.0:
+        conf = math.sqrt(abs(sws2 + _spread(ws, iw, iy, na, yhat))) / sw
+    elif want_conf and sw > 0.0:
         conf = math.sqrt(abs(sws2 + swy2 - sw * yhat * yhat)) / sw
     if advance and m > 0:
         _hist_push(S, lay, j, yhat, S[j, L.s_targets])
@@ -98,7 +141,9 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv)
 
 @jit(**_JIT)
 def predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf):
-    """Predict every output at one input (user units); BAD_X on NaN/inf."""
+    """Predict every output at one input (user units); BAD_X on NaN/inf.
+
+    want_conf: 0 none, 1 the C library's formula, 2 the two-pass form (§7)."""
     return _predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf, True)
 
 

@@ -52,7 +52,7 @@ def learn_samples(F, G, S, prm, lay, ws, X, Y, order, start, own, norm_out, burn
                 hist[j, r] = own[t, j] / norm_out[j] if t >= s0 else 0.0
         reset_recurrence(S, lay, hist)
         for t in range(b, k):
-            predict_one(F, G, S, prm, lay, ws, X[t], cutoff, True, False, own[t], conf)
+            predict_one(F, G, S, prm, lay, ws, X[t], cutoff, True, 0, own[t], conf)
         r = update(F, G, S, prm, lay, ws, X[k], Y[k], own[k])
         i += 1
         if r >= cap:
