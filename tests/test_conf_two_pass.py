@@ -98,3 +98,25 @@ def test_default_and_single_sample_paths(sine_model):
 def test_bad_conf_form(sine_model, bad):
     with pytest.raises(ValueError, match="conf_form"):
         sine_model.predict(np.zeros(1), return_conf=True, conf_form=bad)
+
+
+def test_recurrent_model_both_forms():
+    """RLWPR: predict_sequence, predict(sequence=True) and predict_one take conf_form;
+    the two forms agree to rounding, the predictions bit for bit, and the trajectory
+    (recurrent state) is the same."""
+    from rlwpr import RLWPR
+    from rlwpr.problems.dynamic import make_sequences
+
+    train = make_sequences(5, seed=1)
+    m = RLWPR(1, 1, init_D=10.0).fit(train)
+    X = make_sequences(1, seed=2)[0][0]
+    y1, c1 = m.predict_sequence(X, return_conf=True)
+    y2, c2 = m.predict(X, return_conf=True, sequence=True, conf_form="two_pass")
+    assert np.array_equal(y1, y2)
+    np.testing.assert_allclose(c2, c1, rtol=1e-8)
+    m.reset()
+    for t in range(5):
+        ya, ca = m.predict_one(X[t], return_conf=True, conf_form="two_pass")
+        assert np.array_equal(ya, y1[t]) and ca == pytest.approx(c1[t], rel=1e-8)
+    with pytest.raises(ValueError, match="conf_form"):
+        m.predict_one(X[0], return_conf=True, conf_form="C")
