@@ -413,6 +413,10 @@ def _read_bag(p: str, kind: str, topic: str | None, joints: Sequence[str] | None
             for conn, stamp_ns, raw in reader.messages(connections=conns):
                 msg = reader.deserialize(raw, conn.msgtype)
                 names_m = list(msg.name)
+                if len(set(names_m)) != len(names_m):
+                    dup = sorted({j for j in names_m if names_m.count(j) > 1})
+                    raise LogError(f"{p}: the message at {stamp_ns} ns has repeated joint "
+                                   f"name(s) {', '.join(dup)} (names: {', '.join(names_m)})")
                 if order is None:
                     order = names_m
                 try:
@@ -433,7 +437,10 @@ def _read_bag(p: str, kind: str, topic: str | None, joints: Sequence[str] | None
     except LogError:
         raise
     except Exception as exc:  # rosbags raises its own error classes for corrupt bags
-        raise LogError(f"{p}: cannot read the bag ({type(exc).__name__}: {exc})") from None
+        # one line: rosbags' messages can quote whole multi-line message definitions
+        why = " ".join(str(exc).split())
+        why = why if len(why) <= 300 else why[:300] + " ..."
+        raise LogError(f"{p}: cannot read the bag ({type(exc).__name__}: {why})") from None
     if not rows_t:
         raise LogError(f"{p}: topic {topic!r} has no messages")
 

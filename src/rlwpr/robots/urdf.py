@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Mapping, Sequence
 from xml.sax.saxutils import quoteattr
 
@@ -119,6 +120,7 @@ def from_urdf_string(
         raise ValueError(f"{p}: URDF content must be a string, got {type(xml).__name__}")
     if len(xml) > _MAX_URDF_CHARS:
         raise ValueError(f"{p}: URDF text longer than {_MAX_URDF_CHARS} characters")
+    _check_inertial_numbers(xml, p)
     try:
         model = pin.buildModelFromXML(xml)
     except (RuntimeError, ValueError) as exc:
@@ -165,9 +167,53 @@ def from_urdf_string(
     )
 
 
+_INERTIAL_TAG = re.compile(r"<\s*(mass|inertia)\b([^<>]*)>")
+_ATTRIBUTE = re.compile(r"([A-Za-z_:][-\w.:]*)\s*=\s*(?:\"([^\"]*)\"|'([^']*)')")
+
+
+def _check_inertial_numbers(xml: str, p: str) -> None:
+    """Refuse a ``<mass>`` or ``<inertia>`` attribute that is not a finite number: the URDF
+    parser only prints a warning for an unreadable inertia and models the link with a zero
+    one (a point mass), which would silently be a different robot. A linear scan of the
+    tags, before any parsing."""
+    for tag in _INERTIAL_TAG.finditer(xml):
+        for m in _ATTRIBUTE.finditer(tag.group(2)):
+            key, val = m.group(1), m.group(2) if m.group(2) is not None else m.group(3)
+            if key not in ("value", "ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+                continue
+            try:
+                x = float(val)
+            except ValueError:
+                x = math.nan
+            if not math.isfinite(x):
+                line = xml.count("\n", 0, tag.start()) + 1
+                raise ValueError(f"{p}: line {line}: <{tag.group(1)} {key}={val[:40]!r}> is "
+                                 "not a finite number")
+
+
 def _check_inertia(model: pin.Model, p: str) -> None:
     """Refuse a model whose joint-space mass matrix is singular: checked at q = 0 and at
-    three seeded configurations within the joint limits (±π where a limit is infinite)."""
+    three seeded configurations within the joint limits (±π where a limit is infinite);
+    before that, each body's inertial parameters one by one: finite, mass ≥ 0 and the
+    rotational inertia (about the centre of mass) positive semi-definite. A zero mass with
+    a non-zero inertia stays allowed: the PUMA 560's link 1 is modelled so (it only turns
+    about its axis), and the mass-matrix check catches the massless body that matters."""
+    for i in range(1, model.njoints):
+        Y = model.inertias[i]
+        m, c, inertia = float(Y.mass), np.asarray(Y.lever), np.asarray(Y.inertia)
+        bad = None
+        if not (math.isfinite(m) and np.isfinite(c).all() and np.isfinite(inertia).all()):
+            bad = "non-finite inertial values"
+        elif m < 0.0:
+            bad = f"a negative mass ({m:g} kg)"
+        else:
+            ev = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+            if ev[0] < -1e-12 * max(1.0, abs(ev[-1])):
+                bad = f"an inertia that is not positive semi-definite (eigenvalue {ev[0]:.3g})"
+        if bad is not None:
+            raise ValueError(f"{p}: the body moved by joint {model.names[i]!r} has {bad}; "
+                             "every moving link needs an <inertial> with a finite mass > 0 "
+                             "and a physical inertia")
     data = model.createData()
     lo = np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi)
     hi = np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi)
@@ -202,7 +248,11 @@ def _reduce(model: pin.Model, joints: Sequence[str] | None,
             if k not in names:
                 raise ValueError(f"{p}: cannot lock joint {k!r}: no such joint; {listed}")
             if v is not None:
-                v = float(v)
+                try:
+                    v = float(v)
+                except (TypeError, ValueError):
+                    raise ValueError(f"{p}: lock position of {k!r} must be a number "
+                                     f"[rad or m], got {v!r}") from None
                 if not math.isfinite(v):
                     raise ValueError(f"{p}: lock position of {k!r} must be finite, got {v}")
             lock_at[k] = v  # type: ignore[assignment]
@@ -236,6 +286,9 @@ def _reduce(model: pin.Model, joints: Sequence[str] | None,
         v = lock_at.get(n)
         if v is None:
             v = float(np.clip(0.0, lo, hi)) if lo <= hi else 0.0
+        elif lo <= hi and not lo <= v <= hi:
+            raise ValueError(f"{p}: lock position {v:g} of {n!r} is outside its limits "
+                             f"[{lo:g}, {hi:g}]")
         q_ref[k] = v
         ids.append(i)
     if not ids:
