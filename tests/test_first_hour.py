@@ -324,6 +324,15 @@ def test_torque_caption_names_only_lines_in_the_figure():
     assert "had its recurrence closed as well" in text
     kept = torque_caption(_final(["LWPR", "RLWPR"], {"RLWPR": [True, False] * 3}))
     assert "kept RLWPR's recurrence on 3 of 6 outputs" in kept and "closed all" not in kept
+    # an RLWPR with input history: its feed-forward part sees Δq̇, so the caption must not
+    # say it misses the q̈-driven part (what the quick run of this version draws)
+    hist = _final(["LWPR", "RLWPR"], {"RLWPR": [False] * 6})
+    hist["RLWPR"]["input_history"] = [6, 7, 8, 9, 10, 11]
+    text = torque_caption(hist)
+    assert "an LWPR on (q, q̇, Δq̇)" in text and "misses the q̈-driven part" not in text
+    assert "closed all of RLWPR's output feedback" in text
+    hist["RLWPR"]["recurrence_kept"] = [True, False] * 3
+    assert "kept RLWPR's output feedback on 3 of 6 outputs" in torque_caption(hist)
 
 
 def test_missing_robotics_toolbox_is_one_clean_sentence():

@@ -181,7 +181,21 @@ def torque_caption(final: Mapping[str, Mapping[str, Any]]) -> str:
              "at the movement's start every step feeds the network's own previous output "
              "back."]
     ff = "LWPR (q, q̇)"
-    if ff in colour:
+    if final["RLWPR"].get("input_history"):
+        # its local models also see the one-step differences Δq̇ (input_history): the
+        # feed-forward part is an LWPR on (q, q̇, Δq̇), which can form q̈ itself
+        ff_text = "an LWPR on (q, q̇, Δq̇) (the input history, rlwpr.md §1b)"
+        if kept is not None and not any(kept):
+            parts.append("The recurrence guard closed all of RLWPR's output feedback (it "
+                         "did not lower the training movements' free-running error), so it "
+                         f"lies on its feed-forward part, {ff_text}: the q̈-driven part of "
+                         "the torque can only come from the differences of its own inputs, "
+                         "not from its output feedback.")
+        elif kept is not None:
+            parts.append(f"The recurrence guard kept RLWPR's output feedback on {sum(kept)} "
+                         f"of {len(kept)} outputs; its feed-forward part is {ff_text}.")
+        kept = None  # said
+    elif ff in colour:
         ff_text = f"LWPR on (q, q̇) ({colour[ff]})"
     else:
         ff_text = "an LWPR on (q, q̇) (not drawn: this configuration does not train it)"
@@ -249,7 +263,8 @@ def plot_torques(r1: Any, ds: Any, path: str) -> str:
     for ax in axes[-1]:
         ax.set_xlabel("t [s]", fontsize=8)
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=8)
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 3),
+               fontsize=8)
     fig.suptitle("E1: feed-forward torque on a test movement\n"
                  + textwrap.fill(torque_caption(r1.final), 170), fontsize=8)
     save_figure(fig, path, dpi=120)
