@@ -8,6 +8,12 @@
     Simulated PUMA 560 (E1 data set with viscous + Coulomb friction in the plant), the
     nominal model's link masses and inertias scaled by known wrong factors (0.8-1.25),
     friction unknown: test nMSE, and the base parameters against the truth.
+``python benchmarks/semiparametric.py synthetic [--params JSON]``
+    The synthetic 7-DoF log of :mod:`rlwpr.data.synthetic` (5 trajectories of 30 s at
+    100 Hz, noise on q, q̇, τ; imported with the KUKA's q̈ estimator), the learner starting
+    from the arm with link masses and inertias scaled by known wrong factors (0.8-1.25) and
+    no friction (the plant's Coulomb law is a tanh, not the basis' ramp):
+    leave-one-trajectory-out, 5 folds, the physics part and the whole model.
 ``python benchmarks/semiparametric.py order``
     the three update orders, on E1 and KUKA (fold 0).
 ``python benchmarks/semiparametric.py cost``
@@ -80,7 +86,7 @@ def kuka(args: argparse.Namespace) -> dict[str, Any]:
         rows["physics"].append(nmse_per_joint(m.physics(Xt), Yt))
         rows["model"].append(nmse_per_joint(m.predict(Xt), Yt))
         if args.plot and f == folds[0]:
-            plot_fold(args.plot, te[0], m, robot, f)
+            plot_fold(args.plot, te[args.plot_traj], m, robot, f, 2 * f + args.plot_traj)
         print(f"fold {f}: RNE {rows['rne'][-1].mean():.3f}  physics "
               f"{rows['physics'][-1].mean():.4f}  model {rows['model'][-1].mean():.4f}  "
               f"({dt:.0f} s, {1e6 * dt / (len(X) * args.epochs):.0f} us/update)", flush=True)
@@ -90,9 +96,11 @@ def kuka(args: argparse.Namespace) -> dict[str, Any]:
     return res
 
 
-def plot_fold(path: str, d: dict[str, np.ndarray], m: Any, robot: Any, fold: int) -> None:
+def plot_fold(path: str, d: dict[str, np.ndarray], m: Any, robot: Any, fold: int,
+              traj: int) -> None:
     """Measured torque against the URDF's RNE, the physics part and the whole model on one
-    held-out trajectory, one panel per joint."""
+    held-out trajectory, one panel per joint; with ``residual_clip``, also the same model
+    queried without clipping (the residual's local models carried beyond their data)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -103,17 +111,25 @@ def plot_fold(path: str, d: dict[str, np.ndarray], m: Any, robot: Any, fold: int
     X = np.hstack([d["q"], d["qd"], d["qdd"]])
     rne = robot.inverse_dynamics(d["q"], d["qd"], d["qdd"], viscous=False)
     phys, full = m.physics(X), m.predict(X)
+    unclipped = None
+    if m.params["residual_clip"] and m.residual is not None:
+        m._params["residual_clip"] = False  # the same trained model, queried unclipped
+        unclipped = m.predict(X)
+        m._params["residual_clip"] = True
     t = np.arange(len(X)) * 0.0097
     fig, axes = plt.subplots(7, 1, figsize=(9, 13), sharex=True)
     for j, ax in enumerate(axes):
         ax.plot(t, d["tau"][:, j], "k", lw=1.2, label="measured")
         ax.plot(t, rne[:, j], color="0.6", lw=0.8, label="URDF RNE")
         ax.plot(t, phys[:, j], "C0", lw=0.9, label="identified physics")
+        if unclipped is not None:
+            ax.plot(t, unclipped[:, j], color="C1", lw=0.7, ls="--",
+                    label="physics + residual, unclipped")
         ax.plot(t, full[:, j], "C3", lw=0.9, label="physics + residual")
         ax.set_ylabel(f"τ{j + 1} [N m]")
-    axes[0].legend(loc="upper right", fontsize=7, ncol=4)
+    axes[0].legend(loc="lower center", bbox_to_anchor=(0.5, 1.02), fontsize=7, ncol=5)
     axes[-1].set_xlabel("time [s]")
-    fig.suptitle(f"KUKA LWR, held-out trajectory {2 * fold} (fold {fold})")
+    fig.suptitle(f"KUKA LWR, held-out trajectory {traj} (fold {fold})", y=0.995)
     fig.tight_layout()
     save_figure(fig, path, dpi=90)
     plt.close(fig)
@@ -178,6 +194,8 @@ def e1_data(n_samples: int) -> Any:
 E1_CONFIGS = {
     "defaults (viscous, coulomb ramp, coulomb_even, offset), no residual": {"residual": None},
     "defaults + LWPR residual": {"residual": "lwpr"},
+    "defaults + LWPR residual, residual_clip=False": {"residual": "lwpr",
+                                                      "residual_clip": False},
     "defaults + LWPR residual on q": {"residual": "lwpr", "residual_inputs": "q"},
     "defaults, consistent=True, no residual": {"residual": None, "consistent": True},
     "tanh sign, no residual": {"residual": None, "coulomb_shape": "tanh"},
@@ -223,6 +241,54 @@ def e1(args: argparse.Namespace, configs: dict[str, dict[str, Any]] | None = Non
               f"prior error left <= {row['max_left_well_excited']:.2g}; "
               f"{row['us_per_update']:.0f} us/update", flush=True)
     return out
+
+
+def synthetic_trajectories(seed: int = 0) -> dict[int, dict[str, np.ndarray]]:
+    """The synthetic 7-DoF log (5 trajectories of 30 s at 100 Hz), written as a CSV and
+    imported like the KUKA's (q̈ by :data:`KUKA_ESTIMATOR`), by trajectory."""
+    import tempfile
+
+    from rlwpr.data import import_log
+    from rlwpr.data.synthetic import synthetic_log, write_csv
+
+    log = synthetic_log(seconds=30.0, rate_hz=100.0, seed=seed, n_trajectories=5)
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "synthetic.csv")
+        write_csv(path, log)
+        ds = import_log(path, estimator=KUKA_ESTIMATOR)
+    return {int(k): {f: np.asarray(ds[f])[ds.movement == k] for f in ("q", "qd", "qdd", "tau")}
+            for k in np.unique(ds.movement)}
+
+
+def synthetic(args: argparse.Namespace) -> dict[str, Any]:
+    """Leave-one-trajectory-out on the synthetic 7-DoF log, from a wrong nominal model."""
+    from rlwpr.data.synthetic import seven_dof_arm
+    from rlwpr.semiparametric import SemiparametricDynamics
+
+    f = np.random.default_rng(args.seed).uniform(0.8, 1.25, size=7)
+    zero = np.zeros(7)
+    nom = seven_dof_arm().with_scaled_inertias(f).with_friction(zero, zero, zero)
+    trajs = synthetic_trajectories()
+    params = json.loads(args.params) if args.params else {}
+    rows: dict[str, list[np.ndarray]] = {"prior": [], "physics": [], "model": []}
+    for k in sorted(trajs):
+        tr = [trajs[i] for i in sorted(trajs) if i != k]
+        X = np.vstack([np.hstack([d["q"], d["qd"], d["qdd"]]) for d in tr])
+        Y = np.vstack([d["tau"] for d in tr])
+        Xt = np.hstack([trajs[k]["q"], trajs[k]["qd"], trajs[k]["qdd"]])
+        Yt = trajs[k]["tau"]
+        m = SemiparametricDynamics(nom, residual=args.residual, **params)
+        rows["prior"].append(nmse_per_joint(m.physics(Xt), Yt))
+        m.fit(X, Y, epochs=args.epochs, shuffle=True, seed=k)
+        rows["physics"].append(nmse_per_joint(m.physics(Xt), Yt))
+        rows["model"].append(nmse_per_joint(m.predict(Xt), Yt))
+        print(f"held out {k}: prior {rows['prior'][-1].mean():.3g}  physics "
+              f"{rows['physics'][-1].mean():.3g}  model {rows['model'][-1].mean():.3g}",
+              flush=True)
+    res = {k: {"nmse": float(np.mean(v)), "per_fold": np.mean(v, axis=1).tolist()}
+           for k, v in rows.items()}
+    print(json.dumps(res))
+    return res
 
 
 def order(args: argparse.Namespace) -> dict[str, Any]:
@@ -285,7 +351,7 @@ def cost(args: argparse.Namespace) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("what", choices=("kuka", "e1", "order", "cost"))
+    ap.add_argument("what", choices=("kuka", "e1", "synthetic", "order", "cost"))
     ap.add_argument("--data", default=KUKA_DIR)
     ap.add_argument("--folds", default="0,1,2,3,4")
     ap.add_argument("--epochs", type=int, default=5)
@@ -294,13 +360,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n-samples", type=int, default=20_000, help="E1 data set size")
     ap.add_argument("--plot", default=None, help="kuka: figure of the first fold's held-out "
                     "trajectory (PNG)")
+    ap.add_argument("--plot-traj", type=int, default=0, choices=(0, 1),
+                    help="kuka --plot: which of the fold's two held-out trajectories")
     ap.add_argument("--seed", type=int, default=3, help="seed of the wrong-model factors")
     args = ap.parse_args(argv)
     if args.what in ("kuka", "cost") and not os.path.isfile(
             os.path.join(args.data, "kuka_lwr_log.csv")):
         print(f"skipped: no KUKA LWR data in {args.data}")
         return 0
-    {"kuka": kuka, "e1": e1, "order": order, "cost": cost}[args.what](args)
+    {"kuka": kuka, "e1": e1, "synthetic": synthetic, "order": order,
+     "cost": cost}[args.what](args)
     return 0
 
 

@@ -67,6 +67,45 @@ def test_e3_reporting(quick, tmp_path):
     assert s["RNE"]["paper_nmse_rep50"] == 0.1667
 
 
+def test_quick_e3_semiparametric_row_beats_rlwpr_fel(quick):
+    """SEMIPARAMETRIC_FEL (the nominal model's parameters, gravity included, adapted by
+    FEL): below RLWPR_FEL at every repetition from the 2nd, ≤ 1/3 of it at the last, and
+    far below the nominal RNE at every one (issue 23's E3 targets, on the quick run)."""
+    from rlwpr.experiments.e3 import GravityFree
+    from rlwpr.experiments.report import e3_semiparametric_sentence
+
+    cfg, _net, res = quick
+    semi = run_e3(cfg, runs=("SEMIPARAMETRIC_FEL",)).nmse["SEMIPARAMETRIC_FEL"]
+    fel, rne = res.nmse["RLWPR_FEL"], res.nmse["RNE"]
+    assert np.all(semi[1:] < fel[1:]), (semi, fel)
+    assert semi[-1] <= fel[-1] / 3 and np.all(semi < 0.3 * rne)
+    text = e3_semiparametric_sentence(semi, fel)
+    R = cfg.repetitions
+    assert f"below RLWPR_FEL at {R - 1} of the {R - 1} repetitions from the 2nd;" in text
+    assert f"{semi[-1] / fel[-1]:.2f} × RLWPR_FEL's {fel[-1]:.3e}" in text
+    # the wrapper: the whole-torque model minus the nominal gravity, learning y + ĝ(q)
+    from rlwpr.robots import puma560
+    from rlwpr.semiparametric import SemiparametricDynamics
+
+    r = puma560()
+    x = np.r_[r.qn, np.full(6, 0.2), np.full(6, -0.1)]
+    m = SemiparametricDynamics(r, residual=None)
+    g = GravityFree(m, r)
+    np.testing.assert_allclose(g.predict(x), m.predict(x) - r.gravity(r.qn), atol=1e-9)
+
+
+def test_e3_semiparametric_sentence_is_computed_from_the_series():
+    from rlwpr.experiments.report import e3_semiparametric_sentence
+
+    text = e3_semiparametric_sentence([1.0, 1.0, 3.0, 1.0], [2.0, 2.0, 2.0, 4.0], 1.0, 0.98,
+                                      True)
+    assert "PUMA 560, gravity included, its" in text
+    assert "adapted by FEL (gain 1, forgetting 0.98 per update);" in text
+    assert "rep 1 1.000e+00 against RLWPR_FEL's 2.000e+00" in text
+    assert "below RLWPR_FEL at 2 of the 3 repetitions from the 2nd (not at 3)" in text
+    assert text.endswith("rep 4 1.000e+00, 0.25 × RLWPR_FEL's 4.000e+00.")
+
+
 def test_e3_is_reproducible(quick):
     cfg, net, res = quick
     small = cfg.replace(repetitions=2)

@@ -67,7 +67,9 @@ def test_quick_report_files(quick_report):
     md = (out / "report.md").read_text()
     for heading in ("## E1", "## E2", "## E3", "0.024", "0.016", "0.0461", "ratio", "## E4",
                     "series-parallel", "persistence", "## Peers",
-                    "SSGPR_FEL (q, q̇, q̈; not the paper's)", "— (not in the paper)"):
+                    "SSGPR_FEL (q, q̇, q̈; not the paper's)", "— (not in the paper)",
+                    "SEMIPARAMETRIC_FEL (q, q̇, q̈; not the paper's)",
+                    "repetitions from the 2nd"):
         assert heading in md
     assert (out / "e4_actuator_lag.png").stat().st_size > 0
 
@@ -111,7 +113,8 @@ def test_quick_results_json(quick_report):
     for r in res["e2"]["rows"]:
         if not r["note"].startswith("not measured"):
             assert r["predict_us"] > 0
-    for run in ("RNE", "RLWPR_OFF", "RLWPR_FEL", "SSGPR_FEL"):  # SSGPR_FEL: e3.extra_runs
+    for run in ("RNE", "RLWPR_OFF", "RLWPR_FEL", "SSGPR_FEL",
+                "SEMIPARAMETRIC_FEL"):  # the last two: e3.extra_runs
         v = res["e3"]["nmse"][run]
         assert len(v) == res["e3"]["config"]["repetitions"] and all(math.isfinite(x) for x in v)
     rows = {r["key"]: r for r in res["peers"]["rows"]}
@@ -180,7 +183,7 @@ def test_config_variant_and_errors(tmp_path):
     good.write_text(json.dumps({"config_version": 1, "e1": {"rlwpr": {"params": {
         "init_D": 0.3, "recurrence": "global"}}}}))
     cfg = load_config(good)
-    assert cfg["e3"]["extra_runs"] == ["SSGPR_FEL"]
+    assert cfg["e3"]["extra_runs"] == ["SSGPR_FEL", "SEMIPARAMETRIC_FEL"]
     # a variant's E3 settings are merged key by key over paper.json's sizes
     e3v = tmp_path / "e3v.json"
     e3v.write_text(json.dumps({"e3": {"settings": {"repetitions": 7}}}))

@@ -351,6 +351,48 @@ def test_residual_inputs(tmp_path: Path) -> None:
         SemiparametricDynamics(PLANAR, residual=rlwpr.LWPR(6, 2), residual_inputs="q,qd")
 
 
+def test_residual_clip_holds_the_residual_at_the_edge_of_its_data(tmp_path: Path) -> None:
+    """Beyond the box of the inputs the residual learner has seen, its part of the
+    prediction is the one at the box's edge (the physics alone goes on); inside, clipping
+    changes nothing; the box is kept in the file, and a file without it (written before)
+    loads with residual_clip=False."""
+    rng = np.random.default_rng(8)
+    X = rng.uniform(-0.5, 0.5, size=(300, 6))
+    Y = np.c_[np.sin(3 * X[:, 0]) + 0.5 * X[:, 1], np.cos(2 * X[:, 1])]
+    fits = {}
+    for clip in (True, False):
+        m = SemiparametricDynamics(PLANAR, residual="lwpr", residual_clip=clip)
+        m.fit(X, Y)
+        fits[clip] = m
+    on, off = fits[True], fits[False]
+    np.testing.assert_array_equal(on.predict(X[:50]), off.predict(X[:50]))  # inside the box
+    lo, hi = X.min(axis=0), X.max(axis=0)
+    far = np.array([2.0, -1.5, 1.2, 0.0, -3.0, 0.1])
+    edge = np.clip(far, lo, hi)
+    r_far = on.predict(far) - on.physics(far)
+    np.testing.assert_allclose(r_far, on.residual.predict(edge), rtol=0, atol=1e-12)
+    assert not np.allclose(off.predict(far) - off.physics(far), r_far)
+    # the returned "prediction before learning" is the one predict made
+    before = on.predict(far)
+    np.testing.assert_array_equal(on.update(far, np.zeros(2)), before)
+    np.testing.assert_array_equal(on._rhi[0], far[0])  # the box grew to the new sample
+    p = tmp_path / "m.npz"
+    on.save(p)
+    back = rlwpr.load(p)
+    np.testing.assert_array_equal(back.predict(far * 1.5), on.predict(far * 1.5))
+    data = dict(np.load(p))
+    old = tmp_path / "old.npz"
+    np.savez(old, **{k: v for k, v in data.items() if k not in ("residual_lo", "residual_hi")})
+    assert rlwpr.load(old).params["residual_clip"] is False
+    lo_bad = data["residual_lo"].copy()
+    lo_bad[0] = data["residual_hi"][0] + 1.0
+    np.savez(old, **{**data, "residual_lo": lo_bad})
+    with pytest.raises(ValueError, match="input box"):
+        rlwpr.load(old)
+    with pytest.raises(ValueError, match="residual_clip"):
+        SemiparametricDynamics(PLANAR, residual_clip=1)
+
+
 def test_residual_start() -> None:
     m = SemiparametricDynamics(PLANAR, residual="lwpr", residual_start=30)
     X = np.random.default_rng(7).normal(size=(80, 6))
@@ -381,14 +423,3 @@ def test_with_scaled_inertias() -> None:
     np.testing.assert_allclose(M2 - arm, 2 * (r.mass_matrix(q) - arm), rtol=1e-12, atol=1e-12)
     with pytest.raises(ValueError, match="positive"):
         r.with_scaled_inertias(np.zeros(6))
-
-
-def test_e3_semiparametric_feedforward_beats_rne() -> None:
-    """E3 (reduced): the nominal model's parameters adapted by feedback error learning
-    track better than the nominal RNE from the first repetition on."""
-    from rlwpr.experiments import e3
-
-    cfg = e3.quick_config(repetitions=3)
-    res = e3.run_e3(cfg, runs=("RNE", "SEMIPARAMETRIC_FEL"))
-    semi, rne = np.asarray(res.nmse["SEMIPARAMETRIC_FEL"]), np.asarray(res.nmse["RNE"])
-    assert np.all(semi < 0.3 * rne), (semi, rne)

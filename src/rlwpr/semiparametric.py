@@ -123,6 +123,12 @@ class SemiparametricDynamics:
         residual_start: updates of the parameters alone before the residual learner starts
             learning (so that it does not learn the transient errors of parameters that
             are still converging).
+        residual_clip: query the residual learner at x clipped into the box of the inputs
+            it has learned from (per input, the smallest and largest value seen), so that
+            beyond its data its prediction is held at the box's edge instead of carried
+            on by the local models' slopes; the physics is what extrapolates
+            (docs/semiparametric.md §5: on KUKA trajectories that leave the training
+            range). Files written without the box load with ``residual_clip=False``.
     """
 
     def __init__(self, robot: Any, *, joints: Sequence[str] | None = None,
@@ -134,7 +140,7 @@ class SemiparametricDynamics:
                  coulomb_smoothing: float = 0.01, coulomb_shape: str = "ramp",
                  consistent: bool = False, order: str = "residual_first",
                  torque_scale: Any = None, residual_inputs: str = "q,qd,qdd",
-                 residual_start: int = 0) -> None:
+                 residual_start: int = 0, residual_clip: bool = True) -> None:
         from .robots import Robot, from_urdf_string, to_urdf
 
         if isinstance(robot, Robot):
@@ -160,7 +166,8 @@ class SemiparametricDynamics:
                   "prior_floor": dict(prior_floor or {}),
                   "coulomb_smoothing": coulomb_smoothing, "coulomb_shape": coulomb_shape,
                   "consistent": consistent, "order": order, "torque_scale": torque_scale,
-                  "residual_inputs": residual_inputs, "residual_start": residual_start}
+                  "residual_inputs": residual_inputs, "residual_start": residual_start,
+                  "residual_clip": residual_clip}
         self._params = self._check_params(params)
         self._setup()
         self._residual_params = dict(residual_params or {})
@@ -179,7 +186,7 @@ class SemiparametricDynamics:
             raise _bad(f"friction must be distinct names among {', '.join(FRICTION_KINDS)}; "
                        f"got {list(p['friction'])!r}")
         p["friction"] = [k for k in FRICTION_KINDS if k in fr]  # canonical order
-        for name in ("armature", "gravity", "consistent"):
+        for name in ("armature", "gravity", "consistent", "residual_clip"):
             if not isinstance(p[name], bool | np.bool_):
                 raise _bad(f"{name} must be True or False, got {p[name]!r}")
             p[name] = bool(p[name])
@@ -269,6 +276,10 @@ class SemiparametricDynamics:
         self._w = np.ones(n) if ts is None or ts == "auto" else 1.0 / np.asarray(ts) ** 2
         self._w_set = not (isinstance(ts, str) and ts == "auto")
         self._rk = len(p["residual_inputs"].split(",")) * n  # the residual's input width
+        # the box of the residual learner's inputs so far (lo > hi: nothing learned yet)
+        self._rlo = np.full(self._rk, np.inf)
+        self._rhi = np.full(self._rk, -np.inf)
+        self._xr = np.empty(self._rk)
         self._A = np.zeros((n, self.n_params))
         self._z = np.empty(self.n_params)
         self._tmp = np.empty(n)
@@ -482,8 +493,8 @@ class SemiparametricDynamics:
             res = self._residual
             learn_res = res is not None and self._n_updates >= self._params["residual_start"]
             xr = xv[:self._rk]
-            r_pre = np.zeros(self.n) if res is None else np.asarray(res.predict(xr),
-                                                                    dtype=np.float64)
+            r_pre = np.zeros(self.n) if res is None else np.asarray(
+                res.predict(self._residual_x(xr, self._xr)), dtype=np.float64)
             before = phys + r_pre
             order = self._params["order"]
             target = yv - r_pre if order == "joint" else yv
@@ -500,6 +511,8 @@ class SemiparametricDynamics:
                 if order != "residual_first":  # the error left by the updated parameters
                     K.apply(A, sp[4], phys)
                 res.update(xr, yv - phys)
+                np.minimum(self._rlo, xr, out=self._rlo)
+                np.maximum(self._rhi, xr, out=self._rhi)
             self._cur, self._spare = sp, cur
             self._n_updates += 1
             return before
@@ -562,16 +575,24 @@ class SemiparametricDynamics:
                     K.predictive_var(cur[2], A, self._z, v)
                     conf[i] = v / self._w
             if res is not None:
+                Xr = self._residual_x(Xv[:, :self._rk])
                 if conf is None:
-                    out += np.asarray(res.predict(Xv[:, :self._rk])).reshape(N, n)
+                    out += np.asarray(res.predict(Xr)).reshape(N, n)
                 else:
-                    r, c = self._residual_conf(Xv[:, :self._rk])
+                    r, c = self._residual_conf(Xr)
                     out += r
                     conf += c ** 2
         if conf is not None:
             np.sqrt(conf, out=conf)
             return (out[0], conf[0]) if single else (out, conf)
         return out[0] if single else out
+
+    def _residual_x(self, Xr: Array, out: Array | None = None) -> Array:
+        """The residual learner's query: Xr (rk,) or (N, rk) clipped into the box of its
+        inputs so far (with ``residual_clip`` and once it has learned)."""
+        if not self._params["residual_clip"] or not self._rlo[0] <= self._rhi[0]:
+            return Xr
+        return np.clip(Xr, self._rlo, self._rhi, out=out)
 
     def _residual_conf(self, Xv: Array) -> tuple[Array, Array]:
         res = self._residual
@@ -627,6 +648,8 @@ class SemiparametricDynamics:
             arrays = {"R": self._cur[0].copy(), "b": self._cur[1].copy(),
                       "theta0": self.theta0.copy(), "prior_sd": self.prior_sd.copy(),
                       "w": self._w.copy()}
+            # the residual's input box (+inf / -inf before it has learned)
+            arrays["residual_lo"], arrays["residual_hi"] = self._rlo.copy(), self._rhi.copy()
             if self._residual is not None:
                 arrays["residual"] = np.frombuffer(_model_bytes(self._residual),
                                                    dtype=np.uint8).copy()
@@ -656,6 +679,8 @@ class SemiparametricDynamics:
             urdf = z.read_text("urdf", max_chars=16 << 20)
             arrays = {k: z.read(k, np.float64) for k in need[2:]}
             blob = z.read("residual", np.uint8, (None,)) if "residual" in z.names else None
+            box = {k: z.read(k, np.float64) for k in ("residual_lo", "residual_hi")
+                   if k in z.names}
         if not isinstance(header, dict) or header.get("format") != MODEL_FORMAT \
                 or header.get("class") != _CLASS:
             raise ValueError(f"{where} is not an rlwpr semiparametric model file")
@@ -667,6 +692,8 @@ class SemiparametricDynamics:
         if not isinstance(p, dict):
             raise ValueError(f"{where}: header field 'params' must be an object")
         p = dict(p)
+        if len(box) < 2:  # written before the residual's input box was kept
+            p["residual_clip"] = False
         rname = p.pop("residual", "none")
         if rname not in RESIDUALS or (blob is None) != (rname == "none"):
             raise ValueError(f"{where}: residual {rname!r} does not match the file's entries")
@@ -704,6 +731,15 @@ class SemiparametricDynamics:
         K._solve_chol(cur[2], cur[1], cur[3])
         model._consistent_copy(cur[3], cur[4])
         model._w = arrays["w"].copy()
+        if len(box) == 2:
+            lo, hi = box["residual_lo"], box["residual_hi"]
+            empty = np.all(lo == np.inf) and np.all(hi == -np.inf)
+            if lo.shape != (model._rk,) or hi.shape != (model._rk,) or (not empty and not (
+                    np.isfinite(lo).all() and np.isfinite(hi).all() and np.all(lo <= hi))):
+                raise ValueError(f"{where}: the residual's input box must be two "
+                                 f"({model._rk},) arrays, finite with lo <= hi (or +inf "
+                                 "and -inf before the residual has learned)")
+            model._rlo[:], model._rhi[:] = lo, hi
         nu = header.get("n_updates", 0)
         if isinstance(nu, bool) or not isinstance(nu, int) or nu < 0:
             raise ValueError(f"{where}: invalid n_updates {nu!r}")

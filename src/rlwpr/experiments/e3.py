@@ -107,6 +107,7 @@ __all__ = [
     "RUNS",
     "E3Config",
     "E3Result",
+    "GravityFree",
     "disturbances",
     "e3_table",
     "full_config",
@@ -166,8 +167,14 @@ class E3Config:
     ssgpr_forgetting: float = 0.999
     ssgpr_subsample: int = 600
     # the optional SEMIPARAMETRIC_FEL row: rlwpr.SemiparametricDynamics from the nominal
-    # PUMA (no residual), its parameters adapted by FEL; forgetting per 100 Hz update
-    semiparametric_forgetting: float = 0.999
+    # PUMA (no residual), its parameters adapted by FEL (see _feedforward): forgetting
+    # per 100 Hz update (0.98: a memory of ~50 updates, 0.5 s, well inside one repetition,
+    # since the disturbance changes at every one), gravity in the model (the payload's
+    # weight is what the nominal gravity compensation misses) and its own FEL gain (1:
+    # the paper's eq. 17; None: fel_gain). Chosen in docs/semiparametric.md §5 (E3).
+    semiparametric_forgetting: float = 0.98
+    semiparametric_gravity: bool = True
+    semiparametric_gain: float | None = 1.0
 
     def replace(self, **changes: Any) -> E3Config:
         """A copy with some fields changed."""
@@ -368,16 +375,55 @@ def train_offline_ssgpr(config: E3Config | None = None, dataset: Any | None = No
     return gp
 
 
+class GravityFree:
+    """A model of the whole joint torque used where the feed-forward is gravity-free.
+
+    The controller adds the *nominal* gravity ĝ(q) itself, so the feed-forward it wants is
+    τ − ĝ(q). This wrapper predicts ``model(x) − ĝ(q)`` and learns a target y of that
+    feed-forward as ``model.update(x, y + ĝ(q))`` (x = (q, q̇, q̈), q its first n entries):
+    the wrapped model sees the whole torque, so a rigid-body model with gravity can
+    identify what a payload adds to gravity, which no gravity-free regressor can."""
+
+    def __init__(self, model: Any, nominal: Any) -> None:
+        self.model = model
+        self.nominal = nominal
+        self.n_in, self.n_out = int(model.n_in), int(model.n_out)
+
+    def _g(self, x: FloatArray) -> FloatArray:
+        return np.asarray(self.nominal.gravity(np.asarray(x)[..., :self.n_out]))
+
+    def update(self, x: FloatArray, y: FloatArray) -> FloatArray:
+        """Learn one sample of the gravity-free target; returns the prediction before it."""
+        g = self._g(x)
+        return np.asarray(self.model.update(x, np.asarray(y) + g)) - g
+
+    def predict(self, x: FloatArray, cutoff: float | None = None) -> FloatArray:
+        """The gravity-free feed-forward τ̂(x) − ĝ(q)."""
+        return np.asarray(self.model.predict(x)) - self._g(x)
+
+
 def _feedforward(run: str, nominal: Any, network: Any, config: E3Config,
                  ssgpr: Any = None) -> Any:
     if run == "SSGPR_FEL":
         return FELFeedForward(copy.deepcopy(ssgpr), "q_d,qd_d,qdd_d",
                               period=config.network_period, gain=config.fel_gain)
-    if run == "SEMIPARAMETRIC_FEL":  # the nominal model's parameters, adapted on-line
-        model = SemiparametricDynamics(nominal, residual=None, gravity=False,
-                                       forgetting=config.semiparametric_forgetting)
+    if run == "SEMIPARAMETRIC_FEL":
+        # the nominal model's parameters, adapted on-line by RLS with forgetting λ. Its
+        # FEL pseudo-target is ŷ + gain·τ_PD, so one update moves θ by about
+        # gain·(1 − λ) of the error in the directions the movement excites: the
+        # adaptation's time constant is ~1/(gain·(1 − λ)) updates (3 300, ten
+        # repetitions, at the networks' 0.3 and λ = 0.999: it never caught up with a
+        # payload drawn anew each repetition). With gravity in the model (GravityFree)
+        # the payload's weight is a parameter, not an error left to τ_PD.
+        grav = config.semiparametric_gravity
+        model: Any = SemiparametricDynamics(nominal, residual=None, gravity=grav,
+                                            forgetting=config.semiparametric_forgetting)
+        if grav:
+            model = GravityFree(model, nominal)
+        gain = config.fel_gain if config.semiparametric_gain is None else \
+            config.semiparametric_gain
         return FELFeedForward(model, "q_d,qd_d,qdd_d", period=config.network_period,
-                              gain=config.fel_gain)
+                              gain=gain)
     if run == "RNE":
         return RNEFeedForward(nominal, viscous=True, coulomb=False)
     if run == "RLWPR_OFF":
@@ -519,7 +565,7 @@ def plot_e3(result: E3Result, path: str) -> str:
         allv = np.concatenate([allv, [PAPER_NMSE[r] for r in runs if r in PAPER_NMSE]])
     lo, hi = (float(allv.min()) * 0.8, float(allv.max()) * 1.25) if allv.size else (1e-6, 1.0)
     colours = {"RNE": "tab:blue", "RLWPR_OFF": "tab:orange", "RLWPR_FEL": "tab:green",
-               "SSGPR_FEL": "tab:red"}
+               "SSGPR_FEL": "tab:red", "SEMIPARAMETRIC_FEL": "tab:cyan"}
     for ax, r in zip(axes, runs, strict=False):
         ax.plot(reps, result.nmse[r], "o-", ms=3, color=colours.get(r))
         if paper_drawn and r in PAPER_NMSE:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -414,7 +414,9 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
             paper, ratio = f"{d['paper_nmse_rep50']}", _ratio(at50, d["paper_nmse_rep50"])
         else:
             paper, ratio = "— (rep 50 only)", "—"
-        label = f"{run} (q, q̇, q̈; not the paper's)" if run == "SSGPR_FEL" else run
+        label = (f"{run} (q, q̇, q̈; not the paper's)" if run in ("SSGPR_FEL",
+                                                                 "SEMIPARAMETRIC_FEL")
+                 else run)
         lines.append(f"| {label} | {_f(d['nmse_final'], '.3e')} | {paper} | {ratio} | "
                      f"{_f(d[f'nmse_last{k}'], '.3e')} | {_f(d['nmse_first'], '.3e')} | "
                      f"{d[f'effort_last{k}']:.1f} | {d[f'ff_share_last{k}']:.2f} |")
@@ -454,8 +456,42 @@ def _e3_section(res: Mapping[str, Any]) -> list[str]:
                      f"E3's nominal data set, learning by the same FEL; it is given q̈, which "
                      f"the paper's RLWPR is not): rep {R} {fin['SSGPR_FEL']:.3e}, {rel} "
                      f"RLWPR_FEL's {fin['RLWPR_FEL']:.3e} (RNE {fin.get('RNE', math.nan):.3e}).")
+    if "SEMIPARAMETRIC_FEL" in fin and "RLWPR_FEL" in fin:
+        c = e3["config"]
+        gain = c.get("semiparametric_gain")
+        lines.append(e3_semiparametric_sentence(
+            e3["nmse"]["SEMIPARAMETRIC_FEL"], e3["nmse"]["RLWPR_FEL"],
+            c["fel_gain"] if gain is None else gain, c.get("semiparametric_forgetting"),
+            c.get("semiparametric_gravity")))
     lines += ["", f"![Figs. 4-5]({res['figures']['fig45']})", ""]
     return lines
+
+
+def e3_semiparametric_sentence(semi: Sequence[float], fel: Sequence[float],
+                               gain: float | None = None, forgetting: float | None = None,
+                               gravity: bool | None = None) -> str:
+    """The sentence on the SEMIPARAMETRIC_FEL row against RLWPR_FEL, written from the two
+    per-repetition nMSE series (and the row's FEL gain and forgetting, from the run's
+    configuration): at how many repetitions from the 2nd it is below, and the ratio at
+    the last one."""
+    s, f = np.asarray(semi, dtype=float), np.asarray(fel, dtype=float)
+    R = len(s)
+    below = int(np.sum(s[1:] < f[1:]))
+    worse = [i + 2 for i in np.flatnonzero(~(s[1:] < f[1:]))]
+    ratio = s[-1] / f[-1] if f[-1] > 0 else math.inf
+    grav = {True: ", gravity included", False: ", gravity-free", None: ""}[gravity]
+    text = (f"SEMIPARAMETRIC_FEL (`rlwpr.SemiparametricDynamics` built from the nominal "
+            f"PUMA 560{grav}, its rigid-body and friction parameters adapted by FEL"
+            + (f" (gain {gain:g}, forgetting {forgetting:g} per update)"
+               if gain is not None and forgetting is not None else "")
+            + f"; no network, no residual learner; it is given q̈): rep 1 {s[0]:.3e} against "
+            f"RLWPR_FEL's {f[0]:.3e}")
+    if R >= 2:
+        text += f"; below RLWPR_FEL at {below} of the {R - 1} repetitions from the 2nd"
+    if worse:
+        text += " (not at " + ", ".join(str(i) for i in worse[:8]) + \
+            (", …" if len(worse) > 8 else "") + ")"
+    return text + (f"; rep {R} {s[-1]:.3e}, {ratio:.2f} × RLWPR_FEL's {f[-1]:.3e}.")
 
 
 def e3_ordering_sentence(fin: Mapping[str, float], R: int) -> str:
