@@ -99,8 +99,9 @@ def kuka(args: argparse.Namespace) -> dict[str, Any]:
 def plot_fold(path: str, d: dict[str, np.ndarray], m: Any, robot: Any, fold: int,
               traj: int) -> None:
     """Measured torque against the URDF's RNE, the physics part and the whole model on one
-    held-out trajectory, one panel per joint; with ``residual_clip``, also the same model
-    queried without clipping (the residual's local models carried beyond their data)."""
+    held-out trajectory, one panel per joint; unless ``residual_outside`` is
+    ``"extrapolate"``, also the same trained model queried with it (the residual's local
+    models carried beyond their data)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -112,10 +113,11 @@ def plot_fold(path: str, d: dict[str, np.ndarray], m: Any, robot: Any, fold: int
     rne = robot.inverse_dynamics(d["q"], d["qd"], d["qdd"], viscous=False)
     phys, full = m.physics(X), m.predict(X)
     unclipped = None
-    if m.params["residual_clip"] and m.residual is not None:
-        m._params["residual_clip"] = False  # the same trained model, queried unclipped
+    mode = m.params["residual_outside"]
+    if mode != "extrapolate" and m.residual is not None:
+        m._params["residual_outside"] = "extrapolate"  # the same trained model
         unclipped = m.predict(X)
-        m._params["residual_clip"] = True
+        m._params["residual_outside"] = mode
     t = np.arange(len(X)) * 0.0097
     fig, axes = plt.subplots(7, 1, figsize=(9, 13), sharex=True)
     for j, ax in enumerate(axes):
@@ -124,7 +126,7 @@ def plot_fold(path: str, d: dict[str, np.ndarray], m: Any, robot: Any, fold: int
         ax.plot(t, phys[:, j], "C0", lw=0.9, label="identified physics")
         if unclipped is not None:
             ax.plot(t, unclipped[:, j], color="C1", lw=0.7, ls="--",
-                    label="physics + residual, unclipped")
+                    label="physics + residual extrapolated")
         ax.plot(t, full[:, j], "C3", lw=0.9, label="physics + residual")
         ax.set_ylabel(f"τ{j + 1} [N m]")
     axes[0].legend(loc="lower center", bbox_to_anchor=(0.5, 1.02), fontsize=7, ncol=5)
@@ -194,8 +196,8 @@ def e1_data(n_samples: int) -> Any:
 E1_CONFIGS = {
     "defaults (viscous, coulomb ramp, coulomb_even, offset), no residual": {"residual": None},
     "defaults + LWPR residual": {"residual": "lwpr"},
-    "defaults + LWPR residual, residual_clip=False": {"residual": "lwpr",
-                                                      "residual_clip": False},
+    "defaults + LWPR residual, residual_outside='extrapolate'": {
+        "residual": "lwpr", "residual_outside": "extrapolate"},
     "defaults + LWPR residual on q": {"residual": "lwpr", "residual_inputs": "q"},
     "defaults, consistent=True, no residual": {"residual": None, "consistent": True},
     "tanh sign, no residual": {"residual": None, "coulomb_shape": "tanh"},

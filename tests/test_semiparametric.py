@@ -351,46 +351,56 @@ def test_residual_inputs(tmp_path: Path) -> None:
         SemiparametricDynamics(PLANAR, residual=rlwpr.LWPR(6, 2), residual_inputs="q,qd")
 
 
-def test_residual_clip_holds_the_residual_at_the_edge_of_its_data(tmp_path: Path) -> None:
-    """Beyond the box of the inputs the residual learner has seen, its part of the
-    prediction is the one at the box's edge (the physics alone goes on); inside, clipping
-    changes nothing; the box is kept in the file, and a file without it (written before)
-    loads with residual_clip=False."""
+def test_residual_outside_its_data_box(tmp_path: Path) -> None:
+    """Beyond the box of the inputs the residual learner has seen: "clip" gives its
+    prediction at the box's nearest point, "fade" that times exp(-|d|^2/2) (d per input in
+    quarters of the box's width), "extrapolate" the learner's own; inside the box all
+    three agree. The box is kept in the file; a file without it (written before) loads
+    with "extrapolate"."""
     rng = np.random.default_rng(8)
     X = rng.uniform(-0.5, 0.5, size=(300, 6))
     Y = np.c_[np.sin(3 * X[:, 0]) + 0.5 * X[:, 1], np.cos(2 * X[:, 1])]
     fits = {}
-    for clip in (True, False):
-        m = SemiparametricDynamics(PLANAR, residual="lwpr", residual_clip=clip)
+    for mode in ("fade", "clip", "extrapolate"):
+        m = SemiparametricDynamics(PLANAR, residual="lwpr", residual_outside=mode)
         m.fit(X, Y)
-        fits[clip] = m
-    on, off = fits[True], fits[False]
-    np.testing.assert_array_equal(on.predict(X[:50]), off.predict(X[:50]))  # inside the box
+        fits[mode] = m
+    fade, clip, ext = fits["fade"], fits["clip"], fits["extrapolate"]
+    assert fade.params["residual_outside"] == "fade"  # the default
+    for m in (clip, ext):
+        np.testing.assert_array_equal(m.predict(X[:50]), fade.predict(X[:50]))
     lo, hi = X.min(axis=0), X.max(axis=0)
-    far = np.array([2.0, -1.5, 1.2, 0.0, -3.0, 0.1])
+    far = np.array([0.9, -0.7, 0.6, 0.0, -0.8, 0.1])
     edge = np.clip(far, lo, hi)
-    r_far = on.predict(far) - on.physics(far)
-    np.testing.assert_allclose(r_far, on.residual.predict(edge), rtol=0, atol=1e-12)
-    assert not np.allclose(off.predict(far) - off.physics(far), r_far)
-    # the returned "prediction before learning" is the one predict made
-    before = on.predict(far)
-    np.testing.assert_array_equal(on.update(far, np.zeros(2)), before)
-    np.testing.assert_array_equal(on._rhi[0], far[0])  # the box grew to the new sample
+    d = (far - edge) / (0.25 * (hi - lo))
+    r_edge = clip.residual.predict(edge)
+    np.testing.assert_allclose(clip.predict(far) - clip.physics(far), r_edge, atol=1e-12)
+    np.testing.assert_allclose(fade.predict(far) - fade.physics(far),
+                               np.exp(-0.5 * d @ d) * r_edge, atol=1e-12)
+    np.testing.assert_allclose(ext.predict(far) - ext.physics(far),
+                               ext.residual.predict(far), atol=1e-12)
+    assert not np.allclose(ext.residual.predict(far), r_edge)
+    very_far = far * 10  # the physics alone
+    np.testing.assert_allclose(fade.predict(very_far), fade.physics(very_far), atol=1e-12)
+    # the prediction update returns (made before learning) is the one predict made
+    before = fade.predict(far)
+    np.testing.assert_array_equal(fade.update(far, np.zeros(2)), before)
+    assert fade._rhi[0] == far[0] and fade._rlo[1] == far[1]  # the box grew
     p = tmp_path / "m.npz"
-    on.save(p)
+    fade.save(p)
     back = rlwpr.load(p)
-    np.testing.assert_array_equal(back.predict(far * 1.5), on.predict(far * 1.5))
+    np.testing.assert_array_equal(back.predict(far * 1.5), fade.predict(far * 1.5))
     data = dict(np.load(p))
     old = tmp_path / "old.npz"
     np.savez(old, **{k: v for k, v in data.items() if k not in ("residual_lo", "residual_hi")})
-    assert rlwpr.load(old).params["residual_clip"] is False
+    assert rlwpr.load(old).params["residual_outside"] == "extrapolate"
     lo_bad = data["residual_lo"].copy()
     lo_bad[0] = data["residual_hi"][0] + 1.0
     np.savez(old, **{**data, "residual_lo": lo_bad})
     with pytest.raises(ValueError, match="input box"):
         rlwpr.load(old)
-    with pytest.raises(ValueError, match="residual_clip"):
-        SemiparametricDynamics(PLANAR, residual_clip=1)
+    with pytest.raises(ValueError, match="residual_outside"):
+        SemiparametricDynamics(PLANAR, residual_outside="zero")
 
 
 def test_residual_start() -> None:

@@ -59,7 +59,8 @@ from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
 
 Array = NDArray[np.float64]
 
-__all__ = ["FRICTION_KINDS", "ORDERS", "RESIDUALS", "SemiparametricDynamics"]
+__all__ = ["FRICTION_KINDS", "ORDERS", "RESIDUALS", "RESIDUAL_OUTSIDE",
+           "SemiparametricDynamics"]
 
 #: Names of the joint-basis columns (``friction=``); ``"armature"`` is added by ``armature=``.
 FRICTION_KINDS = ("viscous", "coulomb", "coulomb_even", "offset")
@@ -67,6 +68,8 @@ FRICTION_KINDS = ("viscous", "coulomb", "coulomb_even", "offset")
 ORDERS = ("physics_first", "residual_first", "joint")
 #: Residual learners by name.
 RESIDUALS = ("lwpr", "rfwr", "rlwpr", "ssgpr", "none")
+#: The residual part outside the box of its learner's inputs (``residual_outside=``).
+RESIDUAL_OUTSIDE = ("fade", "clip", "extrapolate")
 #: Default absolute prior standard deviations, added to ``prior_std``·|θ₀|.
 PRIOR_FLOOR = {"mass": 0.1, "moment": 0.05, "inertia": 0.01, "viscous": 0.5,
                "coulomb": 0.5, "coulomb_even": 0.5, "offset": 0.5, "armature": 0.05}
@@ -123,12 +126,16 @@ class SemiparametricDynamics:
         residual_start: updates of the parameters alone before the residual learner starts
             learning (so that it does not learn the transient errors of parameters that
             are still converging).
-        residual_clip: query the residual learner at x clipped into the box of the inputs
-            it has learned from (per input, the smallest and largest value seen), so that
-            beyond its data its prediction is held at the box's edge instead of carried
-            on by the local models' slopes; the physics is what extrapolates
-            (docs/semiparametric.md §5: on KUKA trajectories that leave the training
-            range). Files written without the box load with ``residual_clip=False``.
+        residual_outside: what the residual part is outside the box of the inputs the
+            residual learner has learned from (per input, the smallest and largest value
+            seen): ``"fade"`` (default) its prediction at the nearest point of the box
+            times exp(−½‖d‖²), d the distance outside the box per input in units of a
+            quarter of the box's width, so that far from its data the model is the
+            physics alone, which is what extrapolates; ``"clip"`` the prediction at the
+            nearest point of the box; ``"extrapolate"`` the learner's own (its local
+            models' slopes carried on). Measured in docs/semiparametric.md §5 (KUKA
+            trajectories that leave the training range). Files written without the box
+            load with ``"extrapolate"``.
     """
 
     def __init__(self, robot: Any, *, joints: Sequence[str] | None = None,
@@ -140,7 +147,7 @@ class SemiparametricDynamics:
                  coulomb_smoothing: float = 0.01, coulomb_shape: str = "ramp",
                  consistent: bool = False, order: str = "residual_first",
                  torque_scale: Any = None, residual_inputs: str = "q,qd,qdd",
-                 residual_start: int = 0, residual_clip: bool = True) -> None:
+                 residual_start: int = 0, residual_outside: str = "fade") -> None:
         from .robots import Robot, from_urdf_string, to_urdf
 
         if isinstance(robot, Robot):
@@ -167,7 +174,7 @@ class SemiparametricDynamics:
                   "coulomb_smoothing": coulomb_smoothing, "coulomb_shape": coulomb_shape,
                   "consistent": consistent, "order": order, "torque_scale": torque_scale,
                   "residual_inputs": residual_inputs, "residual_start": residual_start,
-                  "residual_clip": residual_clip}
+                  "residual_outside": residual_outside}
         self._params = self._check_params(params)
         self._setup()
         self._residual_params = dict(residual_params or {})
@@ -186,7 +193,7 @@ class SemiparametricDynamics:
             raise _bad(f"friction must be distinct names among {', '.join(FRICTION_KINDS)}; "
                        f"got {list(p['friction'])!r}")
         p["friction"] = [k for k in FRICTION_KINDS if k in fr]  # canonical order
-        for name in ("armature", "gravity", "consistent", "residual_clip"):
+        for name in ("armature", "gravity", "consistent"):
             if not isinstance(p[name], bool | np.bool_):
                 raise _bad(f"{name} must be True or False, got {p[name]!r}")
             p[name] = bool(p[name])
@@ -200,6 +207,9 @@ class SemiparametricDynamics:
         parts = ri.split(",") if isinstance(ri, str) else None
         if parts not in (["q"], ["q", "qd"], ["q", "qd", "qdd"]):
             raise _bad(f"residual_inputs must be 'q', 'q,qd' or 'q,qd,qdd', got {ri!r}")
+        if p["residual_outside"] not in RESIDUAL_OUTSIDE:
+            raise _bad(f"residual_outside must be one of {', '.join(RESIDUAL_OUTSIDE)}, got "
+                       f"{p['residual_outside']!r}")
         rs = p["residual_start"]
         if isinstance(rs, bool) or not isinstance(rs, numbers.Integral) or rs < 0:
             raise _bad(f"residual_start must be a non-negative integer, got {rs!r}")
@@ -279,7 +289,6 @@ class SemiparametricDynamics:
         # the box of the residual learner's inputs so far (lo > hi: nothing learned yet)
         self._rlo = np.full(self._rk, np.inf)
         self._rhi = np.full(self._rk, -np.inf)
-        self._xr = np.empty(self._rk)
         self._A = np.zeros((n, self.n_params))
         self._z = np.empty(self.n_params)
         self._tmp = np.empty(n)
@@ -493,8 +502,11 @@ class SemiparametricDynamics:
             res = self._residual
             learn_res = res is not None and self._n_updates >= self._params["residual_start"]
             xr = xv[:self._rk]
-            r_pre = np.zeros(self.n) if res is None else np.asarray(
-                res.predict(self._residual_x(xr, self._xr)), dtype=np.float64)
+            if res is None:
+                r_pre = np.zeros(self.n)
+            else:
+                xq, gate = self._residual_query(xr)
+                r_pre = gate * np.asarray(res.predict(xq), dtype=np.float64)
             before = phys + r_pre
             order = self._params["order"]
             target = yv - r_pre if order == "joint" else yv
@@ -575,24 +587,33 @@ class SemiparametricDynamics:
                     K.predictive_var(cur[2], A, self._z, v)
                     conf[i] = v / self._w
             if res is not None:
-                Xr = self._residual_x(Xv[:, :self._rk])
+                Xq, gate = self._residual_query(Xv[:, :self._rk])
+                g = gate[:, None] if isinstance(gate, np.ndarray) else gate
                 if conf is None:
-                    out += np.asarray(res.predict(Xr)).reshape(N, n)
+                    out += g * np.asarray(res.predict(Xq)).reshape(N, n)
                 else:
-                    r, c = self._residual_conf(Xr)
-                    out += r
+                    r, c = self._residual_conf(Xq)
+                    out += g * r
                     conf += c ** 2
         if conf is not None:
             np.sqrt(conf, out=conf)
             return (out[0], conf[0]) if single else (out, conf)
         return out[0] if single else out
 
-    def _residual_x(self, Xr: Array, out: Array | None = None) -> Array:
-        """The residual learner's query: Xr (rk,) or (N, rk) clipped into the box of its
-        inputs so far (with ``residual_clip`` and once it has learned)."""
-        if not self._params["residual_clip"] or not self._rlo[0] <= self._rhi[0]:
-            return Xr
-        return np.clip(Xr, self._rlo, self._rhi, out=out)
+    def _residual_query(self, Xr: Array) -> tuple[Array, Any]:
+        """Where to query the residual learner for Xr (rk,) or (N, rk), and the weight of
+        its prediction (a number, or (N,)): ``residual_outside`` (the constructor's
+        docstring); the learner's own query and weight 1 before it has learned."""
+        mode = self._params["residual_outside"]
+        lo, hi = self._rlo, self._rhi
+        if mode == "extrapolate" or not lo[0] <= hi[0]:
+            return Xr, 1.0
+        Xc = np.clip(Xr, lo, hi)
+        if mode == "clip":
+            return Xc, 1.0
+        d = (Xr - Xc) / np.maximum(0.25 * (hi - lo), 1e-12)
+        gate = np.exp(-0.5 * np.einsum("...i,...i->...", d, d))
+        return Xc, gate if gate.ndim else float(gate)
 
     def _residual_conf(self, Xv: Array) -> tuple[Array, Array]:
         res = self._residual
@@ -693,7 +714,7 @@ class SemiparametricDynamics:
             raise ValueError(f"{where}: header field 'params' must be an object")
         p = dict(p)
         if len(box) < 2:  # written before the residual's input box was kept
-            p["residual_clip"] = False
+            p["residual_outside"] = "extrapolate"
         rname = p.pop("residual", "none")
         if rname not in RESIDUALS or (blob is None) != (rname == "none"):
             raise ValueError(f"{where}: residual {rname!r} does not match the file's entries")
