@@ -83,6 +83,58 @@ def joint_basis(qd, qdd, kinds, vs, shape, A, col0):
             A[j, col0 + j * k + c] = v
 
 
+@numba.njit(**_JIT)
+def _smooth_sign_slope(v, vs, shape):
+    """dσ/dv of :func:`_smooth_sign` [1/(rad/s)]: (1 − tanh²)/v_s, or 1/v_s inside the ramp
+    (|v| < v_s; 0 outside and at its corners: the one-sided slope toward the outside);
+    0 for the hard sign (v_s ≤ 0) except at 0, where it is undefined and taken as 0."""
+    if vs <= 0.0:
+        return 0.0
+    if shape == 0:
+        t = math.tanh(v / vs)
+        return (1.0 - t * t) / vs
+    return 1.0 / vs if abs(v) < vs else 0.0
+
+
+@numba.njit(**_JIT)
+def joint_basis_jacobian(qd, kinds, vs, shape, theta, col0, J):
+    """Add ∂(F·φ)/∂q̇ and ∂(F·φ)/∂q̈ to J (n, 3n) (columns n + j and 2n + j of row j).
+
+    Per joint j with block parameters φⱼ,c = θ[col0 + j·k + c]: viscous φ, Coulomb
+    φ·σ'(q̇ⱼ), its even part φ·sign(σ)·σ'(q̇ⱼ), offset 0 (no dependence), armature φ (on q̈ⱼ)."""
+    n = qd.shape[0]
+    k = kinds.shape[0]
+    for j in range(n):
+        s = _smooth_sign(qd[j], vs, shape)
+        ds = _smooth_sign_slope(qd[j], vs, shape)
+        for c in range(k):
+            phi = theta[col0 + j * k + c]
+            kind = kinds[c]
+            if kind == 0:
+                J[j, n + j] += phi
+            elif kind == 1:
+                J[j, n + j] += phi * ds
+            elif kind == 2:
+                if s > 0.0:
+                    J[j, n + j] += phi * ds
+                elif s < 0.0:
+                    J[j, n + j] -= phi * ds
+            elif kind == 4:
+                J[j, 2 * n + j] += phi
+
+
+@numba.njit(**_JIT)
+def add_rnea_derivatives(J, sign, dq, dv, M):
+    """J (n, 3n) += sign·[∂τ/∂q | ∂τ/∂q̇ | M] from Pinocchio's RNEA derivatives, M read
+    from its upper triangle (the part Pinocchio fills) and mirrored."""
+    n = dq.shape[0]
+    for i in range(n):
+        for j in range(n):
+            J[i, j] += sign * dq[i, j]
+            J[i, n + j] += sign * dv[i, j]
+            J[i, 2 * n + j] += sign * (M[i, j] if j >= i else M[j, i])
+
+
 @numba.njit(**_JIT_LA)
 def apply(A, theta, out):
     """out = A θ (n,)."""

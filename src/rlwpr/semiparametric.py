@@ -482,8 +482,7 @@ class SemiparametricDynamics:
             res = self._residual
             learn_res = res is not None and self._n_updates >= self._params["residual_start"]
             xr = xv[:self._rk]
-            r_pre = np.zeros(self.n) if res is None else np.asarray(res.predict(xr),
-                                                                    dtype=np.float64)
+            r_pre = np.zeros(self.n) if res is None else self._residual_step(xr)
             before = phys + r_pre
             order = self._params["order"]
             target = yv - r_pre if order == "joint" else yv
@@ -505,10 +504,16 @@ class SemiparametricDynamics:
             return before
 
     def fit(self, X: ArrayLike, Y: ArrayLike, epochs: int = 1, shuffle: bool = False,
-            seed: int = 0) -> SemiparametricDynamics:
+            seed: int = 0, groups: ArrayLike | None = None) -> SemiparametricDynamics:
         """Learn the rows of (X, Y) by :meth:`update`, ``epochs`` times (in order, or
         shuffled with ``seed``). The first batch sets a named residual learner's input
-        (and output) scales and, with ``torque_scale="auto"``, the torque weights."""
+        (and output) scales and, with ``torque_scale="auto"``, the torque weights.
+
+        ``groups`` (N,): trajectory ids (a trajectory is a run of equal consecutive ids).
+        With a recurrent residual learner (RLWPR) each trajectory is learned in time
+        order from a reset state, the trajectories in a shuffled order with ``shuffle``;
+        without ``groups`` a recurrent model learns (X, Y) as one trajectory continuing
+        the current one, and ``shuffle=True`` is refused. Other models ignore ``groups``."""
         Xv = self._batch(X, self.n_in, "X")
         Yv = self._batch(Y, self.n_out, "Y")
         if Xv.shape[0] != Yv.shape[0]:
@@ -516,6 +521,20 @@ class SemiparametricDynamics:
                        f"{Yv.shape[0]})")
         if isinstance(epochs, bool) or not isinstance(epochs, numbers.Integral) or epochs < 1:
             raise _bad(f"epochs must be a positive integer, got {epochs!r}")
+        recurrent = self.is_recurrent or (self._residual is None
+                                          and self._residual_name == "rlwpr")
+        bounds = None
+        if groups is not None:
+            g = np.asarray(groups)
+            if g.ndim != 1 or g.shape[0] != Xv.shape[0]:
+                raise _bad(f"groups must have shape ({Xv.shape[0]},), got {g.shape}")
+            cuts = np.flatnonzero(g[1:] != g[:-1]) + 1
+            edges = np.concatenate([[0], cuts, [g.shape[0]]])
+            bounds = list(zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True))
+        if shuffle and recurrent and bounds is None:
+            raise _bad("a recurrent residual learner (RLWPR) learns trajectories in time "
+                       "order: give groups= (trajectory ids) to shuffle whole trajectories, "
+                       "or shuffle=False")
         with self._lock_obj:
             if not self._w_set and Yv.shape[0] > 1:
                 s = Yv.std(axis=0)
@@ -525,6 +544,14 @@ class SemiparametricDynamics:
                 self._build_residual(Xv, Yv - self.physics(Xv))
             rng = np.random.default_rng(seed)
             for _ in range(int(epochs)):
+                if recurrent and bounds is not None:
+                    order = rng.permutation(len(bounds)) if shuffle else range(len(bounds))
+                    for k in order:
+                        self.reset()
+                        for i in range(*bounds[k]):
+                            self.update(Xv[i], Yv[i])
+                    self.reset()
+                    continue
                 idx = rng.permutation(Xv.shape[0]) if shuffle else range(Xv.shape[0])
                 for i in idx:
                     self.update(Xv[i], Yv[i])
@@ -544,7 +571,12 @@ class SemiparametricDynamics:
         ``return_conf``: also a one-sigma confidence (same shape): the root sum of squares
         of the parameters' part, √(a_j R⁻¹ a_jᵀ) (for torque noise of scale
         ``torque_scale``), and the residual learner's own (LWPR/RFWR/RLWPR confidence,
-        SSGPR predictive standard deviation)."""
+        SSGPR predictive standard deviation).
+
+        A recurrent residual (RLWPR, :attr:`is_recurrent`): one x is the step the next
+        :meth:`update` will learn (its state unchanged, as ``predict_one(advance=False)``);
+        a batch is one trajectory in time order from a reset state, free-running
+        (``predict_sequence``): predict whole trajectories one at a time."""
         arr = np.asarray(X)
         single = arr.ndim == 1
         Xv = self._batch(X, self.n_in, "X")
@@ -562,16 +594,55 @@ class SemiparametricDynamics:
                     K.predictive_var(cur[2], A, self._z, v)
                     conf[i] = v / self._w
             if res is not None:
-                if conf is None:
-                    out += np.asarray(res.predict(Xv[:, :self._rk])).reshape(N, n)
+                Xr = np.ascontiguousarray(Xv[:, :self._rk])
+                if self.is_recurrent:
+                    r, c = self._recurrent_residual(Xr, single, conf is not None)
+                elif conf is None:
+                    r, c = np.asarray(res.predict(Xr)).reshape(N, n), None
                 else:
-                    r, c = self._residual_conf(Xv[:, :self._rk])
-                    out += r
+                    r, c = self._residual_conf(Xr)
+                out += r
+                if conf is not None:
                     conf += c ** 2
         if conf is not None:
             np.sqrt(conf, out=conf)
             return (out[0], conf[0]) if single else (out, conf)
         return out[0] if single else out
+
+    @property
+    def is_recurrent(self) -> bool:
+        """True with a recurrent residual learner (RLWPR): its output depends on the
+        samples before, so :meth:`predict` of a batch is one trajectory (see there)."""
+        return hasattr(self._residual, "predict_sequence")
+
+    def reset(self, tau_prev: ArrayLike | None = None) -> None:
+        """Start a new trajectory: a recurrent residual learner's state is reset (its
+        recurrent input before the first step: the residual part of ``tau_prev``, default
+        0; see :meth:`rlwpr.RLWPR.reset`). Nothing to do for the other learners."""
+        if self.is_recurrent:
+            with self._lock_obj:
+                self._residual.reset(tau_prev)
+
+    def _residual_step(self, xr: Array) -> Array:
+        """The residual learner's prediction at xr before it learns this sample (a
+        recurrent one: the step the next update will take, its state unchanged)."""
+        res = self._residual
+        if self.is_recurrent:
+            return np.array(res.predict_one(xr, advance=False), dtype=np.float64)
+        return np.asarray(res.predict(xr), dtype=np.float64)
+
+    def _recurrent_residual(self, Xr: Array, single: bool, conf: bool
+                            ) -> tuple[Array, Array | None]:
+        """A recurrent residual: one sample as the next step (state unchanged), a batch as
+        one trajectory from a reset state (``predict_sequence``, free-running)."""
+        res = self._residual
+        if single:
+            got = res.predict_one(Xr[0], advance=False, return_conf=conf)
+        else:
+            got = res.predict_sequence(Xr, return_conf=conf)
+        r, c = got if conf else (got, None)
+        return np.asarray(r).reshape(Xr.shape[0], self.n), (
+            None if c is None else np.asarray(c).reshape(Xr.shape[0], self.n))
 
     def _residual_conf(self, Xv: Array) -> tuple[Array, Array]:
         res = self._residual
@@ -584,6 +655,79 @@ class SemiparametricDynamics:
         except TypeError:
             return np.asarray(res.predict(Xv)), np.zeros((Xv.shape[0], self.n))
         return np.asarray(r), np.asarray(c)
+
+    def jacobian(self, x: ArrayLike, cutoff: float | None = None) -> Array:
+        """∂τ̂/∂x (n, 3n) at one x = (q, q̇, q̈): columns ∂/∂q, ∂/∂q̇, ∂/∂q̈ [N m per unit of
+        each input].
+
+        The rigid-body part is Pinocchio's analytical RNEA derivatives
+        (``computeRNEADerivatives``) of a model whose inertias are the parameters
+        predictions use (π of :attr:`theta_used`; RNEA is linear in them, so physically
+        inconsistent values are differentiated as they are); the joint basis is
+        differentiated in closed form (the Coulomb ramp's slope is 1/v_s inside |q̇| < v_s
+        and 0 outside); the residual learner adds its own ``jacobian`` (LWPR, RFWR, RLWPR —
+        its recurrent part held fixed — with ``cutoff``, or its default). A residual
+        learner without one (SSGPR) raises ValueError; ``residual="none"`` has none to add.
+        About 10 µs for the physics of a 7-joint arm, plus the residual's."""
+        import pinocchio as pin
+
+        xv = self._vec(x, self.n_in, "x")
+        n = self.n
+        with self._lock_obj:
+            res = self._residual
+            if res is not None and not hasattr(res, "jacobian"):
+                raise _bad(f"the residual learner ({self._residual_name}) has no jacobian")
+            th = self._cur[4]
+            q, qd, qdd = xv[:n], xv[n:2 * n], xv[2 * n:]
+            J = np.zeros((n, 3 * n))
+            for sign, (m, d) in self._jac_models(th):
+                pin.computeRNEADerivatives(m, d, q, qd, qdd)
+                K.add_rnea_derivatives(J, sign, d.dtau_dq, d.dtau_dv, d.M)
+            K.joint_basis_jacobian(qd, self._kinds, self._params["coulomb_smoothing"],
+                                   K.SIGN_IDS[self._params["coulomb_shape"]], th, 10 * n, J)
+            if res is not None:
+                xr = np.ascontiguousarray(xv[:self._rk])
+                Jr = res.jacobian(xr) if cutoff is None else res.jacobian(xr, cutoff)
+                J[:, :self._rk] += np.asarray(Jr)
+        return J
+
+    def _jac_models(self, th: Array) -> list[tuple[float, tuple[Any, Any]]]:
+        """(sign, (Pinocchio model, data)) pairs whose RNEA derivatives, summed with their
+        signs, are those of A(x)·θ's rigid-body part: the prediction model's kinematics and
+        gravity, no armature (a joint-basis column here), the inertias of θ.
+
+        A Pinocchio inertia is (m, c = mc/m, I about c): a body whose mass is near 0 (the
+        PUMA's link 1; an estimate passing through 0) is not representable. By linearity
+        such a body is taken as (π + δ) − δ, δ a 1 kg point mass at its joint origin: the
+        δ bodies alone form a second model, subtracted. The inertias are rebuilt only when
+        θ has changed since the last call."""
+        import pinocchio as pin
+
+        n = self.n
+        key = (self._n_updates, id(th))
+        cache = getattr(self, "_jac_cache", None)
+        if cache is not None and cache[0] == key and np.array_equal(cache[1], th):
+            return cache[2]
+        pis = [th[10 * b:10 * b + 10] for b in range(n)]
+        shift = [abs(p[0]) < 0.5 for p in pis]
+        unit = np.zeros(10)
+        unit[0] = 1.0
+        ws = getattr(self, "_jac_ws", None)
+        if ws is None:
+            ws = self._jac_ws = []
+            for _ in range(2):
+                m = pin.Model(self._pin)
+                m.armature[:] = 0.0
+                ws.append((m, m.createData()))
+        m0, m1 = ws[0][0], ws[1][0]
+        for b in range(n):
+            m0.inertias[b + 1] = pin.Inertia.FromDynamicParameters(
+                pis[b] + unit if shift[b] else pis[b])
+            m1.inertias[b + 1] = (pin.Inertia.FromDynamicParameters(unit) if shift[b]
+                                  else pin.Inertia.Zero())
+        pairs = [(1.0, ws[0])] + ([(-1.0, ws[1])] if any(shift) else [])
+        self._jac_cache = (key, th.copy(), pairs)
+        return pairs
 
     def rules(self, output: int = 0, **kwargs: Any) -> Any:
         """The residual learner's rule base for one joint (see :func:`rlwpr.fuzzy.extract_rules`).
@@ -623,7 +767,10 @@ class SemiparametricDynamics:
                       "params": self.params, "joints": self._joints,
                       "lock": self._lock, "residual_params": self._residual_params,
                       "n_updates": self._n_updates, "w_set": self._w_set,
-                      "library_version": __version__}
+                      "library_version": __version__,
+                      # not URDF fields: a model built from a Robot keeps its prior
+                      "joint_dynamics": {k: np.asarray(getattr(self._robot, k)).tolist()
+                                         for k in _JOINT_DYNAMICS}}
             arrays = {"R": self._cur[0].copy(), "b": self._cur[1].copy(),
                       "theta0": self.theta0.copy(), "prior_sd": self.prior_sd.copy(),
                       "w": self._w.copy()}
@@ -675,6 +822,7 @@ class SemiparametricDynamics:
         try:
             robot = from_urdf_string(urdf, joints=header.get("joints"),
                                      lock=header.get("lock"), where=where)
+            robot = _with_joint_dynamics(robot, header.get("joint_dynamics"))
             model = cls(robot, residual="none", **p)
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"invalid model in {where}: {exc}") from None
@@ -722,6 +870,32 @@ class SemiparametricDynamics:
     def __repr__(self) -> str:
         return (f"SemiparametricDynamics(n={self.n}, params={self.n_params}, residual="
                 f"{self._residual_name}, n_data={self._n_updates})")
+
+
+#: The robot's joint coefficients a model file stores beside the URDF (which has no field
+#: for armature or an asymmetric Coulomb law): they are part of the prior θ₀.
+_JOINT_DYNAMICS = ("viscous", "coulomb_pos", "coulomb_neg", "armature")
+
+
+def _with_joint_dynamics(robot: Any, jd: Any) -> Any:
+    """``robot`` with a model file's stored joint coefficients (None: a file written
+    before they were stored; the URDF's values stand)."""
+    if jd is None:
+        return robot
+    if not isinstance(jd, dict) or set(jd) != set(_JOINT_DYNAMICS):
+        raise ValueError(f"'joint_dynamics' must have the entries {', '.join(_JOINT_DYNAMICS)}")
+    vals = {}
+    for k in _JOINT_DYNAMICS:
+        v = jd[k]
+        if not (isinstance(v, list) and len(v) == robot.n
+                and all(isinstance(e, int | float) and not isinstance(e, bool) for e in v)):
+            raise ValueError(f"joint_dynamics.{k} must be a list of {robot.n} numbers")
+        a = np.array(v, dtype=np.float64)
+        if not np.isfinite(a).all():
+            raise ValueError(f"joint_dynamics.{k} has NaN or inf")
+        vals[k] = a
+    return robot.with_friction(vals["viscous"], vals["coulomb_pos"],
+                               vals["coulomb_neg"]).with_armature(vals["armature"])
 
 
 def _model_bytes(model: Any) -> bytes:

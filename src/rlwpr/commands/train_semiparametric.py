@@ -5,8 +5,9 @@ Inputs are three fields (q, q̇, q̈): the data set's defaults (a simulated PUMA
 desired state; an imported log: the measured state) unless ``--inputs`` names others; the
 target is the data set's default. A target named ``tau_ff`` (the gravity-free torque of
 the simulated sets) gets the gravity-free regressor. Training: shuffled epochs of
-``update`` over the training split (``--presentations`` in samples, default 10 epochs of
-an imported log or the configuration's E1 presentations).
+``update`` over the training split (``--residual rlwpr``, recurrent: the movements in a
+shuffled order, each in time order from a reset state); ``--presentations`` in samples,
+default 10 epochs of an imported log or the configuration's E1 presentations.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ EPOCHS_IMPORTED = 10
 def run(args: argparse.Namespace, params: dict[str, Any]) -> int:
     """Train and save the semiparametric model; returns the exit code."""
     from ..datasets import load_dataset
-    from ..experiments.e1 import nmse
+    from ..experiments.e1 import _evaluate
     from ..experiments.reproduce import ConfigError, load_config
     from ..semiparametric import SemiparametricDynamics
 
@@ -72,15 +73,15 @@ def run(args: argparse.Namespace, params: dict[str, Any]) -> int:
     epochs = max(1, math.ceil(P / len(X)))
     t0 = time.perf_counter()
     try:
-        model.fit(X, Y, epochs=epochs, shuffle=True, seed=args.seed)
+        model.fit(X, Y, epochs=epochs, shuffle=True, seed=args.seed, groups=tr.movement)
         secs = time.perf_counter() - t0
         model.save(args.out)
     except KeyboardInterrupt:
         return interrupted(f"rlwpr train: interrupted; no model written ({args.out} unchanged)")
     if not args.quiet:
-        train = nmse(model.predict(X), Y)[0]
-        test = (f"{nmse(model.predict(te.inputs(inputs)), te.targets())[0]:.4f}" if len(te)
-                else "— (no test split)")
+        train = _evaluate(model, X, Y, tr.movement)[0]
+        test = (f"{_evaluate(model, te.inputs(inputs), te.targets(), te.movement)[0]:.4f}"
+                if len(te) else "— (no test split)")
         print(f"SemiparametricDynamics ({model.n_params} parameters, residual "
               f"{model.params['residual']}) on {inputs}: {epochs} epoch(s) of {len(X)} "
               f"samples in {secs:.1f} s; train nMSE {train:.4f}, test nMSE {test}; wrote "

@@ -112,8 +112,11 @@ def select_movements(movement: NDArray[Any], n_samples: int, seed: int) -> NDArr
 
 def _evaluate(model: Network, X: FloatArray, Y: FloatArray, groups: NDArray[Any]
               ) -> tuple[float, FloatArray]:
-    if isinstance(model, RLWPR):
-        parts = [model.predict_sequence(Xs) for Xs, _ in split_sequences(X, Y, groups)]
+    if isinstance(model, RLWPR) or getattr(model, "is_recurrent", False):
+        # (a SemiparametricDynamics with an RLWPR residual: its batch predict is one
+        # trajectory from a reset state, as predict_sequence)
+        seq = model.predict_sequence if isinstance(model, RLWPR) else model.predict
+        parts = [seq(Xs) for Xs, _ in split_sequences(X, Y, groups)]
         Y_hat = np.concatenate(parts)
         model.reset()
     else:

@@ -293,6 +293,15 @@ class Robot:
             coulomb_neg=self.coulomb_neg if coulomb_neg is None else coulomb_neg,
         )
 
+    def with_armature(self, armature: ArrayLike) -> Robot:
+        """A copy with another link-side armature inertia (n,) [kg m²] (each ≥ 0)."""
+        a = _readonly(armature, (self.n,), "armature")
+        if not np.all(a >= 0):
+            raise ValueError("armature inertias must be >= 0")
+        m = pin.Model(self.pin_model)
+        m.armature = np.array(a, dtype=np.float64)
+        return self._replace(pin_model=m)
+
     def _replace(self, **changes: Any) -> Robot:
         kw: dict[str, Any] = {
             "name": self.name,
