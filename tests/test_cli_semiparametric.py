@@ -7,33 +7,16 @@ import json
 import re
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 pytest.importorskip("pinocchio")
 
+from planar_log import PLANAR, planar_log
 from rlwpr.cli import main
-from rlwpr.robots import example_urdf, from_urdf
-
-PLANAR = Path(example_urdf("planar2"))
 
 
 def _log(tmp_path: Path) -> Path:
-    """A 100 Hz CSV log of the planar arm with a 20 % heavier truth, 4 trajectories."""
-    robot = from_urdf(PLANAR)
-    t = np.arange(400) * 0.01
-    rows = []
-    for k in range(4):
-        q = np.stack([np.sin(0.7 * (k + 1) * t + k), 0.8 * np.cos(1.3 * t + 0.5 * k)], axis=1)
-        qd = np.gradient(q, 0.01, axis=0)
-        qdd = np.gradient(qd, 0.01, axis=0)
-        tau = 1.2 * robot.inverse_dynamics(q, qd, qdd, viscous=False)
-        for i in range(len(t)):
-            rows.append([k, t[i], *q[i], *qd[i], *qdd[i], *tau[i]])
-    p = tmp_path / "arm.csv"
-    head = "traj,t,q1,q2,qd1,qd2,qdd1,qdd2,tau1,tau2"
-    np.savetxt(p, np.array(rows), delimiter=",", header=head, comments="", fmt="%.10g")
-    return p
+    return planar_log(tmp_path)
 
 
 def test_train_evaluate_rules(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

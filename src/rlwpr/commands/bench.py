@@ -2,7 +2,8 @@
 
 ``rlwpr bench --rlwpr rlwpr.npz --lwpr lwpr.npz --data puma.npz`` times RNE,
 RLWPR (full scan), RLWPR-NV (neighbour search) and LWPR along test movements
-of the data set. Without model files, small models are trained first (E1
+of the data set; ``--semiparametric sp.npz`` adds a semiparametric model (and its
+rigid-body regressor alone). Without model files, small models are trained first (E1
 parameters, ``--presentations``); without ``--data`` a data set is simulated.
 """
 
@@ -37,6 +38,10 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--rlwpr", default=None, metavar="FILE", help="saved RLWPR model (12 inputs)")
     p.add_argument("--lwpr", default=None, metavar="FILE", help="saved LWPR model (18 inputs)")
+    p.add_argument("--semiparametric", default=None, metavar="FILE",
+                   help="saved SemiparametricDynamics (rlwpr train --model semiparametric; "
+                   "inputs q, q̇, q̈ of the data set's joints): adds its row and its "
+                   "regressor's")
     p.add_argument("--data", default=None, metavar="FILE",
                    help="data set (.npz); default: simulate 10000 samples")
     p.add_argument("--presentations", type=int_range(1, MAX_PRESENTATIONS), default=20_000,
@@ -65,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         # every file is checked and loaded before any simulation or training
         loaded = {name: load(input_file(path, "model")) for name, path in
-                  (("rlwpr", args.rlwpr), ("lwpr", args.lwpr)) if path}
+                  (("rlwpr", args.rlwpr), ("lwpr", args.lwpr),
+                   ("semiparametric", args.semiparametric)) if path}
         ds = load_dataset(input_file(args.data, "dataset")) if args.data else None
         n = ds.n_joints if ds is not None else 6
         puma = ds is None or ds.generation.get("robot") == "puma560"
@@ -86,6 +92,13 @@ def run(args: argparse.Namespace) -> int:
                                      f"outputs; the bench needs a "
                                      f"{cls.__name__} with {n_in} inputs and {n} outputs "
                                      "(for this data set)")
+        sp = loaded.get("semiparametric")
+        if sp is not None and (type(sp).__name__ != "SemiparametricDynamics"
+                               or sp.n != n):
+            raise UsageError(f"--semiparametric {args.semiparametric}: a "
+                             f"{type(sp).__name__} with {getattr(sp, 'n_out', '?')} outputs; "
+                             f"the bench needs a SemiparametricDynamics of {n} joints (for "
+                             "this data set)")
         if ds is None:  # simulated only once every model file has been checked
             ds = make_dataset(10_000, seed=args.seed, n_test=1_000)
         for name, path, cls in (("rlwpr", args.rlwpr, RLWPR), ("lwpr", args.lwpr, LWPR)):
@@ -106,6 +119,9 @@ def run(args: argparse.Namespace) -> int:
         res = e2.run_e2(models["rlwpr"], models["lwpr"], te.inputs(inputs["rlwpr"])[sel],
                         te.inputs(inputs["lwpr"])[sel], te.targets()[sel],
                         robot=puma560() if puma else None, rounds=args.rounds)
+        if sp is not None:
+            res.rows += e2.semiparametric_rows(sp, te.inputs(inputs["lwpr"])[sel],
+                                               te.targets()[sel], rounds=args.rounds)
     except (ValueError, OSError, KeyError) as exc:
         print(f"rlwpr bench: error: {exc}", file=sys.stderr)
         return 2

@@ -158,6 +158,33 @@ def run_e2(rlwpr: RLWPR, lwpr: LWPR | None, X12: np.ndarray, X18: np.ndarray | N
     return res
 
 
+def semiparametric_rows(model: Any, X: np.ndarray, Y: np.ndarray, rounds: int = 5
+                        ) -> list[E2Row]:
+    """Timings of a :class:`rlwpr.SemiparametricDynamics` along the rows X = (q, q̇, q̈)
+    in order, targets Y: predict and update from Python (the update continues learning on
+    ``model`` itself), and the rigid-body regressor alone (Pinocchio's
+    ``computeJointTorqueRegressor`` on preallocated data, the physics' fixed cost)."""
+    import pinocchio as pin
+
+    xs = [(np.ascontiguousarray(x),) for x in X]
+    pairs = [(np.ascontiguousarray(x), np.ascontiguousarray(y))
+             for x, y in zip(X, Y, strict=True)]
+    p = median_us(model.predict, xs, rounds)
+    u = median_us(model.update, pairs, rounds)
+    model.reset()
+    n = model.n
+    pm = pin.Model(model._pin)
+    data = pm.createData()
+    args = [(pm, data, x[:n].copy(), x[n:2 * n].copy(), x[2 * n:].copy()) for (x,) in xs]
+    t = median_us(pin.computeJointTorqueRegressor, args, rounds)
+    res = model.params["residual"]
+    rfs = model.num_rfs if any(model.num_rfs) else None
+    return [E2Row(f"Semiparametric (regressor + joint basis + {res})", p, u, rfs,
+                  note=f"{model.n_params} parameters"),
+            E2Row("Semiparametric: its regressor alone (Pinocchio)", t, None,
+                  note="computeJointTorqueRegressor, preallocated data")]
+
+
 def scaling(sequences: Sequence[tuple[np.ndarray, np.ndarray]], X_eval: np.ndarray,
             Y_eval: np.ndarray, init_Ds: Sequence[float] = (0.15, 0.5, 2.0),
             rounds: int = 3, seed: int = 0) -> list[dict[str, Any]]:

@@ -1,6 +1,6 @@
 """SemiparametricDynamics.jacobian against finite differences of predict and against
 Pinocchio's own RNEA derivatives; a recurrent (RLWPR) residual learner through update,
-predict, fit, save/load and the CLI."""
+predict, fit, save/load and the CLI; ``rlwpr bench --semiparametric``."""
 
 from __future__ import annotations
 
@@ -14,12 +14,11 @@ pytest.importorskip("pinocchio")
 
 import pinocchio as pin
 
+from planar_log import PLANAR, planar_log
 from rlwpr import load
 from rlwpr.cli import main
-from rlwpr.robots import example_urdf, from_urdf, puma560
+from rlwpr.robots import puma560
 from rlwpr.semiparametric import SemiparametricDynamics
-
-PLANAR = example_urdf("planar2")
 
 
 def _data(n: int = 6, rows: int = 600, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -90,7 +89,7 @@ def test_jacobian_on_a_urdf_and_bad_input() -> None:
     assert np.array_equal(m.theta, before)
     ss = SemiparametricDynamics(PLANAR, residual="ssgpr")
     ss.fit(np.tile(x, (5, 1)) + np.arange(5)[:, None] * 0.01, np.ones((5, 2)))
-    with pytest.raises(ValueError, match="ssgpr.* no jacobian"):
+    with pytest.raises(ValueError, match=r"ssgpr.* no jacobian"):
         ss.jacobian(x)
 
 
@@ -133,24 +132,38 @@ def test_recurrent_residual_save_load(tmp_path: Path) -> None:
     assert np.array_equal(m2.robot.armature, puma560().armature)
 
 
+def _imported(tmp_path: Path) -> Path:
+    data = tmp_path / "d.npz"
+    assert main(["import", str(planar_log(tmp_path, 300)), "--out", str(data), "--test", "0.25",
+                 "--quiet"]) == 0
+    return data
+
+
 def test_cli_train_rlwpr_residual(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    robot = from_urdf(PLANAR)
-    t = np.arange(300) * 0.01
-    rows = []
-    for k in range(4):
-        q = np.stack([np.sin(0.7 * (k + 1) * t + k), 0.8 * np.cos(1.3 * t + 0.5 * k)], axis=1)
-        qd = np.gradient(q, 0.01, axis=0)
-        qdd = np.gradient(qd, 0.01, axis=0)
-        tau = 1.2 * robot.inverse_dynamics(q, qd, qdd, viscous=False)
-        rows += [[k, t[i], *q[i], *qd[i], *qdd[i], *tau[i]] for i in range(len(t))]
-    log = tmp_path / "arm.csv"
-    np.savetxt(log, np.array(rows), delimiter=",", comments="", fmt="%.10g",
-               header="traj,t,q1,q2,qd1,qd2,qdd1,qdd2,tau1,tau2")
-    data, model = tmp_path / "d.npz", tmp_path / "m.npz"
-    assert main(["import", str(log), "--out", str(data), "--test", "0.25", "--quiet"]) == 0
+    data, model = _imported(tmp_path), tmp_path / "m.npz"
     assert main(["train", str(data), "--model", "semiparametric", "--urdf", str(PLANAR),
                  "--residual", "rlwpr", "--presentations", "1800", "--out", str(model)]) == 0
     assert "test nMSE" in capsys.readouterr().out
     assert main(["evaluate", str(model), str(data), "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
     assert res["test"]["nmse"] < 1e-2
+
+
+def test_bench_semiparametric_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data, model = _imported(tmp_path), tmp_path / "m.npz"
+    assert main(["train", str(data), "--model", "semiparametric", "--urdf", str(PLANAR),
+                 "--presentations", "600", "--out", str(model), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["bench", "--semiparametric", str(model), "--data", str(data), "--samples",
+                 "100", "--rounds", "1", "--presentations", "200", "--json"]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)["rows"]}
+    sp = rows["Semiparametric (regressor + joint basis + lwpr)"]
+    reg = rows["Semiparametric: its regressor alone (Pinocchio)"]
+    assert 0 < reg["predict_us"] < sp["predict_us"] and sp["update_us"] > 0
+    # a model of other joints than the data set's, and a file that is no model: one line
+    other = tmp_path / "puma.npz"
+    SemiparametricDynamics(puma560(), residual=None).save(other)
+    for bad in (other, data):
+        assert main(["bench", "--semiparametric", str(bad), "--data", str(data)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("rlwpr bench: error:")
