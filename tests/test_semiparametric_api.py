@@ -167,3 +167,25 @@ def test_bench_semiparametric_file(tmp_path: Path, capsys: pytest.CaptureFixture
         assert main(["bench", "--semiparametric", str(bad), "--data", str(data)]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("rlwpr bench: error:")
+
+
+def test_peers_semiparametric_row() -> None:
+    """The peers table's semiparametric row: trained on-line from a wrong-inertia PUMA
+    model, far better than the linear fit on E1's task; its caveat sentence quotes the
+    configured factor range."""
+    pytest.importorskip("sklearn")
+    from rlwpr.datasets import make_dataset
+    from rlwpr.experiments.peers import markdown, run_peers
+    from rlwpr.experiments.reproduce import load_config
+
+    cfg = dict(load_config(quick=True)["peers"])
+    cfg.update(rows=["ridge", "semiparametric"], reference=False,
+               semiparametric={"inertia_factors": [0.9, 1.1], "residual": "none"})
+    cfg["other_toolbox"] = {**cfg["other_toolbox"], "n_samples": 200}
+    res = run_peers(make_dataset(2000, seed=0, n_test=400), cfg, seed=0)
+    rows = {r["key"]: r for r in res["rows"]}
+    sp, ridge = rows["semiparametric"], rows["ridge"]
+    assert sp["test_nmse"] < 0.01 * ridge["test_nmse"]
+    assert sp["online"] == "yes" and "90 parameters" in sp["note"]
+    text = "\n".join(markdown({"peers": res}))
+    assert "scaled by a factor in [0.9, 1.1]" in text

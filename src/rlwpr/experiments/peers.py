@@ -37,7 +37,15 @@ Rows (``cfg["rows"]``, see ``configs/paper.json``):
 ``river_linear``       river linear regression, shuffled stream
 ``river_hat``          river Hoeffding adaptive tree, one per joint
 ``knn``                k-nearest neighbours, k = 80
+``semiparametric``     rlwpr SemiparametricDynamics: the PUMA 560's kinematics with each
+                       link's mass and inertia scaled by a seeded wrong factor
+                       (``semiparametric.inertia_factors`` range, friction unknown: 0),
+                       parameters by RLS toward it, ``semiparametric.residual`` on the
+                       rest, one shuffled pass of ``update`` (needs Pinocchio)
 =====================  ==============================================================
+
+The semiparametric row is given what a user with a URDF has (the kinematics, an
+approximate inertial model); the other rows are given nothing but data.
 
 scikit-learn and river are peers only (test extras): rows whose package is
 missing are reported as skipped.
@@ -71,10 +79,11 @@ ROWS: dict[str, str] = {
     "river_linear": "river linear regression (shuffled)",
     "river_hat": "river Hoeffding adaptive tree ×6",
     "knn": "KNN (k=80)",
+    "semiparametric": "rlwpr semiparametric: wrong-inertia PUMA model + LWPR residual",
 }
 ONLINE = {"lwpr": "yes", "lwpr_linear": "yes", "ssgpr_iso": "yes", "ssgpr_ard": "yes",
           "ssgpr_ard_out": "yes", "river_linear": "yes", "river_hat": "yes", "ridge": "—",
-          "knn": "—", "exact_gp": "no", "mlp": "no", "hgb": "no"}
+          "knn": "—", "exact_gp": "no", "mlp": "no", "hgb": "no", "semiparametric": "yes"}
 
 
 def other_toolbox_set(n_samples: int = 5000, seed: int = 1000) -> tuple[FloatArray, FloatArray]:
@@ -281,6 +290,29 @@ def _exact_gp(d: Mapping[str, Any], cfg: Mapping[str, Any], seed: int) -> _Row:
     return _Row(pred, train_s, us, note=f"{n_rows} rows, hyper-parameters on {n_fit}")
 
 
+def _semiparametric(d: Mapping[str, Any], cfg: Mapping[str, Any], seed: int) -> _Row:
+    """The PUMA's kinematics and a wrong inertial model (link i's mass and inertia × fᵢ,
+    fᵢ ~ U(lo, hi) seeded, no friction) learned on-line, plus a residual learner."""
+    from ..robots import puma560
+    from ..semiparametric import SemiparametricDynamics
+
+    sp = cfg.get("semiparametric", {})
+    lo, hi = sp.get("inertia_factors", [0.8, 1.25])
+    f = np.random.default_rng(seed).uniform(float(lo), float(hi), size=6)
+    zero = np.zeros(6)
+    nominal = puma560().with_scaled_inertias(f).with_friction(zero, zero, zero)
+    m = SemiparametricDynamics(nominal, residual=sp.get("residual", "lwpr"), gravity=False)
+    t0 = time.perf_counter()
+    m.fit(d["Xtr"], d["Ytr"], shuffle=True, seed=seed)
+    train_s = time.perf_counter() - t0
+    us = _median_us(m.predict, d["Xte"], n=200)
+    upd = _median_us(lambda i: m.update(d["Xtr"][int(i[0])], d["Ytr"][int(i[0])]),
+                     np.arange(200.0)[:, None], n=200)
+    note = (f"link inertias × {np.round(f, 2).tolist()}; {m.n_params} parameters"
+            + (f", {sum(m.num_rfs)} RFs" if any(m.num_rfs) else ""))
+    return _Row(m.predict, train_s, us, us_update=upd, note=note)
+
+
 def _sklearn_batch(d: Mapping[str, Any], kind: str, seed: int) -> _Row:
     from sklearn.ensemble import HistGradientBoostingRegressor
     from sklearn.linear_model import Ridge
@@ -390,6 +422,8 @@ def run_peers(ds: Any, cfg: Mapping[str, Any], lwpr: Any = None,
                 r = _exact_gp(d, cfg, seed)
             elif kind.startswith("river"):
                 r = _river(d, kind, seed)
+            elif kind == "semiparametric":
+                r = _semiparametric(d, cfg, seed)
             else:
                 r = _sklearn_batch(d, kind, seed)
         except ImportError as exc:
@@ -427,6 +461,11 @@ def _g(x: Any, fmt: str) -> str:
     return "—" if x is None else format(x, fmt)
 
 
+def _nmse(x: float) -> str:
+    """An nMSE for the table: 4 decimals, or 3 significant digits below 0.001."""
+    return f"{x:.4f}" if x >= 1e-3 or x == 0 else f"{x:.3g}"
+
+
 def markdown(res: Mapping[str, Any]) -> list[str]:
     """The peers section of the report (a list of Markdown lines)."""
     p = res.get("peers")
@@ -457,9 +496,10 @@ def markdown(res: Mapping[str, Any]) -> list[str]:
         rp = r.get("us_predict_ratio")
         ru = r.get("us_update_ratio")
         rt = r.get("train_s_ratio")
-        oth_cell = f"{_g(r.get('other_nmse'), '.4f')} | " if other else ""
+        o = r.get("other_nmse")
+        oth_cell = f"{'—' if o is None else _nmse(o)} | " if other else ""
         lines.append(
-            f"| {r['name']} | {r['online']} | {r['test_nmse']:.4f} | "
+            f"| {r['name']} | {r['online']} | {_nmse(r['test_nmse'])} | "
             f"{oth_cell}{r['train_s']:.1f} ({_g(rt, '.2f')}×) | "
             f"{r['us_predict']:.1f}{' (batch)' if r['batch_predict'] else ''} "
             f"({_g(rp, '.2f')}×) | {_g(r.get('us_update'), '.0f')}"
@@ -468,13 +508,24 @@ def markdown(res: Mapping[str, Any]) -> list[str]:
         lines += ["", "Not run: " + "; ".join(f"{r['name']} — {r['skipped']}" for r in skipped)
                   + "."]
     best = min((r for r in p["rows"] if "skipped" not in r), key=lambda r: r["test_nmse"])
-    lines += ["", f"Best test nMSE: {best['name']} ({best['test_nmse']:.4f}).", ""]
+    lines += ["", f"Best test nMSE: {best['name']} ({_nmse(best['test_nmse'])})."]
+    if any(r["key"] == "semiparametric" and "skipped" not in r for r in p["rows"]):
+        lo, hi = p.get("config", {}).get("semiparametric", {}).get("inertia_factors",
+                                                                    [0.8, 1.25])
+        lines += ["", f"The semiparametric row is not given only data: it has the robot's "
+                  f"kinematics and an inertial model with every link's mass and inertia "
+                  f"scaled by a factor in [{lo:g}, {hi:g}] and friction coefficients starting "
+                  "from 0. The simulated "
+                  "plant is a rigid-body model of exactly that structure, so here only its "
+                  "parameters are wrong; on a real arm part of the torque is not rigid-body "
+                  "dynamics (docs/semiparametric.md, KUKA LWR)."]
+    lines.append("")
     return lines
 
 
 #: pip packages of the optional modules the report's rows need, by import name.
 PIP_NAMES = {"roboticstoolbox": "roboticstoolbox-python", "sklearn": "scikit-learn",
-             "river": "river"}
+             "river": "river", "pinocchio": "pin"}
 
 
 def missing_text(module: str | None) -> str:
