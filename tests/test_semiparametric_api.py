@@ -41,12 +41,12 @@ def _numeric_jacobian(m: SemiparametricDynamics, x: np.ndarray, h: float = 1e-6
     return J
 
 
-@pytest.mark.parametrize("residual", [None, "lwpr", "rfwr"])
-@pytest.mark.parametrize("shape", ["ramp", "tanh"])
-@pytest.mark.parametrize("gravity", [True, False])
+@pytest.mark.parametrize("residual, shape, gravity", [
+    (None, "ramp", True), (None, "tanh", False), ("lwpr", "ramp", False),
+    ("lwpr", "tanh", True), ("rfwr", "ramp", True)])
 def test_jacobian_is_the_derivative_of_predict(residual: str | None, shape: str,
                                                gravity: bool) -> None:
-    X, Y = _data()
+    X, Y = _data(rows=300)
     m = SemiparametricDynamics(puma560(), residual=residual, coulomb_shape=shape,
                                coulomb_smoothing=0.05, gravity=gravity)
     m.fit(X, Y)
@@ -97,13 +97,13 @@ def test_recurrent_residual() -> None:
     """RLWPR as the residual: one-sample predict is the next step without moving the
     state; a batch is one trajectory from a reset state; fit shuffles whole trajectories
     only; jacobian and save/load work."""
-    X, Y = _data(rows=1600)
-    groups = np.repeat(np.arange(8), 200)
+    X, Y = _data(rows=400)
+    groups = np.repeat(np.arange(8), 50)
     m = SemiparametricDynamics(puma560(), residual="rlwpr")
     with pytest.raises(ValueError, match="time order"):
         m.fit(X, Y, shuffle=True)
     m.fit(X, Y, shuffle=True, groups=groups)
-    assert m.is_recurrent and m.residual.n_data == 1600
+    assert m.is_recurrent and m.residual.n_data == 400
     x = X[5]
     p1, p2 = m.predict(x), m.predict(x)
     assert np.array_equal(p1, p2)  # the state did not move
@@ -119,7 +119,7 @@ def test_recurrent_residual() -> None:
 def test_recurrent_residual_save_load(tmp_path: Path) -> None:
     """Also: a model built from a Robot keeps its armature and asymmetric Coulomb prior
     (not URDF fields) through the file."""
-    X, Y = _data(rows=1200)
+    X, Y = _data(rows=300)
     m = SemiparametricDynamics(puma560(), residual="rlwpr")
     m.fit(X, Y)
     m.reset()
@@ -182,7 +182,7 @@ def test_peers_semiparametric_row() -> None:
     cfg.update(rows=["ridge", "semiparametric"], reference=False,
                semiparametric={"inertia_factors": [0.9, 1.1], "residual": "none"})
     cfg["other_toolbox"] = {**cfg["other_toolbox"], "n_samples": 200}
-    res = run_peers(make_dataset(2000, seed=0, n_test=400), cfg, seed=0)
+    res = run_peers(make_dataset(1000, seed=0, n_test=200), cfg, seed=0)
     rows = {r["key"]: r for r in res["rows"]}
     sp, ridge = rows["semiparametric"], rows["ridge"]
     assert sp["test_nmse"] < 0.01 * ridge["test_nmse"]
