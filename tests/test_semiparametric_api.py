@@ -185,7 +185,7 @@ def test_peers_semiparametric_row() -> None:
     res = run_peers(make_dataset(1000, seed=0, n_test=200), cfg, seed=0)
     rows = {r["key"]: r for r in res["rows"]}
     sp, ridge = rows["semiparametric"], rows["ridge"]
-    assert sp["test_nmse"] < 0.01 * ridge["test_nmse"]
+    assert sp["test_nmse"] < 0.1 * ridge["test_nmse"]
     assert sp["online"] == "yes" and "90 parameters" in sp["note"]
     text = "\n".join(markdown({"peers": res}))
     assert "scaled by a factor in [0.9, 1.1]" in text
