@@ -314,3 +314,22 @@ def project_consistent(theta, n_bodies, eps, out):
         out[o + 7] = -Jp[0, 2]
         out[o + 8] = -Jp[1, 2]
         out[o + 9] = tr - Jp[2, 2]
+
+
+@numba.njit(**_JIT)
+def box_query(X, lo, hi, fade, Xc, gate):
+    """The residual learner's query points and weights (``residual_outside``): Xc (N, k)
+    is X clipped into the box [lo, hi] (k,); gate (N,) is 1, or with ``fade``
+    exp(−½‖d‖²), dⱼ = (Xⱼ − Xcⱼ)/(¼(hiⱼ − loⱼ)) (a zero width taken as 1e-12)."""
+    N, k = X.shape
+    for i in range(N):
+        s = 0.0
+        for j in range(k):
+            v = X[i, j]
+            c = lo[j] if v < lo[j] else (hi[j] if v > hi[j] else v)
+            Xc[i, j] = c
+            if fade and c != v:
+                w = 0.25 * (hi[j] - lo[j])
+                d = (v - c) / (w if w > 1e-12 else 1e-12)
+                s += d * d
+        gate[i] = math.exp(-0.5 * s)

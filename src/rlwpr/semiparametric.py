@@ -289,6 +289,7 @@ class SemiparametricDynamics:
         # the box of the residual learner's inputs so far (lo > hi: nothing learned yet)
         self._rlo = np.full(self._rk, np.inf)
         self._rhi = np.full(self._rk, -np.inf)
+        self._xq, self._gate = np.empty((1, self._rk)), np.empty(1)
         self._A = np.zeros((n, self.n_params))
         self._z = np.empty(self.n_params)
         self._tmp = np.empty(n)
@@ -643,12 +644,13 @@ class SemiparametricDynamics:
         lo, hi = self._rlo, self._rhi
         if mode == "extrapolate" or not lo[0] <= hi[0]:
             return Xr, 1.0
-        Xc = np.clip(Xr, lo, hi)
-        if mode == "clip":
-            return Xc, 1.0
-        d = (Xr - Xc) / np.maximum(0.25 * (hi - lo), 1e-12)
-        gate = np.exp(-0.5 * np.einsum("...i,...i->...", d, d))
-        return Xc, gate if gate.ndim else float(gate)
+        if Xr.ndim == 1:  # one sample (update, jacobian): preallocated buffers
+            Xc, gate = self._xq, self._gate
+            K.box_query(Xr.reshape(1, -1), lo, hi, mode == "fade", Xc, gate)
+            return Xc[0], float(gate[0])
+        Xc, gate = np.empty_like(Xr), np.empty(Xr.shape[0])
+        K.box_query(Xr, lo, hi, mode == "fade", Xc, gate)
+        return Xc, (gate if mode == "fade" else 1.0)
 
     @property
     def is_recurrent(self) -> bool:
