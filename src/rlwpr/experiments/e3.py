@@ -126,7 +126,9 @@ FloatArray = NDArray[np.float64]
 #: The three runs, in the paper's order of discussion.
 RUNS: tuple[str, ...] = ("RNE", "RLWPR_OFF", "RLWPR_FEL")
 #: Optional further runs: SSGPR_FEL, an :class:`rlwpr.SSGPR` feed-forward learning by FEL
-#: (see :func:`train_offline_ssgpr`).
+#: (see :func:`train_offline_ssgpr`); SEMIPARAMETRIC_FEL, the nominal model's rigid-body
+#: and friction parameters adapted by FEL (:class:`rlwpr.SemiparametricDynamics` in
+#: :class:`GravityFree`; docs/semiparametric.md).
 EXTRA_RUNS: tuple[str, ...] = ("SSGPR_FEL", "SEMIPARAMETRIC_FEL")
 #: The paper's joint-tracking nMSE after 50 repetitions.
 PAPER_NMSE: dict[str, float] = {"RLWPR_FEL": 0.0461, "RLWPR_OFF": 0.1596, "RNE": 0.1667}
