@@ -47,29 +47,51 @@ def _bad(msg: str) -> ValueError:
 _PARALLEL = threading.Lock()
 
 # The fast path (docs/architecture.md, "Where the microseconds go"): the control loop's
-# call — float64 C-contiguous vectors of the right shape — is checked with a few attribute
-# reads and handed to the compiled entry points of K.update / K.predict_one for the
-# state's exact types, skipping numba's per-call type dispatch. Every other input takes
-# the validating path, unchanged.
+# call — float64 vectors — is checked with a few attribute reads (type, dtype, ndim; `out`
+# writeable) and handed to the compiled entry points of K.update_fast / K.predict_fast
+# for the state's exact types, skipping numba's per-call type dispatch. Those check the
+# vectors' lengths and strides themselves (K.NOT_FAST, nothing read or changed: the
+# caller then takes the validating path), then run K.update / K.predict_one. Every other
+# input takes the validating path, unchanged.
 _ND = np.ndarray
 _F64 = np.dtype(np.float64)
+_C = "c"  # the default conf_form (an identity check on the hot path; any other is checked)
 _empty = np.empty
-_ENTRY: list[Any] = []  # [update, predict_one] entry points, filled on first use
+_ENTRY: list[Any] = []  # [update_fast, predict_fast, predict_one] entry points
 
 
 def _entry_points() -> list[Any]:
-    """The compiled entry points (CPython-callable, no type dispatch) of K.update and
-    K.predict_one for C-contiguous float64 state, int64 ``lay`` and float64 vectors.
-    Only called with arguments of exactly these types (``Network._plain``)."""
+    """The compiled entry points (CPython-callable, no type dispatch) of K.update_fast,
+    K.predict_fast and K.predict_one for C-contiguous float64 state, int64 ``lay`` and
+    float64 vectors (of any stride for the first two). Only called with arguments of
+    exactly these types (``Network._plain``); binds them to ``_update_entry`` /
+    ``_predict_entry`` on first use."""
+    global _update_entry, _predict_entry
     if not _ENTRY:
         from numba import types as T
 
         a1, a2, a3 = T.float64[::1], T.float64[:, ::1], T.float64[:, :, ::1]
+        v = T.float64[:]  # any stride: the fast kernels check it
         state = (a3, a3, a2, a1, T.int64[::1], a1)
-        up = K.update.compile((*state, a1, a1, a1))
+        upf = K.update_fast.compile((*state, v, v, v))
+        prf = K.predict_fast.compile((*state, v, T.float64, T.int64, v, a1))
         pr = K.predict_one.compile((*state, a1, T.float64, T.boolean, T.int64, a1, a1))
-        _ENTRY[:] = [up, pr]
+        _ENTRY[:] = [upf, prf, pr]
+    _update_entry, _predict_entry = _ENTRY[0], _ENTRY[1]
     return _ENTRY
+
+
+def _first_update(*args: Any) -> int:
+    return _entry_points()[0](*args)
+
+
+def _first_predict(*args: Any) -> int:
+    return _entry_points()[1](*args)
+
+
+# one global read on the hot path: the compiled entry points once _entry_points ran
+_update_entry: Any = _first_update
+_predict_entry: Any = _first_predict
 
 
 #: predict(conf_form=...): the kernels' confidence code (lwpr.md §7)
@@ -563,17 +585,33 @@ class Network:
         return) instead of a new array — a control loop then allocates nothing.
         Raises ValueError/TypeError on bad input, leaving the model unchanged.
         """
-        if (self._plain and type(x) is _ND and type(y) is _ND
-                and (x.dtype is _F64 or x.dtype == _F64) and (y.dtype is _F64 or y.dtype == _F64)
-                and x.shape == self._shx and y.shape == self._shy
-                and x.flags.c_contiguous and y.flags.c_contiguous):
-            # the fast path: finiteness and range are the kernel's checks (status codes)
+        if (self._plain and type(x) is _ND and type(y) is _ND and x.ndim == 1 and y.ndim == 1
+                and (x.dtype is _F64 or x.dtype == _F64) and (y.dtype is _F64 or y.dtype == _F64)):
+            # the fast path: lengths and strides (K.NOT_FAST), finiteness and range are the
+            # kernel's checks; the writer protocol of _Writer, inlined
             if out is None:
-                return self._learn_one((_ENTRY or _entry_points())[0], x, y, _empty(self._shy))
-            if (type(out) is _ND and (out.dtype is _F64 or out.dtype == _F64)
-                    and out.shape == self._shy and (fl := out.flags).c_contiguous
-                    and fl.writeable):
-                return self._learn_one((_ENTRY or _entry_points())[0], x, y, out)
+                buf = _empty(self._shy)
+            elif (type(out) is _ND and out.ndim == 1 and (out.dtype is _F64 or out.dtype == _F64)
+                  and out.flags.writeable):
+                buf = out
+            else:
+                return self._update(x, y, out)
+            lock = self._lock
+            lock.acquire()
+            self._ver += 1
+            try:
+                r = _update_entry(self._F, self._G, self._S, self._prm, self._lay, self._ws,
+                                  x, y, buf)
+                if r > 0:  # an output's RF count reached the capacity
+                    self._ensure_capacity(r)
+            finally:
+                self._ver += 1
+                lock.release()
+            if r >= 0:
+                return buf
+            if r == K.NOT_FAST:
+                return self._update(x, y, out)
+            self._raise_status(r)
         return self._update(x, y, out)
 
     def _update(self, x: ArrayLike, y: ArrayLike, out: Array | None) -> Array:
@@ -759,9 +797,28 @@ class Network:
         known (no cancellation: the true small value on noise-free targets).
         out: for one sample, a float64 array (n_out,) to write the prediction into.
         """
-        if conf_form != "c" or type(conf_form) is not str:
+        if conf_form is not _C:
             return_conf = conf_code(return_conf, conf_form)
         if self._plain:  # straight to the fast path (no subclass hook to pass through)
+            if (return_conf is False and type(X) is _ND and X.ndim == 1 and X.dtype is _F64
+                    and type(cutoff) is float):
+                # the control loop's call, inlined: as _predict's fast path
+                if out is None:
+                    buf = _empty(self._shy)
+                elif (type(out) is _ND and out.ndim == 1 and out.dtype is _F64
+                      and out.flags.writeable):
+                    buf = out
+                else:
+                    return _network_predict(self, X, cutoff, False, False, out)
+                v = self._ver
+                F = self._F
+                sc = self._tls.sc
+                if sc[0] is not F:
+                    self._scratch(F)
+                    sc = self._tls.sc
+                if not (_predict_entry(F, self._G, self._S, self._prm, self._lay, sc[1], X,
+                                       cutoff, 0, buf, sc[2]) or v & 1 or self._ver != v):
+                    return buf
             return _network_predict(self, X, cutoff, return_conf, False, out)
         return self._predict(X, cutoff, return_conf, advance=False, out=out)
 
@@ -773,21 +830,38 @@ class Network:
 
     def _predict(self, X: ArrayLike, cutoff: float, return_conf: bool, advance: bool,
                  out: Array | None = None):
-        if (self._plain and type(X) is _ND and (X.dtype is _F64 or X.dtype == _F64)
-                and X.shape == self._shx
-                and X.flags.c_contiguous and type(cutoff) is float and 0.0 <= cutoff < 1.0
-                and (return_conf is False or return_conf is True)):
-            # the fast path: one float64 sample; finiteness is the kernel's check
+        if (self._plain and type(X) is _ND and X.ndim == 1 and (X.dtype is _F64 or X.dtype == _F64)
+                and type(cutoff) is float and (return_conf is False or return_conf is True)):
+            # the fast path: one float64 sample; its length and stride, the cut-off's range
+            # (K.NOT_FAST) and finiteness are the kernel's checks
             if out is None:
                 buf = _empty(self._shy)
-            elif (type(out) is _ND and (out.dtype is _F64 or out.dtype == _F64)
-                  and out.shape == self._shy and (fl := out.flags).c_contiguous
-                  and fl.writeable):
+            elif (type(out) is _ND and out.ndim == 1 and (out.dtype is _F64 or out.dtype == _F64)
+                  and out.flags.writeable):
                 buf = out
             else:
                 buf = self._check_out(out)  # raises
-            kp = (_ENTRY or _entry_points())[1]
-            want = return_conf
+            if not advance:  # read-only: this thread's scratch; see below
+                v = self._ver
+                F = self._F
+                sc = self._tls.sc
+                if sc[0] is not F:
+                    self._scratch(F)
+                    sc = self._tls.sc
+                r = _predict_entry(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff,
+                                   return_conf, buf, sc[2])
+                if r == 0 and not v & 1 and self._ver == v:
+                    return (buf, sc[2].copy()) if return_conf else buf
+                # K.NOT_FAST, a refused sample or an overlapping update: as below
+            if out is not None:
+                buf = self._check_out(out)  # a bad length or stride raises here
+            want = _want(return_conf)
+            if X.flags.c_contiguous and X.shape == self._shx and 0.0 <= cutoff < 1.0:
+                kp = (_ENTRY or _entry_points())[2]  # the exact types of its entry point
+            else:
+                cutoff = self._check_cutoff(cutoff)
+                X = self._vec(X, self.n_in, "x")
+                kp = K.predict_one
         else:
             if not (type(X) is np.ndarray and X.dtype == np.float64
                     and X.shape == (self.n_in,) and type(cutoff) is float

@@ -65,8 +65,9 @@ from . import _kernels as K
 from . import _layout as L
 from . import _params as P
 from ._mixins import SaveAndRules
-from .network import Array, Network, _bad, conf_code, network_class
+from .network import _C, Array, Network, _bad, conf_code, network_class
 
+_network_update = Network.update
 _RECURRENCE = {"local": 0, "global": 1}
 _SCHEDULE = {"all": 0, "cyclic": 1}
 _LOCAL_MODELS = {"pls": L.LM_PLS, "rls": L.LM_RLS}
@@ -222,12 +223,14 @@ class RLWPR(SaveAndRules, Network):
         fields' widths and the recurrent rule's prior (``docs/algorithm/rlwpr.md``
         §6). ``norm_warmup=0``: norms of 1, as LWPR.
         """
-        if len(self._taps):
-            x = self._x_net(x, advance=False)
-            self._vec(y, self.n_out, "y")  # bad y: refused before the input state moves
+        if not len(self._taps):
+            if self._warm is None:  # the common call: straight to Network.update's fast path
+                return _network_update(self, x, y, out)
+            return self._update_net(x, y, out)
+        x = self._x_net(x, advance=False)
+        self._vec(y, self.n_out, "y")  # bad y: refused before the input state moves
         r = self._update_net(x, y, out)
-        if len(self._taps):
-            self._x_net(x[:self.n_in_raw], advance=True)
+        self._x_net(x[:self.n_in_raw], advance=True)
         return r
 
     def _update_net(self, x: ArrayLike, y: ArrayLike, out: Array | None) -> Array:
@@ -364,13 +367,14 @@ class RLWPR(SaveAndRules, Network):
         ``docs/rlwpr-e1.md``: in E1 plain persistence of the true past torque
         beats any model given it).
         """
-        if conf_form != "c" or type(conf_form) is not str:
+        if conf_form is not _C:
             return_conf = conf_code(return_conf, conf_form)
         if not (type(x) is np.ndarray and x.ndim == 1):
             arr = np.asarray(x) if not isinstance(x, np.ndarray) else x
             if arr.ndim > 1:
                 raise _bad(f"x must be one sample of shape ({self.n_in},), got {arr.shape}")
-        if not isinstance(advance, bool | np.bool_):  # "no" would be truthy: advancing
+        if advance is not False and advance is not True \
+                and not isinstance(advance, np.bool_):  # "no" would be truthy: advancing
             raise TypeError(f"advance must be True or False, got {advance!r}")
         if len(self._taps):
             x = self._x_net(x, advance=False)

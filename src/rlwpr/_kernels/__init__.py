@@ -20,20 +20,19 @@ One module per concern (``docs/architecture.md`` has the map):
 This package's namespace is what the Python side calls.
 """
 
-from ._config import BAD_X, BAD_Y, BIG_X, BIG_Y, M_MAX, OK, RLS_P_MAX, VALUE_MAX
+from ._config import BAD_X, BAD_Y, BIG_X, BIG_Y, M_MAX, NOT_FAST, OK, RLS_P_MAX, VALUE_MAX
 from .activation import _active_set
 from .lifecycle import _init_rf, new_rf
 from .neighbours import rebuild_neighbours
-from .predict import predict_batch, predict_batch_parallel, predict_one
+from .predict import predict_batch, predict_batch_parallel, predict_fast, predict_one
 from .recurrence import _rec_rls, reset_recurrence
 from .sample_order import learn_samples
 from .slopes import jacobian, local_slopes
-from .update import update, update_batch
+from .update import update, update_batch, update_fast
 
 __all__ = [
-    "BAD_X", "BAD_Y", "BIG_X", "BIG_Y", "M_MAX", "OK", "RLS_P_MAX", "VALUE_MAX",
+    "BAD_X", "BAD_Y", "BIG_X", "BIG_Y", "M_MAX", "NOT_FAST", "OK", "RLS_P_MAX", "VALUE_MAX",
     "_active_set", "_init_rf", "_rec_rls", "jacobian", "learn_samples", "local_slopes", "new_rf",
-    "predict_batch",
-    "predict_batch_parallel", "predict_one", "rebuild_neighbours", "reset_recurrence", "update",
-    "update_batch",
+    "predict_batch", "predict_batch_parallel", "predict_fast", "predict_one",
+    "rebuild_neighbours", "reset_recurrence", "update", "update_batch", "update_fast",
 ]

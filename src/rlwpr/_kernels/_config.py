@@ -10,7 +10,8 @@ from pathlib import Path
 
 from numba import types
 from numba.core.cpu import CPUTargetOptions
-from numba.extending import overload
+from numba.core.imputils import impl_ret_borrowed
+from numba.extending import intrinsic, overload
 
 from .. import _layout
 from ._cache import package_jit
@@ -77,6 +78,33 @@ BAD_X = -1
 BAD_Y = -2
 BIG_X = -3
 BIG_Y = -4
+# the fast entry points (update_fast, predict_fast): a vector of another length, or not
+# contiguous; nothing was read or changed, and the caller takes the validating path
+NOT_FAST = -9
+
+
+@intrinsic
+def as_contiguous(typingctx, a):  # type: ignore[no-untyped-def]
+    """A 1-D array of any layout, typed as C-contiguous (the same array: no copy).
+
+    For the fast entry points, which take their vectors with any stride (so that the
+    caller need not check contiguity in Python) and call the kernels compiled for
+    contiguous ones only after checking the stride themselves."""
+    if not (isinstance(a, types.Array) and a.ndim == 1):
+        return None
+    ret = a.copy(layout="C")
+
+    def codegen(context, builder, sig, args):  # the array structs are the same
+        return impl_ret_borrowed(context, builder, ret, args[0])
+
+    return ret(a), codegen
+
+
+@jit(**_HOT)
+def contiguous_of(a, size):
+    """True if the 1-D array a has ``size`` elements, one after the other, aligned."""
+    return (a.shape[0] == size and (size == 1 or a.strides[0] == a.itemsize)
+            and a.ctypes.data % a.itemsize == 0)
 
 # Overflow guards (documented in docs/robustness.md). A sample whose normalised
 # input or target exceeds VALUE_MAX in magnitude is refused (BIG_X / BIG_Y,

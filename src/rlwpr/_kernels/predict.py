@@ -14,7 +14,7 @@ from .._layout import (
     S_PREV_WIN,
     S_STEP,
 )
-from ._config import _JIT, BAD_X, OK, as_layout, jit
+from ._config import _JIT, BAD_X, NOT_FAST, OK, as_contiguous, as_layout, contiguous_of, jit
 from .activation import _find_active
 from .local_models import lm_conf_index, lm_predict
 from .params import _normalise_x
@@ -145,6 +145,19 @@ def predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf)
 
     want_conf: 0 none, 1 the C library's formula, 2 the two-pass form (§7)."""
     return _predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf, True)
+
+
+@jit(**_JIT)
+def predict_fast(F, G, S, prm, lay, ws, x, cutoff, want_conf, out, conf):
+    """A read-only :func:`predict_one` for the Python fast path (rlwpr.network): x and
+    out of any stride. NOT_FAST, having read nothing, unless both are contiguous vectors
+    of the model's lengths and 0 <= cutoff < 1 (the caller then validates as for any
+    input); otherwise predict_one's status."""
+    L = as_layout(lay)
+    if not (contiguous_of(x, L.n) and contiguous_of(out, L.n_out) and 0.0 <= cutoff < 1.0):
+        return NOT_FAST
+    return _predict_one(F, G, S, prm, lay, ws, as_contiguous(x), cutoff, False, want_conf,
+                        as_contiguous(out), conf, True)
 
 
 @jit(**_JIT)

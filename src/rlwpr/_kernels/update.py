@@ -25,7 +25,20 @@ from .._layout import (
     S_PREV_WIN,
     S_STEP,
 )
-from ._config import _JIT, BAD_X, BAD_Y, BIG_X, BIG_Y, VALUE_MAX, as_layout, jit
+from ._config import (
+    _JIT,
+    BAD_X,
+    BAD_Y,
+    BIG_X,
+    BIG_Y,
+    NOT_FAST,
+    OK,
+    VALUE_MAX,
+    as_contiguous,
+    as_layout,
+    contiguous_of,
+    jit,
+)
 from .activation import _active_set, _find_active
 from .lifecycle import _delete_rf, _init_rf, _trace_d
 from .local_models import lm_dm_terms, lm_fit, lm_grow, lm_rec_after_fit, lm_traces
@@ -165,6 +178,23 @@ def update(F, G, S, prm, lay, ws, x, y, out):
         if c > biggest:
             biggest = c
     return biggest
+
+
+@jit(**_JIT)
+def update_fast(F, G, S, prm, lay, ws, x, y, out):
+    """:func:`update` for the Python fast path (rlwpr.network): x, y and out of any stride.
+
+    Returns NOT_FAST, having read and changed nothing, unless all three are contiguous
+    vectors of the model's lengths (the caller then validates as for any input);
+    otherwise update's status, with OK for a learned sample that left every output
+    below the capacity (else the largest RF count: the caller grows the arrays).
+    """
+    L = as_layout(lay)
+    if not (contiguous_of(x, L.n) and contiguous_of(y, L.n_out)
+            and contiguous_of(out, L.n_out)):
+        return NOT_FAST
+    r = update(F, G, S, prm, lay, ws, as_contiguous(x), as_contiguous(y), as_contiguous(out))
+    return r if r < 0 or r >= F.shape[1] else OK
 
 
 @jit(**_JIT)
