@@ -11,10 +11,13 @@ is not counted), medians over ``--rounds`` interleaved rounds, with the range.
   the same arrays without the wrapper (the wrapper's share is the difference).
 * SSGPR, 18 inputs, 6 outputs: 450 orthogonal features + linear (one factor R of
   n = 919) and the per-output variant (6 factors of n = 619): one sample per
-  ``update`` and blocks of 10 (``update(X, Y)``). Bytes per sample: the packed factor
-  (n(n+1)/2 doubles per group) is read and written by the rotations and read by the
-  back substitution, i.e. 3 × its size per sample and group for single updates and
-  per block for blocks; the bound is those bytes at the measured bandwidth.
+  ``update`` and blocks of 10 (``update(X, Y)``), timed twice: five blocks right after
+  the round's single updates (the first of them recomputes U = R⁻ᵀB, which single
+  updates invalidate), and five blocks after an untimed one (U carried from block to
+  block, as in a stream of batches, e.g. FEL's sample every 10 ms). Bytes per sample:
+  the packed factor (n(n+1)/2 doubles per group) is read and written by the rotations
+  and read by the back substitution, i.e. 3 × its size per sample and group for single
+  updates and per block for blocks; the bound is those bytes at the measured bandwidth.
 * Bandwidth: a numpy copy of 400 MB (bytes read + written per second; main memory), and
   of 3.4 MB, the size of one 919 factor (which fits in this machine's last-level cache:
   then the cache, not main memory, bounds the streaming).
@@ -154,20 +157,28 @@ def _ssgpr_case(name: str, kw: dict, X: np.ndarray, Y: np.ndarray, rounds: int,
         return _loop(lambda j: SK.update(m._Om, m._Rp, m._W, m._B, m._ratio, m._st, m._lam,
                                          X[j], Y[j], m._ws, out), [(j,) for j in i])
 
-    def block(r):
+    def block(r, warm=False):
         i = next(it)
-        for _ in range(49):
+        for _ in range(49 + 10 * warm):
             next(it)
+        if warm:  # an untimed block first: it recomputes U = R⁻ᵀB after the single updates
+            m.update(X[i:i + 10], Y[i:i + 10])
+            i += 10
         return _loop(lambda j: m.update(X[j:j + 10], Y[j:j + 10]),
                      [(j,) for j in range(i, i + 50, 10)]) / 10
 
-    res = _rounds({"single": single, "kernel": kernel, "block": block}, rounds)
+    res = _rounds({"single": single, "kernel": kernel, "block": block,
+                   "steady": lambda r: block(r, True)}, rounds)
     c = {k: f"{v[0]:.0f} ({v[1]:.0f}-{v[2]:.0f})" for k, v in res.items()}
     print(f"| {name} | {n} ({G} factor{'s' if G > 1 else ''}) | one sample | "
           f"{c['single']} | {c['kernel']} | {mb:.1f} | {mb / bw * 1e12:.0f} | "
           f"{mb / bw_c * 1e12:.0f} |")
-    print(f"| {name} | {n} | blocks of 10 | {c['block']} | - | {mb / 10:.2f} | "
-          f"{mb / 10 / bw * 1e12:.0f} | {mb / 10 / bw_c * 1e12:.0f} |")
+    print(f"| {name} | {n} | blocks of 10 (the first after single updates recomputes U) | "
+          f"{c['block']} | - | {mb / 10:.2f} | {mb / 10 / bw * 1e12:.0f} | "
+          f"{mb / 10 / bw_c * 1e12:.0f} |")
+    print(f"| {name} | {n} | blocks of 10, one after the other (U carried: the stream of "
+          f"batches) | {c['steady']} | - | {mb / 10:.2f} | {mb / 10 / bw * 1e12:.0f} | "
+          f"{mb / 10 / bw_c * 1e12:.0f} |")
 
 
 def main() -> None:
