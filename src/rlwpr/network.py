@@ -360,8 +360,9 @@ class Network:
         # getattr: also on a state being unpickled (whatever it holds, the fast path is
         # only taken with state arrays of the entry points' exact types)
         arrays = [getattr(self, k, None) for k in ("_F", "_G", "_S", "_prm", "_ws", "_lay")]
+        self._canon = _canonical(*arrays)  # the entry points may be called on the state
         self._plain = (not getattr(self, "_robust", 0.0) and getattr(self, "_LW", None) is None
-                       and _canonical(*arrays))
+                       and self._canon)
 
     def _scratch(self, F: Array) -> tuple[Array, Array]:
         """This thread's workspace for kernels on the state arrays whose F is ``F``,
@@ -810,14 +811,7 @@ class Network:
                     buf = out
                 else:
                     return _network_predict(self, X, cutoff, False, False, out)
-                v = self._ver
-                F = self._F
-                sc = self._tls.sc
-                if sc[0] is not F:
-                    self._scratch(F)
-                    sc = self._tls.sc
-                if not (_predict_entry(F, self._G, self._S, self._prm, self._lay, sc[1], X,
-                                       cutoff, 0, buf, sc[2]) or v & 1 or self._ver != v):
+                if self._read_one(X, cutoff, 0, buf) is not None:
                     return buf
             return _network_predict(self, X, cutoff, return_conf, False, out)
         return self._predict(X, cutoff, return_conf, advance=False, out=out)
@@ -841,17 +835,10 @@ class Network:
                 buf = out
             else:
                 buf = self._check_out(out)  # raises
-            if not advance:  # read-only: this thread's scratch; see below
-                v = self._ver
-                F = self._F
-                sc = self._tls.sc
-                if sc[0] is not F:
-                    self._scratch(F)
-                    sc = self._tls.sc
-                r = _predict_entry(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff,
-                                   return_conf, buf, sc[2])
-                if r == 0 and not v & 1 and self._ver == v:
-                    return (buf, sc[2].copy()) if return_conf else buf
+            if not advance:
+                conf = self._read_one(X, cutoff, return_conf, buf)
+                if conf is not None:
+                    return (buf, conf.copy()) if return_conf else buf
                 # K.NOT_FAST, a refused sample or an overlapping update: as below
             if out is not None:
                 buf = self._check_out(out)  # a bad length or stride raises here
@@ -884,17 +871,11 @@ class Network:
                 conf = np.empty(self.n_out)
                 r = kp(self._F, self._G, self._S, self._prm, self._lay, self._ws, X, cutoff,
                        True, want, buf, conf)
-        else:  # read-only: this thread's scratch, repeated under the lock if an update overlapped
-            v = self._ver
-            F = self._F
-            sc = self._tls.sc
-            if sc[0] is not F:
-                self._scratch(F)
-                sc = self._tls.sc
-            conf = sc[2]
-            r = kp(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff, False, want, buf,
-                   conf)
-            if v & 1 or self._ver != v:
+        else:  # read-only: this thread's scratch, repeated under the lock if an update
+            # overlapped (or to get the status of a refused sample)
+            r = 0
+            conf = self._read_one(X, cutoff, want, buf) if self._canon else None
+            if conf is None:
                 with self._lock:
                     ws, conf = self._scratch(self._F)
                     r = kp(self._F, self._G, self._S, self._prm, self._lay, ws, X, cutoff, False,
@@ -902,6 +883,21 @@ class Network:
         if r < 0:
             self._raise_status(r)
         return (buf, conf.copy()) if want else buf
+
+    def _read_one(self, X: Array, cutoff: float, want: int, buf: Array) -> Array | None:
+        """The read-only fast call (K.predict_fast) on this thread's scratch: its
+        confidence buffer, or None when the call is to be made the validating way
+        (K.NOT_FAST, a refused sample, or an update overlapped: see _predict)."""
+        v = self._ver
+        F = self._F
+        sc = self._tls.sc
+        if sc[0] is not F:
+            self._scratch(F)
+            sc = self._tls.sc
+        if _predict_entry(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff, want,
+                          buf, sc[2]) or v & 1 or self._ver != v:
+            return None
+        return sc[2]
 
     def _check_feature_names(self, X: Any) -> None:
         """A table (pandas DataFrame) whose column names differ from those ``fit`` saw —
@@ -1067,7 +1063,7 @@ class Network:
                     "S": self._S.copy(), "prm": self._prm.copy()}
 
     _UNPICKLED: ClassVar[tuple[str, ...]] = ("_lock", "_depth", "_ver", "_writer", "_tls",
-                                             "_shx", "_shy", "_plain")
+                                             "_shx", "_shy", "_plain", "_canon")
 
     #: Version of the pickled state (``__getstate__``); a pickle without it or with another
     #: is converted through the file loader's checks (rlwpr.io.from_pickled_state).
