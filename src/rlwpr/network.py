@@ -47,29 +47,51 @@ def _bad(msg: str) -> ValueError:
 _PARALLEL = threading.Lock()
 
 # The fast path (docs/architecture.md, "Where the microseconds go"): the control loop's
-# call — float64 C-contiguous vectors of the right shape — is checked with a few attribute
-# reads and handed to the compiled entry points of K.update / K.predict_one for the
-# state's exact types, skipping numba's per-call type dispatch. Every other input takes
-# the validating path, unchanged.
+# call — float64 vectors — is checked with a few attribute reads (type, dtype, ndim; `out`
+# writeable) and handed to the compiled entry points of K.update_fast / K.predict_fast
+# for the state's exact types, skipping numba's per-call type dispatch. Those check the
+# vectors' lengths and strides themselves (K.NOT_FAST, nothing read or changed: the
+# caller then takes the validating path), then run K.update / K.predict_one. Every other
+# input takes the validating path, unchanged.
 _ND = np.ndarray
 _F64 = np.dtype(np.float64)
+_C = "c"  # the default conf_form (an identity check on the hot path; any other is checked)
 _empty = np.empty
-_ENTRY: list[Any] = []  # [update, predict_one] entry points, filled on first use
+_ENTRY: list[Any] = []  # [update_fast, predict_fast, predict_one] entry points
 
 
 def _entry_points() -> list[Any]:
-    """The compiled entry points (CPython-callable, no type dispatch) of K.update and
-    K.predict_one for C-contiguous float64 state, int64 ``lay`` and float64 vectors.
-    Only called with arguments of exactly these types (``Network._plain``)."""
+    """The compiled entry points (CPython-callable, no type dispatch) of K.update_fast,
+    K.predict_fast and K.predict_one for C-contiguous float64 state, int64 ``lay`` and
+    float64 vectors (of any stride for the first two). Only called with arguments of
+    exactly these types (``Network._plain``); binds them to ``_update_entry`` /
+    ``_predict_entry`` on first use."""
+    global _update_entry, _predict_entry
     if not _ENTRY:
         from numba import types as T
 
         a1, a2, a3 = T.float64[::1], T.float64[:, ::1], T.float64[:, :, ::1]
+        v = T.float64[:]  # any stride: the fast kernels check it
         state = (a3, a3, a2, a1, T.int64[::1], a1)
-        up = K.update.compile((*state, a1, a1, a1))
+        upf = K.update_fast.compile((*state, v, v, v))
+        prf = K.predict_fast.compile((*state, v, T.float64, T.int64, v, a1))
         pr = K.predict_one.compile((*state, a1, T.float64, T.boolean, T.int64, a1, a1))
-        _ENTRY[:] = [up, pr]
+        _ENTRY[:] = [upf, prf, pr]
+    _update_entry, _predict_entry = _ENTRY[0], _ENTRY[1]
     return _ENTRY
+
+
+def _first_update(*args: Any) -> int:
+    return _entry_points()[0](*args)
+
+
+def _first_predict(*args: Any) -> int:
+    return _entry_points()[1](*args)
+
+
+# one global read on the hot path: the compiled entry points once _entry_points ran
+_update_entry: Any = _first_update
+_predict_entry: Any = _first_predict
 
 
 #: predict(conf_form=...): the kernels' confidence code (lwpr.md §7)
@@ -338,8 +360,9 @@ class Network:
         # getattr: also on a state being unpickled (whatever it holds, the fast path is
         # only taken with state arrays of the entry points' exact types)
         arrays = [getattr(self, k, None) for k in ("_F", "_G", "_S", "_prm", "_ws", "_lay")]
+        self._canon = _canonical(*arrays)  # the entry points may be called on the state
         self._plain = (not getattr(self, "_robust", 0.0) and getattr(self, "_LW", None) is None
-                       and _canonical(*arrays))
+                       and self._canon)
 
     def _scratch(self, F: Array) -> tuple[Array, Array]:
         """This thread's workspace for kernels on the state arrays whose F is ``F``,
@@ -563,17 +586,33 @@ class Network:
         return) instead of a new array — a control loop then allocates nothing.
         Raises ValueError/TypeError on bad input, leaving the model unchanged.
         """
-        if (self._plain and type(x) is _ND and type(y) is _ND
-                and (x.dtype is _F64 or x.dtype == _F64) and (y.dtype is _F64 or y.dtype == _F64)
-                and x.shape == self._shx and y.shape == self._shy
-                and x.flags.c_contiguous and y.flags.c_contiguous):
-            # the fast path: finiteness and range are the kernel's checks (status codes)
+        if (self._plain and type(x) is _ND and type(y) is _ND and x.ndim == 1 and y.ndim == 1
+                and (x.dtype is _F64 or x.dtype == _F64) and (y.dtype is _F64 or y.dtype == _F64)):
+            # the fast path: lengths and strides (K.NOT_FAST), finiteness and range are the
+            # kernel's checks; the writer protocol of _Writer, inlined
             if out is None:
-                return self._learn_one((_ENTRY or _entry_points())[0], x, y, _empty(self._shy))
-            if (type(out) is _ND and (out.dtype is _F64 or out.dtype == _F64)
-                    and out.shape == self._shy and (fl := out.flags).c_contiguous
-                    and fl.writeable):
-                return self._learn_one((_ENTRY or _entry_points())[0], x, y, out)
+                buf = _empty(self._shy)
+            elif (type(out) is _ND and out.ndim == 1 and (out.dtype is _F64 or out.dtype == _F64)
+                  and out.flags.writeable):
+                buf = out
+            else:
+                return self._update(x, y, out)
+            lock = self._lock
+            lock.acquire()
+            self._ver += 1
+            try:
+                r = _update_entry(self._F, self._G, self._S, self._prm, self._lay, self._ws,
+                                  x, y, buf)
+                if r > 0:  # an output's RF count reached the capacity
+                    self._ensure_capacity(r)
+            finally:
+                self._ver += 1
+                lock.release()
+            if r >= 0:
+                return buf
+            if r == K.NOT_FAST:
+                return self._update(x, y, out)
+            self._raise_status(r)
         return self._update(x, y, out)
 
     def _update(self, x: ArrayLike, y: ArrayLike, out: Array | None) -> Array:
@@ -759,9 +798,21 @@ class Network:
         known (no cancellation: the true small value on noise-free targets).
         out: for one sample, a float64 array (n_out,) to write the prediction into.
         """
-        if conf_form != "c" or type(conf_form) is not str:
+        if conf_form is not _C:
             return_conf = conf_code(return_conf, conf_form)
         if self._plain:  # straight to the fast path (no subclass hook to pass through)
+            if (return_conf is False and type(X) is _ND and X.ndim == 1 and X.dtype is _F64
+                    and type(cutoff) is float):
+                # the control loop's call, inlined: as _predict's fast path
+                if out is None:
+                    buf = _empty(self._shy)
+                elif (type(out) is _ND and out.ndim == 1 and out.dtype is _F64
+                      and out.flags.writeable):
+                    buf = out
+                else:
+                    return _network_predict(self, X, cutoff, False, False, out)
+                if self._read_one(X, cutoff, 0, buf) is not None:
+                    return buf
             return _network_predict(self, X, cutoff, return_conf, False, out)
         return self._predict(X, cutoff, return_conf, advance=False, out=out)
 
@@ -773,21 +824,31 @@ class Network:
 
     def _predict(self, X: ArrayLike, cutoff: float, return_conf: bool, advance: bool,
                  out: Array | None = None):
-        if (self._plain and type(X) is _ND and (X.dtype is _F64 or X.dtype == _F64)
-                and X.shape == self._shx
-                and X.flags.c_contiguous and type(cutoff) is float and 0.0 <= cutoff < 1.0
-                and (return_conf is False or return_conf is True)):
-            # the fast path: one float64 sample; finiteness is the kernel's check
+        if (self._plain and type(X) is _ND and X.ndim == 1 and (X.dtype is _F64 or X.dtype == _F64)
+                and type(cutoff) is float and (return_conf is False or return_conf is True)):
+            # the fast path: one float64 sample; its length and stride, the cut-off's range
+            # (K.NOT_FAST) and finiteness are the kernel's checks
             if out is None:
                 buf = _empty(self._shy)
-            elif (type(out) is _ND and (out.dtype is _F64 or out.dtype == _F64)
-                  and out.shape == self._shy and (fl := out.flags).c_contiguous
-                  and fl.writeable):
+            elif (type(out) is _ND and out.ndim == 1 and (out.dtype is _F64 or out.dtype == _F64)
+                  and out.flags.writeable):
                 buf = out
             else:
                 buf = self._check_out(out)  # raises
-            kp = (_ENTRY or _entry_points())[1]
-            want = return_conf
+            if not advance:
+                conf = self._read_one(X, cutoff, return_conf, buf)
+                if conf is not None:
+                    return (buf, conf.copy()) if return_conf else buf
+                # K.NOT_FAST, a refused sample or an overlapping update: as below
+            if out is not None:
+                buf = self._check_out(out)  # a bad length or stride raises here
+            want = _want(return_conf)
+            if X.flags.c_contiguous and X.shape == self._shx and 0.0 <= cutoff < 1.0:
+                kp = (_ENTRY or _entry_points())[2]  # the exact types of its entry point
+            else:
+                cutoff = self._check_cutoff(cutoff)
+                X = self._vec(X, self.n_in, "x")
+                kp = K.predict_one
         else:
             if not (type(X) is np.ndarray and X.dtype == np.float64
                     and X.shape == (self.n_in,) and type(cutoff) is float
@@ -810,17 +871,11 @@ class Network:
                 conf = np.empty(self.n_out)
                 r = kp(self._F, self._G, self._S, self._prm, self._lay, self._ws, X, cutoff,
                        True, want, buf, conf)
-        else:  # read-only: this thread's scratch, repeated under the lock if an update overlapped
-            v = self._ver
-            F = self._F
-            sc = self._tls.sc
-            if sc[0] is not F:
-                self._scratch(F)
-                sc = self._tls.sc
-            conf = sc[2]
-            r = kp(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff, False, want, buf,
-                   conf)
-            if v & 1 or self._ver != v:
+        else:  # read-only: this thread's scratch, repeated under the lock if an update
+            # overlapped (or to get the status of a refused sample)
+            r = 0
+            conf = self._read_one(X, cutoff, want, buf) if self._canon else None
+            if conf is None:
                 with self._lock:
                     ws, conf = self._scratch(self._F)
                     r = kp(self._F, self._G, self._S, self._prm, self._lay, ws, X, cutoff, False,
@@ -828,6 +883,21 @@ class Network:
         if r < 0:
             self._raise_status(r)
         return (buf, conf.copy()) if want else buf
+
+    def _read_one(self, X: Array, cutoff: float, want: int, buf: Array) -> Array | None:
+        """The read-only fast call (K.predict_fast) on this thread's scratch: its
+        confidence buffer, or None when the call is to be made the validating way
+        (K.NOT_FAST, a refused sample, or an update overlapped: see _predict)."""
+        v = self._ver
+        F = self._F
+        sc = self._tls.sc
+        if sc[0] is not F:
+            self._scratch(F)
+            sc = self._tls.sc
+        if _predict_entry(F, self._G, self._S, self._prm, self._lay, sc[1], X, cutoff, want,
+                          buf, sc[2]) or v & 1 or self._ver != v:
+            return None
+        return sc[2]
 
     def _check_feature_names(self, X: Any) -> None:
         """A table (pandas DataFrame) whose column names differ from those ``fit`` saw —
@@ -993,7 +1063,7 @@ class Network:
                     "S": self._S.copy(), "prm": self._prm.copy()}
 
     _UNPICKLED: ClassVar[tuple[str, ...]] = ("_lock", "_depth", "_ver", "_writer", "_tls",
-                                             "_shx", "_shy", "_plain")
+                                             "_shx", "_shy", "_plain", "_canon")
 
     #: Version of the pickled state (``__getstate__``); a pickle without it or with another
     #: is converted through the file loader's checks (rlwpr.io.from_pickled_state).
