@@ -1,6 +1,6 @@
 """When and why recurrence helps: the ablation table of RLWPR (prints markdown).
 
-    python benchmarks/rlwpr_ablation.py
+    python benchmarks/rlwpr_ablation.py [part1|part2]
 
 Every RLWPR row is free-running (the model's own past output fed back), and
 also series-parallel (the true past output fed in, ``predict_sequence(X,
@@ -18,11 +18,14 @@ Part 2, the paper's structural claim on a mechanical system: a planar 2-link
 arm (no gravity, point masses at the link ends, viscous joint friction) along
 smooth random trajectories; the gravity-free inverse dynamics learned from
 (q, q̇) by RLWPR versus from (q, q̇, q̈) by LWPR — nMSE and RF counts, no
-pass/fail threshold.
+pass/fail threshold. The input-history rows give RLWPR the one-step differences of
+q̇ in its local models (``input_history``, docs/algorithm/rlwpr.md §1b), still
+without q̈.
 """
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
@@ -159,6 +162,17 @@ def part2() -> None:
             S = np.concatenate([series_parallel(r, np.hstack(s[:2]), s[3]) for s in test])
             rows.append(("  same, series-parallel (true torque fed in)", nmse(S, Yte),
                          r.num_rfs, secs))
+        for pres in ("sequences", "samples"):
+            t = time.perf_counter()
+            r = RLWPR(4, 2, init_D=D, w_gen=0.2, order=2, input_history=[2, 3]).fit(
+                [(np.hstack(s[:2]), s[3]) for s in train], epochs=5, presentation=pres)
+            secs = time.perf_counter() - t
+            P = np.concatenate([r.predict_sequence(np.hstack(s[:2])) for s in test])
+            rows.append((f"RLWPR local order 2 on (q, qd), input history on qd, "
+                         f"presentation={pres}, init_D={D}", nmse(P, Yte), r.num_rfs, secs))
+            S = np.concatenate([series_parallel(r, np.hstack(s[:2]), s[3]) for s in test])
+            rows.append(("  same, series-parallel (true torque fed in)", nmse(S, Yte),
+                         r.num_rfs, secs))
         t = time.perf_counter()
         m = LWPR(4, 2, init_D=D, w_gen=0.2).fit(
             np.concatenate([np.hstack(s[:2]) for s in train]), Y, epochs=5)
@@ -173,5 +187,8 @@ def part2() -> None:
 
 
 if __name__ == "__main__":
-    part1()
-    part2()
+    which = sys.argv[1:] or ["part1", "part2"]
+    if "part1" in which:
+        part1()
+    if "part2" in which:
+        part2()

@@ -95,6 +95,26 @@ def test_recurrent_prior_is_scale_free():
     assert abs(betas[0] - 0.7) < 0.05, betas
 
 
+def test_recurrence_is_scale_free_with_a_fixed_metric():
+    """With the receptive fields fixed (update_D=False, init_D scaled with norm_in² so they
+    are the same in data units), the streamed recurrence on the held-out AR system gives
+    the same network whatever the norms (σ, 10σ, 0.1σ of inputs and output) and whatever
+    LWPR's init_S2: the residualisation Γ takes part only once an RF is mature
+    (docs/algorithm/rlwpr.md §2). Before, Γ's only bound early on was init_S2 = 1e-10 in
+    normalised units: 0.1σ was 2.2× worse than σ, and init_S2 = 1e-30 learned nothing."""
+    train, test = ar_sequences("ar2_heldout", 20, seed=1), ar_sequences("ar2_heldout", 6, seed=2)
+    X = np.concatenate([s[0] for s in train])
+    Y = np.concatenate([s[1] for s in train])
+    Yte = np.concatenate([s[1] for s in test])
+    res = []
+    for c, s2 in ((1.0, 1e-10), (10.0, 1e-10), (0.1, 1e-10), (0.1, 1e-30)):
+        r = stream(RLWPR(2, 1, init_D=10.0 * c * c, w_gen=0.2, update_D=False, init_S2=s2,
+                         norm_in=list(c * X.std(0)), norm_out=list(c * Y.std(0))), train, 2)
+        res.append(nmse(_free(r, test), Yte))
+    assert max(res) <= 1.05 * min(res), res
+    assert max(res) * 3.0 <= _lwpr(train, test, 2, update_D=False), res
+
+
 @pytest.mark.parametrize("system", ["ar2", "ar2_heldout"])
 def test_streamed_defaults_beat_lwpr_3x(system):
     """Streamed update() with defaults (init_D 10, w_gen 0.2 as the issue): free-running

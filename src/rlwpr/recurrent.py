@@ -32,6 +32,10 @@ The readings of the paper that ``rlwpr.md`` fixes, and this implementation follo
 * ``recurrence="global"``: every RF sees the network's previous outputs;
 * P_rec starts at p0·I divided by the power of the RF's first recurrent input
   (ours: the prior on β_rec is then the same whatever the output's normalisation);
+* with PLS local models, Γ_k takes part in ρ̃ only once the RF is mature (more than
+  2n samples on its first projection, LWPR's own rule; ours: before, the only bound
+  on a new RF's Γ was LWPR's absolute init_S2, which made β_rec's learning depend
+  on the input normalisation);
 * ``input_history`` (ours): the one-step differences of chosen inputs are inputs of
   the local models too (an output recurrence cannot differentiate its inputs);
 * streamed :meth:`RLWPR.update` on a fresh network estimates norms left None from

@@ -324,7 +324,8 @@ def _pls_conf_index(row, L, R, n):
 @jit(**_HOT)
 def _pls_rec_regressors(row, L, x, n, ws):
     """For the recurrence, before the fit: (f_old(x), R, offset in ws of the R
-    projections s(x) with the old parameters, immature newest one masked)."""
+    projections s(x) with the old parameters, immature newest one masked; R = 0 while
+    the RF itself is immature, :func:`_rec_mature`)."""
     R = int(row[F_NREG])
     omx = L.mean_x
     z = ws[L.w_v4:L.w_v4 + n]
@@ -337,7 +338,22 @@ def _pls_rec_regressors(row, L, x, n, ws):
     ob = L.beta
     for i in range(R):
         f += row[ob + i] * sp[i]
-    return f, R, L.w_v5
+    return f, _rec_mature(row, L, n, R), L.w_v5
+
+
+@jit(**_HOT)
+def _rec_mature(row, L, n, R):
+    """How many projections the recurrence's residualisation ρ̃ = ρ − μ_ρ − Γ s uses: R,
+    or 0 while the RF's first projection has seen no more than 2n samples (the
+    maturity rule LWPR applies to a new projection, and to trusting an RF).
+
+    Why (rlwpr.md §2): Γ is the least-squares regression of ρ on s, divided by the PLS
+    statistic SSs2 = init_S2 + Σλw s². A new RF is centred on its first input, so its
+    first projections are tiny and a Γ fitted to them is huge; init_S2 (1e-10 in
+    normalised units) was its only bound, so how well β_rec learned depended on the
+    input normalisation (with norm_in 0.1× the std, or init_S2 = 1e-30, the recurrence
+    learned almost nothing). Counting samples instead is scale-free."""
+    return R if row[L.n_data] > 2.0 * n else 0
 
 
 @jit(**_HOT)
@@ -349,7 +365,7 @@ def _pls_rec_after_fit(row, L, m, Rr, w, n, ws):
     so = L.w_s_old
     _rec_stats(row, L, m, Rr, w, ws[so:so + n])
     Rm = Rr - 1 if row[L.n_data + Rr - 1] <= 2.0 * n else Rr
-    return Rm, L.w_s_new
+    return _rec_mature(row, L, n, Rm), L.w_s_new
 
 
 @jit(**_HOT)
