@@ -130,17 +130,16 @@ def test_streamed_defaults_beat_lwpr_3x(system):
 @pytest.mark.parametrize("system", ["ar2", "ar2_heldout"])
 def test_streamed_defaults_full_size(system):
     """The issue's sizes: 60 trajectories of 400 samples, 3 passes; streamed and fit,
-    norms None and the data's std (init_D scaled to keep the RFs), all ≥ 3× below LWPR;
-    streamed with defaults within 2× of fit (measured: 1.3× and 1.7×; the data's-std
-    stream is 2.4× off fit on ar2_heldout, docs/rlwpr-e1.md §9, not asserted)."""
+    norms None and the data's std (the same init_D: a streamed network estimates its
+    norms ≈ the std, so the RFs are the same), all ≥ 3× below LWPR; streamed with
+    defaults within 2× of fit (measured: 1.1× and 1.1×, docs/rlwpr-e1.md §10)."""
     train, test = ar_sequences(system, 60, seed=1), ar_sequences(system, 20, seed=2)
     Yte = np.concatenate([s[1] for s in test])
     X = np.concatenate([s[0] for s in train])
     Y = np.concatenate([s[1] for s in train])
     e_l = _lwpr(train, test, 3)
     res = [nmse(_free(stream(RLWPR(2, 1, init_D=10.0, w_gen=0.2), train, 3), test), Yte),
-           nmse(_free(stream(RLWPR(2, 1, init_D=10.0 * float(np.mean(X.std(0) ** 2)),
-                                    w_gen=0.2, norm_in=list(X.std(0)),
+           nmse(_free(stream(RLWPR(2, 1, init_D=10.0, w_gen=0.2, norm_in=list(X.std(0)),
                                     norm_out=list(Y.std(0))), train, 3), test), Yte),
            nmse(_free(RLWPR(2, 1, init_D=10.0, w_gen=0.2).fit(train, epochs=3), test), Yte)]
     assert max(res) * 3.0 <= e_l, (res, e_l)

@@ -95,7 +95,7 @@ def lm_predict(row, g, L, x, n, R, want_conf, ws, z, zres, s):
     term is residualised on) at x (§7). z, zres, s: views of ws (see _pls_predict)."""
     if L.lm == LM_PLS:
         yk, ssum = _pls_predict(row, L, x, n, R, z, zres, s)
-        return yk, ssum, _rec_mature(row, L, n, R), L.w_s_new
+        return yk, ssum, _rec_mature(row, R), L.w_s_new
     if L.lm == LM_RLS:
         yk, ssum = _rls_predict(row, g, L, x, n, want_conf, ws)
         return yk, ssum, n + 1, L.w_xt

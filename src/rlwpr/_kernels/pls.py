@@ -338,14 +338,16 @@ def _pls_rec_regressors(row, L, x, n, ws):
     ob = L.beta
     for i in range(R):
         f += row[ob + i] * sp[i]
-    return f, _rec_mature(row, L, n, R), L.w_v5
+    return f, _rec_mature(row, R), L.w_v5
 
 
 @jit(**_HOT)
-def _rec_mature(row, L, n, R):
-    """How many projections the recurrence's residualisation ρ̃ = ρ − μ_ρ − Γ s uses: R,
-    or 0 while the RF's first projection has seen no more than 2n samples (the
-    maturity rule LWPR applies to a new projection, and to trusting an RF).
+def _rec_mature(row, R):
+    """How many projections the recurrence's residualisation ρ̃ = ρ − μ_ρ − Γ s uses: R
+    once the RF is trustworthy (its first projection has seen more than 2n samples, the
+    maturity rule LWPR applies to trusting an RF and to a new projection; the flag, not
+    the count, so that it never reverts and the rules, which hold the trustworthy RFs
+    with their Γ, stay the network), else 0.
 
     Why (rlwpr.md §2): Γ is the least-squares regression of ρ on s, divided by the PLS
     statistic SSs2 = init_S2 + Σλw s². A new RF is centred on its first input, so its
@@ -353,7 +355,7 @@ def _rec_mature(row, L, n, R):
     normalised units) was its only bound, so how well β_rec learned depended on the
     input normalisation (with norm_in 0.1× the std, or init_S2 = 1e-30, the recurrence
     learned almost nothing). Counting samples instead is scale-free."""
-    return R if row[L.n_data] > 2.0 * n else 0
+    return R if row[F_TRUST] != 0.0 else 0
 
 
 @jit(**_HOT)
@@ -365,7 +367,7 @@ def _pls_rec_after_fit(row, L, m, Rr, w, n, ws):
     so = L.w_s_old
     _rec_stats(row, L, m, Rr, w, ws[so:so + n])
     Rm = Rr - 1 if row[L.n_data + Rr - 1] <= 2.0 * n else Rr
-    return _rec_mature(row, L, n, Rm), L.w_s_new
+    return _rec_mature(row, Rm), L.w_s_new
 
 
 @jit(**_HOT)
