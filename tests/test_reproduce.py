@@ -71,6 +71,12 @@ def test_quick_report_files(quick_report):
                     "SEMIPARAMETRIC_FEL (q, q̇, q̈; not the paper's)",
                     "repetitions from the 2nd"):
         assert heading in md
+    # the E1 verdict names what RLWPR's local models see, from the results
+    res = json.loads((out / "results.json").read_text())
+    fin = res["e1"]["final"]
+    nh = len(fin["RLWPR"]["input_history"])
+    assert f"RLWPR on {fin['RLWPR']['n_in']} inputs" in md
+    assert (f"{nh} one-step input differences" in md) == (nh > 0)
     assert (out / "e4_actuator_lag.png").stat().st_size > 0
 
 

@@ -328,7 +328,18 @@ def _e1_section(res: Mapping[str, Any]) -> list[str]:
                          f"({paper})")
     if notes:
         lines.append("**Where we do not reach the paper:** " + "; ".join(notes) + ".")
-    if rl > lw:
+    r_in, l_in = fin["RLWPR"]["n_in"], fin["LWPR"]["n_in"]
+    nh = len(fin["RLWPR"].get("input_history", ()))
+    seen = (f" (its local models also see the {nh} one-step input differences of its "
+            f"input history: {r_in + nh} inputs, none of them q̈)") if nh else ""
+    if rl > lw and nh:
+        lines.append(
+            f"The paper's central claim of E1 — RLWPR on (q, q̇) beats LWPR on (q, q̇, q̈) — "
+            f"is **not** reproduced: our RLWPR on {r_in} inputs{seen} reaches a free-running "
+            f"test nMSE of {rl:.4f}, {rl / lw:.1f}× LWPR's on {l_in} ({lw:.4f}). The output "
+            "recurrence alone cannot differentiate q̇ into q̈ (`docs/rlwpr-e1.md`); the "
+            "input history supplies part of it.")
+    elif rl > lw:
         lines.append(
             f"The paper's central claim of E1 — RLWPR on (q, q̇) beats LWPR on (q, q̇, q̈) — "
             f"is **not** reproduced: our RLWPR's free-running test nMSE ({rl:.4f}) is "
@@ -339,8 +350,8 @@ def _e1_section(res: Mapping[str, Any]) -> list[str]:
             "than a static fit); the paper's 0.016 fits only a series-parallel evaluation. "
             "See `docs/rlwpr-e1.md` and the labelled Table I below.")
     else:
-        lines.append(f"As in the paper, RLWPR on 12 inputs reaches a lower test nMSE "
-                     f"({rl:.4f}) than LWPR on 18 ({lw:.4f}).")
+        lines.append(f"As in the paper, RLWPR on {r_in} inputs{seen} reaches a lower test "
+                     f"nMSE ({rl:.4f}) than LWPR on {l_in} ({lw:.4f}).")
     others = [n for n in fin if n not in ("LWPR", "RLWPR")]
     for n in others:
         lines.append(f"{n}: test nMSE {fin[n]['test_nmse']:.4f} "
