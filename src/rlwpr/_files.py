@@ -36,6 +36,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import hashlib
+import json
 import math
 import numbers
 import os
@@ -44,7 +45,7 @@ import stat
 import tempfile
 import threading
 import zipfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import IO, Any
 
 import numpy as np
@@ -448,6 +449,18 @@ class NpzReader:
                 fp.close()
         arr = np.frombuffer(buf, dtype=dt)
         return arr.reshape(shp, order="F" if fortran else "C").copy()
+
+    def json_header(self, need: Iterable[str], kind: str, where: str) -> Any:
+        """The parsed JSON entry ``header``, once every entry of ``need`` (and the header)
+        is present. ValueError "<where> is not a readable <kind>: missing entries [...]",
+        or "corrupt model header in <where>: ..." for text that is not JSON."""
+        missing = sorted({"header", *need} - self.names)
+        if missing:
+            raise ValueError(f"{where} is not a readable {kind}: missing entries {missing}")
+        try:
+            return json.loads(self.read_text("header"))
+        except (json.JSONDecodeError, RecursionError) as exc:
+            raise ValueError(f"corrupt model header in {where}: {exc}") from None
 
     def read_text(self, name: str, max_chars: int = 1 << 20) -> str:
         """A 0-d unicode array (a JSON header) of at most ``max_chars`` characters."""

@@ -852,14 +852,7 @@ class SemiparametricDynamics:
         where = repr(os.fspath(path))
         need = ("header", "urdf", "R", "b", "theta0", "prior_sd", "w")
         with NpzReader(path, "rlwpr semiparametric model file", budget=max_bytes) as z:
-            missing = sorted(set(need) - z.names)
-            if missing:
-                raise ValueError(f"{where} is not a readable semiparametric model file: "
-                                 f"missing entries {missing}")
-            try:
-                header = json.loads(z.read_text("header"))
-            except (json.JSONDecodeError, RecursionError) as exc:
-                raise ValueError(f"corrupt model header in {where}: {exc}") from None
+            header = z.json_header(need, "semiparametric model file", where)
             urdf = z.read_text("urdf", max_chars=16 << 20)
             arrays = {k: z.read(k, np.float64) for k in need[2:]}
             blob = z.read("residual", np.uint8, (None,)) if "residual" in z.names else None

@@ -656,14 +656,7 @@ class SSGPR:
         # the budget, before any array is read or the model (whose Cholesky factor is
         # O(n_features²)) is built.
         with NpzReader(path, "rlwpr SSGPR model file", budget=max_bytes) as z:
-            missing = sorted({"header", *need} - z.names)
-            if missing:
-                raise ValueError(f"{where} is not a readable SSGPR model file: missing "
-                                 f"entries {missing}")
-            try:
-                header = json.loads(z.read_text("header"))
-            except (json.JSONDecodeError, RecursionError) as exc:
-                raise ValueError(f"corrupt model header in {where}: {exc}") from None
+            header = z.json_header(need, "SSGPR model file", where)
             if not isinstance(header, dict) or header.get("format") != MODEL_FORMAT \
                     or header.get("class") != "SSGPR":
                 raise ValueError(f"{where} is not an rlwpr SSGPR model file")
