@@ -28,13 +28,15 @@ from __future__ import annotations
 import argparse
 import ctypes as ct
 import os
-import statistics
 import sys
 import time
 
 import numpy as np
 
 from rlwpr import LWPR
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _table import ratio_row
 
 
 class _CModel(ct.Structure):
@@ -188,10 +190,7 @@ def run_case(lib, case: str, rounds: int, calls: int) -> None:
     print("| call | C µs (median) | rlwpr µs (median) | rlwpr / C median | range over rounds |")
     print("|---|---|---|---|---|")
     for k, v in res.items():
-        ratios = [p / q for q, p in v]
-        print(f"| {k} | {statistics.median(q for q, _ in v):.2f} | "
-              f"{statistics.median(p for _, p in v):.2f} | {statistics.median(ratios):.2f} | "
-              f"{min(ratios):.2f}-{max(ratios):.2f} |")
+        print(ratio_row(k, [q for q, _ in v], [p for _, p in v]))
 
 
 def main() -> None:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import statistics
 import sys
 import tempfile
 import time
@@ -85,6 +84,7 @@ def single() -> None:
 
 def ab(base: str, rounds: int) -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _table import ratio_row
     from kernel_ab import _copy_package
 
     rng = np.random.default_rng(0)
@@ -110,10 +110,7 @@ def ab(base: str, rounds: int) -> None:
                     seg = pairs[r * 500:(r + 1) * 500]
                     res["update"][t].append(best_us(upd, seg, 1))
             for call, v in res.items():
-                ratios = [h / b for b, h in zip(v["rlwpr_base"], v["rlwpr_head"], strict=True)]
-                print(f"| {name} | {call} | {statistics.median(v['rlwpr_base']):.2f} | "
-                      f"{statistics.median(v['rlwpr_head']):.2f} | "
-                      f"{statistics.median(ratios):.2f} | {min(ratios):.2f}-{max(ratios):.2f} |")
+                print(ratio_row(f"{name} | {call}", v["rlwpr_base"], v["rlwpr_head"]))
 
 
 def main() -> None:
