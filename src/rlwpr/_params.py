@@ -349,6 +349,11 @@ RECURRENT: dict[str, Param] = {
                          "streamed update() on a fresh network with norm_in / norm_out None: "
                          "the first this many samples are held back, the norms set to their "
                          "standard deviations, then all of them learned (0: norms 1)"),
+    "outside": Param("clip", Options(("clip", "extrapolate")),
+                     "prediction at an input outside the box of the network inputs learned "
+                     "from (per input the smallest and largest value): clip: that at the "
+                     "nearest point of the box; extrapolate: the local models' own "
+                     "(rlwpr.md §1c)"),
     "gate_margin": Param(0.2, Real(0.0, 1.0, hi_open=True, none=True),
                          "an RF uses its recurrent term only while it lowers the RF's "
                          "error by this fraction (None: always)"),

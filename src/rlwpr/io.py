@@ -279,6 +279,9 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         }
         # LWPR(linear=True): the global linear part (shapes checked by the model)
         extra = {k: z.read(k, np.float64, (None, None)) for k in ("LW", "LP") if k in z.names}
+        # RLWPR: the box of the network inputs learned from (checked by the model)
+        extra.update({k: z.read(k, np.float64, (None,)) for k in ("box_lo", "box_hi")
+                      if k in z.names})
     return _assemble(cls, n_in, n_out, params, auto, arrays, extra, lay, ver, where)
 
 

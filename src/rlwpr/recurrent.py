@@ -146,6 +146,11 @@ class RLWPR(SaveAndRules, Network):
         self._have_prev = False
         super().__init__(int(n_in) + len(taps), n_out, **params)
         self._xa = np.zeros(self.n_in)
+        # the box of the network inputs learned from (rlwpr.md §1c): lo > hi while
+        # nothing is learned; (−inf, +inf) when unknown (a file written without it)
+        self._lo = np.full(self.n_in, np.inf)
+        self._hi = np.full(self.n_in, -np.inf)
+        self._clip = self._params["outside"] == "clip"
         # streamed warm-up (rlwpr.md §1, "Streaming and the norms"): held-back samples
         # and resets of a fresh network whose norms are still to be estimated
         self._warm: list[tuple[Array, Array] | tuple[None, Array | None]] | None = (
@@ -229,7 +234,9 @@ class RLWPR(SaveAndRules, Network):
         """
         if not len(self._taps):
             if self._warm is None:  # the common call: straight to Network.update's fast path
-                return _network_update(self, x, y, out)
+                r = _network_update(self, x, y, out)
+                self._seen(x)
+                return r
             return self._update_net(x, y, out)
         x = self._x_net(x, advance=False)
         self._vec(y, self.n_out, "y")  # bad y: refused before the input state moves
@@ -237,16 +244,64 @@ class RLWPR(SaveAndRules, Network):
         self._x_net(x[:self.n_in_raw], advance=True)
         return r
 
+    def _seen(self, x: ArrayLike) -> None:
+        """Widen the input box to a learned network input x (n_in,) (rlwpr.md §1c)."""
+        np.minimum(self._lo, x, out=self._lo)
+        np.maximum(self._hi, x, out=self._hi)
+
+    def _seen_rows(self, X: Array) -> None:
+        """Widen the input box to learned network inputs X (N, n_in)."""
+        if len(X):
+            self._seen(X.min(0))
+            self._seen(X.max(0))
+
+    @property
+    def input_box(self) -> tuple[Array, Array]:
+        """(lo, hi), each (n_in,): per network input (with its input-history differences)
+        the smallest and largest value learned from, user units; with ``outside="clip"``
+        a prediction's inputs are clipped into it (rlwpr.md §1c). lo > hi (±inf) before
+        anything is learned; (−inf, +inf) for a model loaded from a file written without
+        it (nothing clipped)."""
+        return self._lo.copy(), self._hi.copy()
+
+    def _learn_batch(self, X: Array, Y: Array) -> Array:
+        out = super()._learn_batch(X, Y)
+        self._seen_rows(X)
+        return out
+
+    def _predict(self, X: ArrayLike, cutoff: float, return_conf: bool, advance: bool,
+                 out: Array | None = None):
+        """Network._predict at the inputs clipped into the input box (``outside="clip"``,
+        once something is learned); a bad X is left to Network._predict to refuse."""
+        if self._clip and self._lo[0] <= self._hi[0]:
+            if type(X) is not np.ndarray or X.dtype != np.float64:
+                try:
+                    X = np.asarray(X, dtype=np.float64)
+                except (TypeError, ValueError):
+                    return super()._predict(X, cutoff, return_conf, advance, out)
+            if X.ndim == 1 and X.shape[0] == self.n_in:
+                buf = getattr(self._tls, "xc", None)  # this thread's: no allocation
+                if buf is None or buf.shape[0] != self.n_in:
+                    buf = self._tls.xc = np.empty(self.n_in)
+                X = np.clip(X, self._lo, self._hi, out=buf)
+            elif X.ndim == 2 and X.shape[1] == self.n_in:
+                X = np.clip(X, self._lo, self._hi)
+        return super()._predict(X, cutoff, return_conf, advance, out)
+
     def _update_net(self, x: ArrayLike, y: ArrayLike, out: Array | None) -> Array:
         if self._warm is None:
-            return super().update(x, y, out)
+            r = super().update(x, y, out)
+            self._seen(x)
+            return r
         xv = self._vec(x, self.n_in, "x").copy()
         yv = self._vec(y, self.n_out, "y").copy()
         buf = np.empty(self.n_out) if out is None else self._check_out(out)
         with self._writer:
             if self._warm_n == 0 and not (self.n_data == 0 and not any(self.num_rfs)):
                 self._warm = None  # not fresh (loaded, or fitted): nothing to estimate
-                return super().update(xv, yv, buf)
+                r = super().update(xv, yv, buf)
+                self._seen(xv)
+                return r
             for v, name in ((xv, "x"), (yv, "y")):  # held back: refused now, not at replay
                 if not np.isfinite(v).all():
                     raise _bad(f"{name} contains NaN or inf")
@@ -620,6 +675,36 @@ class RLWPR(SaveAndRules, Network):
             self.reset(y_prev)
             return self._learn_batch(Xv, Yv)
 
+    # ------------------------------------------------------------------ state
+    def _state(self) -> dict[str, Array]:
+        with self._lock:  # RFs and input box of one state
+            st = super()._state()
+            if np.isfinite(self._lo).all() and np.isfinite(self._hi).all():
+                st["box_lo"], st["box_hi"] = self._lo.copy(), self._hi.copy()
+        return st
+
+    def _set_extra_state(self, arrays: dict[str, Array], where: str) -> None:
+        """Restore the input box from a file (called by :func:`rlwpr.io.load`); a file
+        written without it, of a network that has learned, gets (−inf, +inf): nothing
+        clipped (its box is unknown)."""
+        bad = sorted(set(arrays) - {"box_lo", "box_hi"})
+        if bad:
+            raise ValueError(f"{where} has entries {bad} an RLWPR does not have")
+        if not arrays:
+            if any(self.num_rfs) or self.n_data:
+                self._lo[:], self._hi[:] = -np.inf, np.inf
+            return
+        lo, hi = arrays.get("box_lo"), arrays.get("box_hi")
+        if lo is None or hi is None:
+            raise ValueError(f"{where} has only one of the input box's entries box_lo, box_hi")
+        for k, a in (("box_lo", lo), ("box_hi", hi)):
+            if a.dtype != np.float64 or a.shape != (self.n_in,) or not np.isfinite(a).all():
+                raise ValueError(f"entry {k} in {where} must be {self.n_in} finite float64 "
+                                 f"values, got shape {a.shape}")
+        if not (lo <= hi).all():
+            raise ValueError(f"the input box in {where} has box_lo > box_hi")
+        self._lo[:], self._hi[:] = lo, hi
+
     # ------------------------------------------------------------------ inspection
     def _extra_fields(self, j: int, rfs: dict[str, Array]) -> None:
         super()._extra_fields(j, rfs)
@@ -709,6 +794,7 @@ class SampleOrder:
                                         m.norm_out, self.burn_in, 0.001, pos, hist, conf,
                                         m.capacity)
                     m._ensure_capacity(int(m._S[:, L.S_NUM_RFS].max()))
+                m._seen_rows(self.X[self._order[self._pos:end]])
                 left -= end - self._pos
                 self._pos = end
             m.reset()

@@ -111,6 +111,12 @@ class RuleBase:
         weighted average, so ŷ = b(x) + Σ w_k y_k / Σ w_k (and ŷ = b(x) where
         no rule fires). None / 0 for networks without one.
 
+    ``input_box`` (lo (n,), hi (n,)) or None
+        An RLWPR with ``outside="clip"``: the box of the inputs it learned from;
+        :func:`rlwpr.fuzzy.tsk_predict` / :func:`~rlwpr.fuzzy.tsk_predict_sequence`
+        clip their inputs into it, as the network does (``docs/algorithm/rlwpr.md``
+        §1c). Not part of the ``.fis`` export.
+
     Metadata: ``kind`` (LWPR | RFWR | RLWPR), ``kernel`` (gaussian: separable,
     the TSK system above; bisquare: the network's non-separable kernel
     ``(1 − q/4)²`` on q = Σ((x_i − c_i)/σ_i)², evaluated by
@@ -141,6 +147,7 @@ class RuleBase:
     extra: dict[str, Any] = field(default_factory=dict)
     background_slope: Array | None = None
     background_intercept: float = 0.0
+    input_box: tuple[Array, Array] | None = None
 
     def __post_init__(self) -> None:
         c = _float_array(self.centre, "centre")
@@ -360,6 +367,17 @@ def _kind_of(model: Network) -> str:
     raise TypeError(f"expected an LWPR, RFWR or RLWPR model, got {type(model).__name__}")
 
 
+def _input_box(model: Any) -> tuple[Array, Array] | None:
+    """The box a network clips its prediction's inputs into (RLWPR ``outside="clip"``
+    with a known box), else None."""
+    if not getattr(model, "_clip", False):
+        return None
+    lo, hi = model.input_box
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (lo <= hi).all()):
+        return None
+    return lo, hi
+
+
 def extract_rules(model: Network, output: int = 0, *,
                   input_names: Sequence[str] | None = None,
                   output_name: str | None = None,
@@ -422,6 +440,7 @@ def extract_rules(model: Network, output: int = 0, *,
         output_unit=output_unit,
         extra={"output": j, "norm_in": model.norm_in.tolist(),
                "norm_out": float(model.norm_out[j])},
+        input_box=_input_box(model),
     )
     if getattr(model, "_LW", None) is not None:  # LWPR(linear=True): the background rule
         rb.background_slope, rb.background_intercept = model.linear_part(j)

@@ -38,6 +38,11 @@ def _check_cutoff(rb: RuleBase, cutoff: float | None) -> float:
     return float(cutoff)
 
 
+def _clipped(rb: RuleBase, Xa: Array) -> Array:
+    """The inputs clipped into the rule base's ``input_box`` (if it has one)."""
+    return Xa if rb.input_box is None else np.clip(Xa, rb.input_box[0], rb.input_box[1])
+
+
 def _inputs(rb: RuleBase, X: ArrayLike) -> Array:
     if isinstance(X, str | bytes):
         raise TypeError("X must be numeric")
@@ -96,7 +101,7 @@ def tsk_predict(rb: RuleBase, X: ArrayLike, cutoff: float | None = None) -> Arra
         raise ValueError("recurrent rules depend on the past: use tsk_predict_sequence(X) "
                          "on one trajectory in time order")
     cut = _check_cutoff(rb, cutoff)
-    Xa = _inputs(rb, X)
+    Xa = _clipped(rb, _inputs(rb, X))
     q = _sq_distance(rb, Xa)
     w = np.where(_active(rb, q, cut), _strength(rb, q), 0.0)
     yk = rb.intercept[None, :] + Xa @ rb.slope.T
@@ -117,7 +122,7 @@ def tsk_predict_sequence(rb: RuleBase, X: ArrayLike, y_prev: ArrayLike | None = 
     feed-forward rules this equals :func:`tsk_predict`.
     """
     cut = _check_cutoff(rb, cutoff)
-    Xa = _inputs(rb, X)
+    Xa = _clipped(rb, _inputs(rb, X))
     m = rb.order
     if m == 0:
         return tsk_predict(rb, Xa, cutoff=cut)
