@@ -459,7 +459,10 @@ def test_recurrent_export(rlwpr, fl):
             RuleBase(rb.centre, rb.sigma, rb.slope, rb.intercept), X)) <= RTOL
         assert "NumInputs=3" in rlwpr.to_fis(recurrent="inputs")
         return
-    # global recurrence: exact, with the previous outputs as inputs y_prev1, y_prev2
+    # global recurrence: exact, with the previous outputs as inputs y_prev1, y_prev2 —
+    # inside the box of the inputs learned from (the network clips into it, outside="clip";
+    # the .fis / .fll exports carry no box)
+    X = np.clip(X, *rlwpr.input_box)
     text = rlwpr.to_fis()
     assert "Name='y_prev1'" in text and "Name='y_prev2'" in text
     y = rlwpr.predict_sequence(X, cutoff=fl.lib.abs_tolerance)[:, 0]

@@ -129,7 +129,11 @@ def test_sample_order_feed_forward_part_is_the_shuffled_lwpr():
     r._F[:, :, L.F_GATE] = 0.0
     ff = np.concatenate([r.predict_sequence(s[0]) for s in test])
     r._F[:] = F0
-    assert np.max(np.abs(ff - lw.predict(Xte))) <= 1e-10
+    # (the network predicts at the inputs clipped into the box of its training inputs,
+    # outside="clip": the LWPR at the same inputs)
+    np.testing.assert_array_equal(r.input_box[0], X.min(0))
+    np.testing.assert_array_equal(r.input_box[1], X.max(0))
+    assert np.max(np.abs(ff - lw.predict(np.clip(Xte, *r.input_box)))) <= 1e-10
     rf = r.receptive_fields()
     on = rf["rec_gate"] & rf["trustworthy"]
     assert on.mean() > 0.6
