@@ -25,7 +25,10 @@ log as read, causal q̈ by a 20 Hz first-order low-pass of q̇ and a difference)
 LWPR on (q, q̇), LWPR given the importer's q̈ estimate — causal (``butter-causal``,
 its default) and off-line (``savgol``: it uses the future) — RLWPR (q, q̇) with
 output recurrence only, and RLWPR (q, q̇) as ``rlwpr train`` makes it (input
-history on q̇: the differences q̇_i(n) − q̇_i(n−1) in its local models).
+history on q̇: the differences q̇_i(n) − q̇_i(n−1) in its local models). RLWPR
+predicts with its default ``outside="clip"`` (inputs clipped into the box of its
+training inputs; ``docs/algorithm/rlwpr.md`` §1c), LWPR at the inputs as given;
+``benchmarks/rlwpr_protocols.py`` shows both treatments for both networks.
 """
 
 from __future__ import annotations
