@@ -142,3 +142,21 @@ def test_box_saved_and_old_files_clip_nothing(trained, tmp_path):
 def test_outside_is_checked():
     with pytest.raises(ValueError, match="outside"):
         RLWPR(2, 1, outside="fade")
+
+
+def test_jacobian_is_that_of_the_clipped_network(trained):
+    lo, hi = trained.input_box
+    x = np.array([0.5 * (lo[0] + hi[0]), hi[1] + 1.0, 0.5 * (lo[2] + hi[2])])  # x1 outside
+    J = trained.jacobian(x)
+    assert J[0, 1] == 0.0
+    ext = _extrapolating(trained)
+    xc = np.clip(x, lo, hi)
+    np.testing.assert_allclose(J[:, [0, 2]], ext.jacobian(xc)[:, [0, 2]], rtol=0, atol=1e-12)
+    # inside the box: the network's own derivative, checked by central differences
+    h = 1e-6
+    for i in (0, 2):
+        e = np.zeros(3)
+        e[i] = h
+        fd = (trained._predict(xc + e, 0.001, False, advance=False)  # network inputs
+              - trained._predict(xc - e, 0.001, False, advance=False)) / (2 * h)
+        np.testing.assert_allclose(J[:, i], fd, rtol=1e-4, atol=1e-6)

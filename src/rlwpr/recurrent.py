@@ -288,6 +288,17 @@ class RLWPR(SaveAndRules, Network):
                 X = np.clip(X, self._lo, self._hi)
         return super()._predict(X, cutoff, return_conf, advance, out)
 
+    def jacobian(self, x: ArrayLike, cutoff: float = 0.001) -> Array:
+        """∂ŷ/∂x at one network input x (n_in,), as :meth:`Network.jacobian
+        <rlwpr.network.Network.jacobian>`; with ``outside="clip"`` that of the clipped
+        network: taken at the clipped input, 0 along every input outside the box."""
+        if not (self._clip and self._lo[0] <= self._hi[0]):
+            return super().jacobian(x, cutoff)
+        xv = self._vec(x, self.n_in, "x")
+        J = super().jacobian(np.clip(xv, self._lo, self._hi), cutoff)
+        J[:, (xv < self._lo) | (xv > self._hi)] = 0.0
+        return J
+
     def _update_net(self, x: ArrayLike, y: ArrayLike, out: Array | None) -> Array:
         if self._warm is None:
             r = super().update(x, y, out)
