@@ -92,11 +92,16 @@ def test_streamed_update_widens_the_box_and_bad_input_changes_nothing():
     m.update([0.3, -0.2], [1.0])
     np.testing.assert_array_equal(m.input_box[0], [0.1, -0.2])
     np.testing.assert_array_equal(m.input_box[1], [0.3, 0.2])
-    for bad in ([np.nan, 0.0], [0.1, 0.2, 0.3]):
+    for bad in ([np.nan, 0.0], [np.inf, 0.0], [0.1, 0.2, 0.3]):
         with pytest.raises(ValueError):
             m.update(bad, [0.0])
         with pytest.raises(ValueError):
             m.predict_one(bad)
+    for bad in ([np.inf, 0.0], [0.0, -np.inf]):  # not clipped into the box: refused
+        with pytest.raises(ValueError, match="NaN or inf"):
+            m.jacobian(bad)
+        with pytest.raises(ValueError, match="NaN or inf"):
+            m.predict_sequence([bad, [0.0, 0.0]])
     np.testing.assert_array_equal(m.input_box[0], [0.1, -0.2])
     # the warm-up: the box grows when the held-back samples are learned
     w = RLWPR(1, 1, norm_warmup=3)

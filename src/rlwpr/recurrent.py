@@ -279,6 +279,8 @@ class RLWPR(SaveAndRules, Network):
                     X = np.asarray(X, dtype=np.float64)
                 except (TypeError, ValueError):
                     return super()._predict(X, cutoff, return_conf, advance, out)
+            if not np.isfinite(X).all():  # refused by Network._predict, not clipped finite
+                return super()._predict(X, cutoff, return_conf, advance, out)
             if X.ndim == 1 and X.shape[0] == self.n_in:
                 buf = getattr(self._tls, "xc", None)  # this thread's: no allocation
                 if buf is None or buf.shape[0] != self.n_in:
@@ -294,6 +296,7 @@ class RLWPR(SaveAndRules, Network):
         network: taken at the clipped input, 0 along every input outside the box."""
         if not (self._clip and self._lo[0] <= self._hi[0]):
             return super().jacobian(x, cutoff)
+        self._check_x(x)  # NaN / inf refused, not clipped finite
         xv = self._vec(x, self.n_in, "x")
         J = super().jacobian(np.clip(xv, self._lo, self._hi), cutoff)
         J[:, (xv < self._lo) | (xv > self._hi)] = 0.0
