@@ -245,6 +245,40 @@ def test_save_load_round_trip(tmp_path: Path, residual: str) -> None:
     np.testing.assert_array_equal(back.predict(X[:3]), m.predict(X[:3]))
 
 
+@pytest.mark.parametrize("residual", list(rlwpr.semiparametric.RESIDUALS))
+def test_fresh_model_save_load(tmp_path: Path, residual: str) -> None:
+    """A model saved before any update (its named residual learner not built yet) loads
+    back equal: same parameters, predictions and confidence, still without a residual
+    learner, which the first fit then builds as it would have in the saved model."""
+    m = SemiparametricDynamics(PLANAR, residual=residual, torque_scale="auto",
+                               residual_params={"seed": 3} if residual == "ssgpr" else None)
+    p = tmp_path / "m.npz"
+    m.save(p)
+    back = rlwpr.load(p)
+    rng = np.random.default_rng(4)
+    X = rng.normal(size=(40, 6))
+    Y = np.sin(X[:, :2]) + X[:, 2:4]
+    assert back.residual is None and back.params == m.params and back.n_data == 0
+    np.testing.assert_array_equal(back.theta, m.theta)
+    for a, b in zip(back.predict(X, return_conf=True), m.predict(X, return_conf=True),
+                    strict=True):
+        np.testing.assert_array_equal(a, b)
+    groups = np.repeat([0, 1], 20)
+    back.fit(X, Y, epochs=2, groups=groups)
+    m.fit(X, Y, epochs=2, groups=groups)
+    assert (back.residual is None) == (residual == "none")
+    np.testing.assert_array_equal(back.predict(X[:5]), m.predict(X[:5]))
+    np.testing.assert_array_equal(back.theta, m.theta)
+    if residual != "none":  # a learned model whose file lacks its residual is refused
+        m.save(p)
+        data = dict(np.load(p))
+        np.savez(tmp_path / "bad.npz", **{k: v for k, v in data.items() if k != "residual"})
+        with pytest.raises(ValueError, match="does not match the file's entries"):
+            rlwpr.load(tmp_path / "bad.npz")
+        with pytest.raises(ValueError, match="learned nothing yet"):
+            SemiparametricDynamics(PLANAR, residual=residual).rules()
+
+
 def test_corrupt_files_are_refused(tmp_path: Path) -> None:
     m = SemiparametricDynamics(PLANAR, residual="none")
     p = tmp_path / "m.npz"

@@ -301,8 +301,11 @@ class SemiparametricDynamics:
         P = self.n_params
         R = np.diag(self._lam0)
         b = self._lam0 * self.theta0
-        Lc = np.diag(np.sqrt(self._lam0))
-        theta = self.theta0.copy()
+        Lc, theta = np.empty((P, P)), np.empty(P)
+        # θ = R⁻¹b as every later state (an update, a loaded file) computes it: θ₀ to
+        # rounding, and a model saved before learning loads back bit for bit
+        K._cholesky(R, Lc)
+        K._solve_chol(Lc, b, theta)
         used = np.empty(P)
         self._consistent_copy(theta, used)
         return (R, b, Lc, theta, used)
@@ -791,6 +794,9 @@ class SemiparametricDynamics:
         """The residual learner's rule base for one joint (see :func:`rlwpr.fuzzy.extract_rules`).
         The rules describe the residual only: the torque is the physics plus their output."""
         res = self._residual
+        if res is None and self._residual_name != "none":
+            raise _bad(f"the residual learner ({self._residual_name}) is built by the first "
+                       "update: this model has learned nothing yet, so it has no rules")
         if res is None or not hasattr(res, "rules"):
             raise _bad(f"the residual learner ({self._residual_name}) has no rules")
         return res.rules(output=output, **kwargs)
@@ -872,7 +878,13 @@ class SemiparametricDynamics:
         if len(box) < 2:  # written before the residual's input box was kept
             p["residual_outside"] = "extrapolate"
         rname = p.pop("residual", "none")
-        if rname not in RESIDUALS or (blob is None) != (rname == "none"):
+        nu = header.get("n_updates", 0)
+        if isinstance(nu, bool) or not isinstance(nu, int) or nu < 0:
+            raise ValueError(f"{where}: invalid n_updates {nu!r}")
+        # a named residual learner is built on the first update: a model saved before any
+        # has none embedded (and is loaded so, to be built as the saved one would be)
+        if rname not in RESIDUALS or (blob is not None and rname == "none") \
+                or (blob is None and rname != "none" and nu > 0):
             raise ValueError(f"{where}: residual {rname!r} does not match the file's entries")
         from .robots import from_urdf_string
 
@@ -918,13 +930,12 @@ class SemiparametricDynamics:
                                  f"({model._rk},) arrays, finite with lo <= hi (or +inf "
                                  "and -inf before the residual has learned)")
             model._rlo[:], model._rhi[:] = lo, hi
-        nu = header.get("n_updates", 0)
-        if isinstance(nu, bool) or not isinstance(nu, int) or nu < 0:
-            raise ValueError(f"{where}: invalid n_updates {nu!r}")
         model._n_updates = nu
         model._w_set = bool(header.get("w_set", True))
         rp = header.get("residual_params", {})
-        model._residual_params = rp if isinstance(rp, dict) else {}
+        if not isinstance(rp, dict):
+            raise ValueError(f"{where}: header field 'residual_params' must be an object")
+        model._residual_params = rp
         model._residual_name = rname
         if blob is not None:
             res = _model_from_bytes(blob.tobytes(), where)
