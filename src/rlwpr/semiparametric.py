@@ -56,6 +56,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import _semiparametric_kernels as K
 from ._files import NpzReader, atomic_write
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
+from .network import conf_code
 
 Array = NDArray[np.float64]
 
@@ -590,8 +591,8 @@ class SemiparametricDynamics:
     partial_fit = fit
 
     # ------------------------------------------------------------------ prediction
-    def predict(self, X: ArrayLike, cutoff: float | None = None, return_conf: bool = False
-                ) -> Any:
+    def predict(self, X: ArrayLike, cutoff: float | None = None, return_conf: bool = False,
+                *, conf_form: str = "c") -> Any:
         """τ̂ for one x (3n,) → (n,) or a batch (N, 3n) → (N, n).
 
         ``cutoff`` is accepted for the networks' call signature ``predict(x, cutoff)`` (the
@@ -603,10 +604,18 @@ class SemiparametricDynamics:
         ``torque_scale``), and the residual learner's own (LWPR/RFWR/RLWPR confidence,
         SSGPR predictive standard deviation).
 
+        ``conf_form``: the form of an LWPR/RFWR/RLWPR residual's confidence, as
+        :meth:`rlwpr.network.Network.predict` (``"c"``, the C library's one-pass formula,
+        default; ``"two_pass"``, the same quantity without its cancellation); checked
+        whatever the residual (a bad value: ValueError, nothing predicted); the
+        parameters' part and an SSGPR residual's standard deviation have one form.
+
         A recurrent residual (RLWPR, :attr:`is_recurrent`): one x is the step the next
         :meth:`update` will learn (its state unchanged, as ``predict_one(advance=False)``);
         a batch is one trajectory in time order from a reset state, free-running
         (``predict_sequence``): predict whole trajectories one at a time."""
+        if type(conf_form) is not str or conf_form != "c":
+            conf_code(return_conf, conf_form)  # raises on an unknown form
         arr = np.asarray(X)
         single = arr.ndim == 1
         Xv = self._batch(X, self.n_in, "X")
@@ -626,11 +635,11 @@ class SemiparametricDynamics:
             if res is not None:
                 Xr, gate = self._residual_query(np.ascontiguousarray(Xv[:, :self._rk]))
                 if self.is_recurrent:
-                    r, c = self._recurrent_residual(Xr, single, conf is not None)
+                    r, c = self._recurrent_residual(Xr, single, conf is not None, conf_form)
                 elif conf is None:
                     r, c = np.asarray(res.predict(Xr)).reshape(N, n), None
                 else:
-                    r, c = self._residual_conf(Xr)
+                    r, c = self._residual_conf(Xr, conf_form)
                 out += (gate[:, None] if isinstance(gate, np.ndarray) else gate) * r
                 if conf is not None:
                     conf += c ** 2
@@ -677,28 +686,36 @@ class SemiparametricDynamics:
             return np.array(res.predict_one(xr, advance=False), dtype=np.float64)
         return np.asarray(res.predict(xr), dtype=np.float64)
 
-    def _recurrent_residual(self, Xr: Array, single: bool, conf: bool
+    def _recurrent_residual(self, Xr: Array, single: bool, conf: bool, conf_form: str = "c"
                             ) -> tuple[Array, Array | None]:
         """A recurrent residual: one sample as the next step (state unchanged), a batch as
         one trajectory from a reset state (``predict_sequence``, free-running)."""
         res = self._residual
         if single:
-            got = res.predict_one(Xr[0], advance=False, return_conf=conf)
+            got = res.predict_one(Xr[0], advance=False, return_conf=conf, conf_form=conf_form)
         else:
-            got = res.predict_sequence(Xr, return_conf=conf)
+            got = res.predict_sequence(Xr, return_conf=conf, conf_form=conf_form)
         r, c = got if conf else (got, None)
         return np.asarray(r).reshape(Xr.shape[0], self.n), (
             None if c is None else np.asarray(c).reshape(Xr.shape[0], self.n))
 
-    def _residual_conf(self, Xv: Array) -> tuple[Array, Array]:
+    def _residual_conf(self, Xv: Array, conf_form: str = "c") -> tuple[Array, Array]:
+        """The residual learner's prediction and one-sigma confidence at Xv (N, rk): an
+        SSGPR's predictive standard deviation, a network's confidence of ``conf_form``; a
+        learner instance without a confidence adds none (a ``conf_form`` other than
+        "c" is then refused)."""
         res = self._residual
         name = type(res).__name__
         if name == "SSGPR":
             r, var = res.predict(Xv, return_var=True)
             return np.asarray(r), np.sqrt(np.asarray(var))
+        kw = {} if conf_form == "c" else {"conf_form": conf_form}
         try:
-            r, c = res.predict(Xv, return_conf=True)
+            r, c = res.predict(Xv, return_conf=True, **kw)
         except TypeError:
+            if kw:
+                raise _bad(f"the residual learner ({self._residual_name}) takes no "
+                           f"conf_form") from None
             return np.asarray(res.predict(Xv)), np.zeros((Xv.shape[0], self.n))
         return np.asarray(r), np.asarray(c)
 

@@ -36,7 +36,7 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted
 
 from .lwpr import LWPR, RFWR
-from .network import Network
+from .network import Network, conf_code
 from .recurrent import RLWPR, split_sequences
 
 try:  # scikit-learn >= 1.6
@@ -44,6 +44,11 @@ try:  # scikit-learn >= 1.6
 except ImportError:  # pragma: no cover - older scikit-learn
     def _validate_data(est: Any, *args: Any, **kw: Any) -> Any:
         return est._validate_data(*args, **kw)
+
+
+def _scalar(p: Any) -> Any:
+    """One sample's value for a single output as a float, else the (n_out,) array."""
+    return float(p) if np.ndim(p) == 0 else p
 
 
 def _store_params(est: BaseEstimator, params: dict[str, Any]) -> None:
@@ -116,12 +121,25 @@ class _RegressorBase(RegressorMixin, BaseEstimator):
             self.model_ = model
         return self
 
-    def predict(self, X: ArrayLike) -> np.ndarray:
-        """Predictions (N,) for a single output, else (N, n_out)."""
+    def predict(self, X: ArrayLike, return_conf: bool = False, *, conf_form: str = "c"
+                ) -> Any:
+        """Predictions (N,) for a single output, else (N, n_out).
+
+        ``return_conf``: also the network's one-sigma confidence (same shape; inf where no
+        trustworthy RF is active), of the form ``conf_form`` (``"c"`` or ``"two_pass"``,
+        as :meth:`rlwpr.network.Network.predict`)."""
+        conf_code(return_conf, conf_form)  # a bad form raises before anything is read
         check_is_fitted(self, "model_")
         X = _validate_data(self, X, reset=False, dtype=np.float64)
-        out = self.model_.predict(X)
-        return out[:, 0] if self._y_1d else out
+        return self._squeeze(self.model_.predict(X, return_conf=return_conf,
+                                                 conf_form=conf_form))
+
+    def _squeeze(self, got: Any) -> Any:
+        """A model's (N, n_out) prediction, or (prediction, confidence), as the estimator
+        returns it: (N,) for a single output fitted on a 1-D y."""
+        if isinstance(got, tuple):
+            return tuple(a[:, 0] for a in got) if self._y_1d else got
+        return got[:, 0] if self._y_1d else got
 
     # ---- River-style streaming API ----
     def _one(self, x: Mapping[Any, float] | Sequence[float] | np.ndarray) -> np.ndarray:
@@ -145,12 +163,21 @@ class _RegressorBase(RegressorMixin, BaseEstimator):
         return self.partial_fit(self._one(x), np.atleast_1d(np.asarray(y, dtype=float))
                                 .reshape(1, -1) if np.ndim(y) else np.array([float(y)]))
 
-    def predict_one(self, x: Mapping[Any, float] | Sequence[float]) -> float | np.ndarray:
-        """Predict one sample (River's API); 0.0 before any learning."""
+    def predict_one(self, x: Mapping[Any, float] | Sequence[float], return_conf: bool = False,
+                    *, conf_form: str = "c") -> Any:
+        """Predict one sample (River's API); 0.0 before any learning. ``return_conf``,
+        ``conf_form``: also the confidence, as :meth:`predict` (inf before any learning)."""
+        conf_code(return_conf, conf_form)
+        return self._one_prediction(x, return_conf, conf_form=conf_form)
+
+    def _one_prediction(self, x: Any, spread: bool, **kw: Any) -> Any:
+        """predict_one: 0.0 (and an infinite spread) before any learning, else
+        ``predict`` of the one row (``spread``: its second argument, the confidence or
+        standard deviation flag; ``kw`` passed on), a float per value for one output."""
         if not hasattr(self, "model_"):
-            return 0.0
-        p = self.predict(self._one(x))[0]
-        return float(p) if np.ndim(p) == 0 else p
+            return (0.0, float("inf")) if spread else 0.0
+        got = self.predict(self._one(x), spread, **kw)
+        return tuple(_scalar(a[0]) for a in got) if spread else _scalar(got[0])
 
     def __sklearn_tags__(self) -> Any:
         tags = super().__sklearn_tags__()
@@ -236,17 +263,24 @@ class RLWPRRegressor(_RegressorBase):
         raise NotImplementedError("RLWPRRegressor learns whole trajectories: use fit(X, y, groups)"
                                   " or the RLWPR model's update()/learn_sequence()")
 
-    def predict(self, X: ArrayLike, groups: ArrayLike | None = None) -> np.ndarray:
+    def predict(self, X: ArrayLike, groups: ArrayLike | None = None, return_conf: bool = False,
+                *, conf_form: str = "c") -> Any:
         """Predict every trajectory of X (cut by ``groups``) from a reset state. Ends a
-        stream of ``learn_one``/``predict_one``: the next one starts a new trajectory."""
+        stream of ``learn_one``/``predict_one``: the next one starts a new trajectory.
+        ``return_conf``, ``conf_form``: also the confidence, as
+        :meth:`rlwpr.RLWPR.predict_sequence`."""
+        conf_code(return_conf, conf_form)  # a bad form raises before anything changes
         check_is_fitted(self, "model_")
         X = _validate_data(self, X, reset=False, dtype=np.float64)
         g = np.zeros(X.shape[0]) if groups is None else np.asarray(groups)
-        parts = [self.model_.predict_sequence(Xs) for Xs, _ in split_sequences(X, X, g)]
-        out = np.concatenate(parts)
+        parts = [self.model_.predict_sequence(Xs, return_conf=return_conf, conf_form=conf_form)
+                 for Xs, _ in split_sequences(X, X, g)]
         self._pending_ = None
         self._stream_reset_ = True
-        return out[:, 0] if self._y_1d else out
+        if return_conf:
+            return self._squeeze((np.concatenate([p[0] for p in parts]),
+                                  np.concatenate([p[1] for p in parts])))
+        return self._squeeze(np.concatenate(parts))
 
     # ---- River-style streaming: one trajectory, one call per time step ----
     def new_trajectory(self) -> RLWPRRegressor:
@@ -292,17 +326,23 @@ class RLWPRRegressor(_RegressorBase):
         self._pending_ = None
         return self
 
-    def predict_one(self, x: Mapping[Any, float] | Sequence[float]) -> float | np.ndarray:
+    def predict_one(self, x: Mapping[Any, float] | Sequence[float], return_conf: bool = False,
+                    *, conf_form: str = "c") -> Any:
         """Predict the next time step of the stream (River's API) without learning; 0.0
         before any learning. Consecutive calls walk along the trajectory, feeding each
-        prediction back as the network's previous output (free-running)."""
+        prediction back as the network's previous output (free-running).
+        ``return_conf``, ``conf_form``: also the confidence, as
+        :meth:`rlwpr.RLWPR.predict_one` (inf before any learning)."""
+        conf_code(return_conf, conf_form)  # before the stream moves on
         if not hasattr(self, "model_"):
-            return 0.0
+            return (0.0, float("inf")) if return_conf else 0.0
         xv = _validate_data(self, self._one(x), reset=False, dtype=np.float64)[0]
         self._stream_step(None)
-        p = self.model_.predict_one(xv, advance=False)
+        got = self.model_.predict_one(xv, advance=False, return_conf=return_conf,
+                                      conf_form=conf_form)
         self._pending_ = xv.copy()
-        return float(p[0]) if self._y_1d else np.array(p)
+        one = (lambda p: float(p[0])) if self._y_1d else np.array
+        return tuple(one(a) for a in got) if return_conf else one(got)
 
 class SSGPRRegressor(_RegressorBase):
     """scikit-learn estimator for :class:`rlwpr.SSGPR` (incremental sparse-spectrum GP).
@@ -405,16 +445,43 @@ class SSGPRRegressor(_RegressorBase):
                 std = std[:, 0]
         return (mean, std) if return_std else mean
 
+    def predict_one(self, x: Mapping[Any, float] | Sequence[float], return_std: bool = False
+                    ) -> Any:
+        """Predict one sample (River's API); 0.0 before any learning. ``return_std``: also
+        the predictive standard deviation, as :meth:`predict` (inf before any learning)."""
+        return self._one_prediction(x, return_std)
+
 
 class SemiparametricRegressor(RegressorMixin, BaseEstimator):
     """scikit-learn estimator around :class:`rlwpr.SemiparametricDynamics`.
 
-    X is (N, 3n) = (q, q̇, q̈), y is (N, n) joint torques of the robot of ``urdf`` (a
-    file path; ``joints``/``lock`` as in :func:`rlwpr.robots.from_urdf`). ``fit`` learns
-    ``n_epochs`` shuffled passes (``random_state``) by the model's ``update``;
-    ``partial_fit`` one pass in order; ``learn_one``/``predict_one`` River-style. The other
-    parameters are the model's. Its input width is fixed by the URDF, so it is not run
-    through ``check_estimator`` (which feeds arbitrary widths).
+    X is (N, 3n) = (q, q̇, q̈) [rad, rad/s, rad/s²], y is (N, n) joint torques [N m] of the
+    robot of ``urdf`` (a file path; ``joints``/``lock`` as in
+    :func:`rlwpr.robots.from_urdf`). ``fit`` learns ``n_epochs`` shuffled passes
+    (``random_state``) by the model's ``update``; ``partial_fit`` one pass in order;
+    ``learn_one``/``predict_one`` River-style. Its input width is fixed by the URDF, so it
+    is not run through the whole of ``check_estimator`` (which feeds arbitrary widths),
+    only through its checks of the parameter conventions (``tests/test_sklearn_wrappers.py``).
+
+    Every other parameter is the model's, with its default and meaning
+    (:class:`rlwpr.SemiparametricDynamics`; checked there, when ``fit`` builds the model):
+    ``residual``, ``residual_params``, ``friction``, ``armature``, ``gravity``,
+    ``forgetting``, ``prior_std``, ``prior_floor``, ``coulomb_smoothing`` [rad/s],
+    ``coulomb_shape``, ``consistent``, ``order``, ``torque_scale`` [N m], and the three
+    that decide what the residual learner sees and when:
+
+    * ``residual_inputs``: ``"q,qd,qdd"`` (default, 3n inputs), ``"q,qd"`` (2n) or
+      ``"q"`` (n): the parts of x the residual learner takes; fewer inputs, fewer
+      receptive fields to fill, for an error that depends on the configuration alone
+      (e.g. a gravity or cable-drag term);
+    * ``residual_start``: number of updates [samples] of the parameters alone before the
+      residual learner starts learning, so that it does not learn the transient errors
+      of parameters that are still converging (0: from the first sample);
+    * ``residual_outside``: the residual part outside the box of the inputs it has
+      learned from: ``"fade"`` (default; weighted by exp(−½‖d‖²), d the distance outside
+      in quarters of the box's width, so that far from the data the model is the
+      physics alone), ``"clip"`` (its value at the nearest point of the box) or
+      ``"extrapolate"`` (the learner's own).
     """
 
     def __init__(self, urdf: str | None = None, joints: Sequence[str] | None = None,
@@ -422,8 +489,11 @@ class SemiparametricRegressor(RegressorMixin, BaseEstimator):
                  residual_params: Mapping[str, Any] | None = None,
                  friction: Sequence[str] = ("viscous", "coulomb", "coulomb_even", "offset"),
                  armature: bool = True, gravity: bool = True, forgetting: float = 0.9999,
-                 prior_std: float = 0.5, consistent: bool = False,
-                 order: str = "residual_first", torque_scale: Any = None, n_epochs: int = 1,
+                 prior_std: float = 0.5, prior_floor: Mapping[str, float] | None = None,
+                 coulomb_smoothing: float = 0.01, coulomb_shape: str = "ramp",
+                 consistent: bool = False, order: str = "residual_first",
+                 torque_scale: Any = None, residual_inputs: str = "q,qd,qdd",
+                 residual_start: int = 0, residual_outside: str = "fade", n_epochs: int = 1,
                  random_state: int = 0) -> None:
         _store_params(self, locals())
 
@@ -436,12 +506,16 @@ class SemiparametricRegressor(RegressorMixin, BaseEstimator):
               if k not in ("urdf", "n_epochs", "random_state")}
         return SemiparametricDynamics(self.urdf, **kw)
 
-    def fit(self, X: ArrayLike, y: ArrayLike) -> SemiparametricRegressor:
-        """Learn from (X, y): ``n_epochs`` shuffled passes."""
+    def fit(self, X: ArrayLike, y: ArrayLike, groups: ArrayLike | None = None
+            ) -> SemiparametricRegressor:
+        """Learn from (X, y): ``n_epochs`` shuffled passes. ``groups`` (N,): trajectory
+        ids, as :meth:`rlwpr.SemiparametricDynamics.fit` (needed with a recurrent
+        residual, ``residual="rlwpr"``: whole trajectories are shuffled, each learned in
+        time order)."""
         X, y = _validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         model = self._new_model()
         model.fit(X, np.asarray(y, dtype=float).reshape(X.shape[0], -1),
-                  epochs=self.n_epochs, shuffle=True, seed=self.random_state)
+                  epochs=self.n_epochs, shuffle=True, seed=self.random_state, groups=groups)
         self.model_ = model
         return self
 
@@ -455,20 +529,31 @@ class SemiparametricRegressor(RegressorMixin, BaseEstimator):
         self.model_ = model
         return self
 
-    def predict(self, X: ArrayLike) -> np.ndarray:
-        """Predicted torques (N, n)."""
+    def predict(self, X: ArrayLike, return_conf: bool = False, *, conf_form: str = "c"
+                ) -> Any:
+        """Predicted torques (N, n) [N m]; ``return_conf``, ``conf_form``: also the
+        one-sigma confidence (N, n), as :meth:`rlwpr.SemiparametricDynamics.predict`."""
+        conf_code(return_conf, conf_form)
         check_is_fitted(self, "model_")
         X = _validate_data(self, X, reset=False, dtype=np.float64)
-        return self.model_.predict(X)
+        return self.model_.predict(X, return_conf=return_conf, conf_form=conf_form)
 
     def learn_one(self, x: Sequence[float], y: Sequence[float]) -> SemiparametricRegressor:
         """Learn one sample (River's API)."""
         return self.partial_fit(np.asarray(x, dtype=float).reshape(1, -1),
                                 np.asarray(y, dtype=float).reshape(1, -1))
 
-    def predict_one(self, x: Sequence[float]) -> np.ndarray:
-        """Predict one sample (River's API)."""
-        return self.predict(np.asarray(x, dtype=float).reshape(1, -1))[0]
+    def predict_one(self, x: Sequence[float], return_conf: bool = False, *,
+                    conf_form: str = "c") -> Any:
+        """Predict one sample (River's API): the model's ``predict`` of one x (3n,), so
+        that with a recurrent residual (RLWPR) it is the step the next ``learn_one``
+        learns, not a trajectory of one step from a reset state. ``return_conf``,
+        ``conf_form``: as :meth:`predict`."""
+        conf_code(return_conf, conf_form)
+        check_is_fitted(self, "model_")
+        xv = _validate_data(self, np.asarray(x, dtype=float).reshape(1, -1), reset=False,
+                            dtype=np.float64)[0]
+        return self.model_.predict(xv, return_conf=return_conf, conf_form=conf_form)
 
     def __sklearn_tags__(self) -> Any:
         tags = super().__sklearn_tags__()
