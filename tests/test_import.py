@@ -275,7 +275,17 @@ def test_bad_csv_inputs_exit_2_and_write_nothing(tmp_path, capsys):
                   np.column_stack([t, q, qd]))
     _run_bad(tmp_path, capsys, [no_tau], "no joint torques")
     mism = _csv(tmp_path / "mism.csv", _header(3)[:-1], np.column_stack([t, q, qd, tau[:, :2]]))
-    _run_bad(tmp_path, capsys, [mism], "different numbers of joints (q: 3, qd: 3, tau: 2)")
+    _run_bad(tmp_path, capsys, [mism], "different numbers of joints (q: 3 (q1..q3), qd: 3 "
+             "(qd1..qd3), tau: 2 (tau1..tau2)): a column is missing")
+    empty = tmp_path / "empty.csv"
+    empty.write_text("")
+    _run_bad(tmp_path, capsys, [str(empty)], "empty file, or no header row")
+    # a header alone: one line (numpy's "input contained no data" warning kept out)
+    header = _csv(tmp_path / "header.csv", _header(3), np.empty((0, 10)))
+    _run_bad(tmp_path, capsys, [header], "no data rows after the header")
+    every = _csv(tmp_path / "allnan.csv", _header(3), np.full((20, 10), np.nan))
+    _run_bad(tmp_path, capsys, [every], "20 row(s) with NaN or inf (lines 2, 3, 4, 5, 6 and "
+             "15 more; columns q1, q2, q3, qd1, qd2, qd3, t, tau1 and 2 more)")
     rows = np.column_stack([t, q, qd, tau])
     rows[[10, 20, 30], 4] = np.nan
     nan = _csv(tmp_path / "nan.csv", _header(3), rows)
@@ -298,6 +308,19 @@ def test_bad_csv_inputs_exit_2_and_write_nothing(tmp_path, capsys):
     _run_bad(tmp_path, capsys, [str(tmp_path / "absent.csv")], "no such file")
     (tmp_path / "x.json").write_text("{}")
     _run_bad(tmp_path, capsys, [str(tmp_path / "x.json")], "unknown log type")
+
+
+def test_bad_npz_inputs_exit_2_and_write_nothing(tmp_path, capsys):
+    t, q, qd, tau = _arm_rows(300, 2)
+    q[[5, 6, 7], 1] = np.nan
+    np.savez(tmp_path / "nan.npz", t=t, q=q, qd=qd, tau=tau)
+    _run_bad(tmp_path, capsys, [str(tmp_path / "nan.npz")],
+             "3 row(s) with NaN or inf (rows (from 0) 5, 6, 7; columns q)")
+    np.savez(tmp_path / "one.npz", t=t, q=q[:, :1], qd=qd, tau=tau)
+    _run_bad(tmp_path, capsys, [str(tmp_path / "one.npz")], "different numbers of joints "
+             "(q: 1, qd: 2, tau: 2): a column is missing")
+    (tmp_path / "empty.npz").write_bytes(b"")
+    _run_bad(tmp_path, capsys, [str(tmp_path / "empty.npz")], "not an .npz (zip) archive")
 
 
 def test_bag_without_the_topic_lists_topics(tmp_path, capsys):

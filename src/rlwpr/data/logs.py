@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import os
 import re
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -231,8 +232,11 @@ def _read_csv(p: str, names: dict[str, str | None]) -> Log:
     trcol = _one_column(columns, "trajectory", names["trajectory"], _TRAJ)
     _check_fields(p, fields)
     try:
-        table = np.loadtxt(p, delimiter=",", skiprows=1, dtype=np.float64, ndmin=2,
-                           encoding="utf-8")
+        with warnings.catch_warnings():  # a header alone: the error below says so
+            warnings.filterwarnings("ignore", "loadtxt: input contained no data",
+                                    UserWarning)
+            table = np.loadtxt(p, delimiter=",", skiprows=1, dtype=np.float64, ndmin=2,
+                               encoding="utf-8")
     except ValueError as exc:
         raise LogError(f"{p}: {_csv_problem(p, len(columns), exc)}") from None
     if table.shape[0] == 0:
@@ -284,15 +288,19 @@ def _csv_problem(p: str, n_cols: int, exc: Exception) -> str:
     return str(exc).splitlines()[0]
 
 
-def _check_nan(p: str, values: FloatArray, names: list[str], row_offset: int) -> None:
+def _check_nan(p: str, values: FloatArray, names: list[str], row_offset: int,
+               unit: str = "lines") -> None:
+    """Refuse NaN or inf, naming the first rows (``unit`` and number: a CSV's lines from
+    ``row_offset``; an array's rows or a bag's messages from 0) and the columns."""
     bad = ~np.isfinite(values)
     if bad.any():
         rows = np.flatnonzero(bad.any(axis=1))
         cols = sorted({names[j] for j in np.flatnonzero(bad.any(axis=0))})
         where = ", ".join(str(int(r) + row_offset) for r in rows[:5])
         more = f" and {len(rows) - 5} more" if len(rows) > 5 else ""
-        raise LogError(f"{p}: {len(rows)} row(s) with NaN or inf (lines {where}{more}; "
-                       f"columns {', '.join(cols[:8])}); remove or fill them first")
+        cmore = f" and {len(cols) - 8} more" if len(cols) > 8 else ""
+        raise LogError(f"{p}: {len(rows)} row(s) with NaN or inf ({unit} {where}{more}; "
+                       f"columns {', '.join(cols[:8])}{cmore}); remove or fill them first")
 
 
 def _trajectory_ids(p: str, col: FloatArray, name: str) -> NDArray[np.int64]:
@@ -309,8 +317,10 @@ def _check_fields(p: str, fields: dict[str, Any]) -> None:
         raise LogError(f"{p}: no joint torques (tau1..tauN / effort1..effortN, or --tau)")
     widths = {k: len(v) if isinstance(v, list) else v for k, v in fields.items()}
     if len(set(widths.values())) != 1:
-        desc = ", ".join(f"{k}: {w}" for k, w in widths.items())
-        raise LogError(f"{p}: the joint fields have different numbers of joints ({desc})")
+        desc = ", ".join(f"{k}: {widths[k]}" + (f" ({_span(v)})" if isinstance(v, list)
+                                                 else "") for k, v in fields.items())
+        raise LogError(f"{p}: the joint fields have different numbers of joints ({desc}): "
+                       "a column is missing, or name the columns with --q/--qd/--qdd/--tau")
 
 
 # --------------------------------------------------------------------------- npz
@@ -365,7 +375,8 @@ def _read_npz(p: str, names: dict[str, str | None]) -> Log:
     if trname is not None:
         used.append(("trajectory", col[:, None]))
     _check_nan(p, np.hstack([v for _, v in used]),
-               [k for k, v in used for _ in range(v.shape[1])], row_offset=0)
+               [k for k, v in used for _ in range(v.shape[1])], row_offset=0,
+               unit="rows (from 0)")
     if trname is not None:
         traj = _trajectory_ids(p, col, trname)
     return Log(t=np.ascontiguousarray(t), trajectory=traj, recognised=rec,
@@ -463,7 +474,7 @@ def _read_bag(p: str, kind: str, topic: str | None, joints: Sequence[str] | None
     t = (ns - ns[0]).astype(np.float64) * 1e-9
     used = [a for a in (t[:, None], q, qd, tau) if a is not None]
     _check_nan(p, np.hstack(used), ["t", *[k for k, w in fields.items() for _ in range(w)]],
-               row_offset=0)
+               row_offset=0, unit="messages (from 0)")
     rec = {"time": f"{topic} header.stamp", **{k: f"{topic} {m}" for k, m in
                                                (("q", "position"), ("qd", "velocity"),
                                                 ("tau", "effort")) if k in fields}}
