@@ -42,18 +42,68 @@ def test_train_evaluate_rules(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     (["--urdf", str(PLANAR), "--joints", "shoulder,wrist"], r"no joint\(s\) \['wrist'\]"),
     (["--urdf", str(PLANAR), "--joints", "shoulder"], "1 joints .* the data set 2"),
     (["--urdf", str(PLANAR), "--param", "forgetting=2"], "forgetting"),
+    (["--urdf", "PUMA"], r"the URDF model has 6 joints \(joint1, .*\), the data set 2"),
+    (["--urdf", "BROKEN"], r"could not parse URDF .*: not well-formed XML \(XML_ERROR_\w+ at "
+                           r"line \d+"),
+    (["--urdf", "NOLIMITS"], r"could not parse URDF .*: Joint \[j\] is of type REVOLUTE but "
+                             r"it does not specify limits$"),
+    (["--urdf", str(PLANAR), "--residual", "magic"], r"argument --residual: invalid choice: "
+                                                     r"'magic'"),
+    (["--urdf", str(PLANAR), "--param", "nosuch=1"], r"unknown SemiparametricDynamics "
+                                                      r"parameter\(s\): nosuch \(known: lock, "),
+    (["--urdf", str(PLANAR), "--param", "residual=ssgpr"], "--param residual: give it as "
+                                                            "--residual"),
+    (["--urdf", str(PLANAR), "--param", 'residual_params={"w_gen": 5}'],
+     r"residual_params for the lwpr residual: w_gen must be <= 1.0, got 5.0"),
+    (["--urdf", str(PLANAR), "--residual", "ssgpr", "--param", 'residual_params={"bogus": 1}'],
+     r"residual_params for the ssgpr residual: unknown parameter\(s\) for SSGPR: bogus"),
+    (["--urdf", str(PLANAR), "--residual", "none", "--param", 'residual_params={"a": 1}'],
+     r"residual_params apply to a residual learner built by name"),
+    (["--urdf", str(PLANAR), "--param", "residual_params=3"],
+     r"residual_params must be None or a mapping"),
 ])
-def test_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str],
+def test_bad_arguments(tmp_path: Path, capfd: pytest.CaptureFixture[str], extra: list[str],
                        match: str) -> None:
+    """(capfd: what native code writes to the process's stderr counts too: the URDF
+    parser's own messages must not add lines.)"""
+    from rlwpr.robots import puma560, to_urdf
+
     data = tmp_path / "d.npz"
     assert main(["import", str(_log(tmp_path)), "--out", str(data), "--quiet"]) == 0
-    capsys.readouterr()
+    urdfs = {"PUMA": to_urdf(puma560()), "BROKEN": PLANAR.read_text()[:700],
+             "NOLIMITS": '<robot name="r"><link name="a"/><joint name="j" type="revolute">'
+                         '<parent link="a"/><child link="b"/></joint><link name="b"/></robot>'}
+    for k, text in urdfs.items():
+        if k in extra:
+            (tmp_path / f"{k}.urdf").write_text(text)
+            extra = [str(tmp_path / f"{k}.urdf") if e == k else e for e in extra]
+    capfd.readouterr()
     out = tmp_path / "m.npz"
-    assert main(["train", str(data), "--model", "semiparametric", "--out", str(out),
-                 *extra]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
+    try:
+        rc = main(["train", str(data), "--model", "semiparametric", "--out", str(out), *extra])
+    except SystemExit as exc:  # argparse's own errors
+        rc = exc.code
+    assert rc == 2
+    err = capfd.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("rlwpr train: error:")
 
 
     assert re.search(match, err[0]), err[0]
     assert not out.exists()
+
+
+def test_a_fresh_model_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A model saved before learning: evaluate runs (the prior's physics), rules says in
+    one line that there are none yet."""
+    from rlwpr.semiparametric import SemiparametricDynamics
+
+    data, model = tmp_path / "d.npz", tmp_path / "m.npz"
+    assert main(["import", str(_log(tmp_path)), "--out", str(data), "--quiet"]) == 0
+    SemiparametricDynamics(PLANAR, residual="lwpr").save(model)
+    capsys.readouterr()
+    assert main(["evaluate", str(model), str(data), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["train"]["nmse"] > 0
+    assert main(["rules", str(model)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["rlwpr rules: error: the residual learner (lwpr) is built by the first "
+                   "update: this model has learned nothing yet, so it has no rules"]

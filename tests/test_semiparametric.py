@@ -216,6 +216,16 @@ def test_bad_input_is_refused_and_changes_nothing() -> None:
     ({"prior_floor": {"masses": 1.0}}, "unknown kind"),
     ({"torque_scale": [1.0, -1.0]}, "torque_scale"),
     ({"coulomb_shape": "sigmoid"}, "coulomb_shape"),
+    # residual_params are checked when the model is made, not at its first update
+    ({"residual_params": {"w_gen": 2.0}}, r"residual_params for the lwpr residual: w_gen "
+                                          r"must be <= 1.0, got 2.0"),
+    ({"residual": "rlwpr", "residual_params": {"nope": 1}},
+     r"residual_params for the rlwpr residual: unknown parameter\(s\) for RLWPR: nope"),
+    ({"residual": "ssgpr", "residual_params": {"n_features": 0}}, "n_features must be"),
+    ({"residual": None, "residual_params": {"w_gen": 0.1}}, "not to none"),
+    ({"residual": rlwpr.LWPR(6, 2), "residual_params": {"w_gen": 0.1}}, "not to an instance"),
+    ({"residual_params": [("w_gen", 0.1)]}, "residual_params must be None or a mapping"),
+    ({"prior_floor": 0.1}, "prior_floor must be None or a mapping"),
 ])
 def test_bad_parameters(kw: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):

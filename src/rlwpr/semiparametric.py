@@ -169,6 +169,10 @@ class SemiparametricDynamics:
         self._joints = None if joints is None else [str(j) for j in joints]
         self._lock = (None if lock is None else dict(lock) if isinstance(lock, Mapping)
                       else {str(k): None for k in lock})
+        for name, v in (("residual_params", residual_params), ("prior_floor", prior_floor)):
+            if v is not None and not (isinstance(v, Mapping) and all(isinstance(k, str)
+                                                                     for k in v)):
+                raise _bad(f"{name} must be None or a mapping of names to values, got {v!r}")
         params = {"friction": list(friction), "armature": armature, "gravity": gravity,
                   "forgetting": forgetting, "prior_std": prior_std,
                   "prior_floor": dict(prior_floor or {}),
@@ -181,6 +185,7 @@ class SemiparametricDynamics:
         self._residual_params = dict(residual_params or {})
         self._residual: Any = None
         self._residual_name = self._check_residual(residual)
+        self._check_residual_params()
         self._n_updates = 0
         self._lock_obj = threading.RLock()
 
@@ -334,6 +339,25 @@ class SemiparametricDynamics:
                        f"{getattr(residual, 'n_out', '?')}")
         self._residual = residual
         return type(residual).__name__.lower()
+
+    def _check_residual_params(self) -> None:
+        """A named residual learner is built by the first update or fit (its input scales
+        from the data): build one now with the default scales and drop it, so that bad
+        ``residual_params`` are refused here, as a ValueError naming them (~1 ms); so are
+        any for a residual learner not built by name (an instance, or none)."""
+        if self._residual is not None or self._residual_name == "none":
+            if self._residual_params:
+                raise _bad("residual_params apply to a residual learner built by name ("
+                           f"{', '.join(r for r in RESIDUALS if r != 'none')}), not to "
+                           f"{'none' if self._residual is None else 'an instance'}")
+            return
+        try:
+            self._build_residual(None, None)
+        except (TypeError, ValueError) as exc:
+            raise _bad(f"residual_params for the {self._residual_name} residual: {exc}") \
+                from None
+        finally:
+            self._residual = None
 
     def _build_residual(self, X: Array | None, E: Array | None) -> None:
         """The residual learner of a name, its input scales from the batch X (or defaults)."""
@@ -954,6 +978,11 @@ class SemiparametricDynamics:
             raise ValueError(f"{where}: header field 'residual_params' must be an object")
         model._residual_params = rp
         model._residual_name = rname
+        if blob is None and rname != "none":  # a learner to be built by the first update
+            try:
+                model._check_residual_params()
+            except ValueError as exc:
+                raise ValueError(f"invalid model in {where}: {exc}") from None
         if blob is not None:
             res = _model_from_bytes(blob.tobytes(), where)
             if getattr(res, "n_in", None) != model._rk or getattr(res, "n_out", None) != n:

@@ -25,6 +25,26 @@ from ._args import MAX_PRESENTATIONS, UsageError, input_file, interrupted, outpu
 EPOCHS_IMPORTED = 10
 
 
+#: SemiparametricDynamics parameters with an option of their own (not --param).
+_OPTIONS = {"robot": "--urdf", "joints": "--joints", "residual": "--residual"}
+
+
+def _check_param_names(params: dict[str, Any], cls: type) -> None:
+    """Refuse --param names the model does not take (listing those it takes), and those
+    given by an option of their own."""
+    import inspect
+
+    own = [k for k in params if k in _OPTIONS]
+    if own:
+        raise UsageError(f"--param {own[0]}: give it as {_OPTIONS[own[0]]}")
+    known = [k for k in inspect.signature(cls.__init__).parameters
+             if k not in ("self", *_OPTIONS)]
+    unknown = [k for k in params if k not in known]
+    if unknown:
+        raise UsageError(f"unknown SemiparametricDynamics parameter(s): {', '.join(unknown)} "
+                         f"(known: {', '.join(known)})")
+
+
 def run(args: argparse.Namespace, params: dict[str, Any]) -> int:
     """Train and save the semiparametric model; returns the exit code."""
     from ..datasets import load_dataset
@@ -41,6 +61,7 @@ def run(args: argparse.Namespace, params: dict[str, Any]) -> int:
         if not os.path.isfile(urdf):
             raise UsageError(f"--urdf {urdf}: no such file")
         joints = None if not args.joints else [j.strip() for j in args.joints.split(",")]
+        _check_param_names(params, SemiparametricDynamics)
         ds = load_dataset(args.data)
         imported = ds.generation.get("source") == "robot log"
         inputs = args.inputs or ds.defaults["inputs"]
@@ -76,6 +97,9 @@ def run(args: argparse.Namespace, params: dict[str, Any]) -> int:
         model.fit(X, Y, epochs=epochs, shuffle=True, seed=args.seed, groups=tr.movement)
         secs = time.perf_counter() - t0
         model.save(args.out)
+    except (ValueError, OSError) as exc:  # the data refused by the model, an unwritable file
+        print(f"rlwpr train: error: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         return interrupted(f"rlwpr train: interrupted; no model written ({args.out} unchanged)")
     if not args.quiet:

@@ -13,7 +13,11 @@ from __future__ import annotations
 import math
 import os
 import re
-from collections.abc import Mapping, Sequence
+import sys
+import tempfile
+import threading
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -121,10 +125,17 @@ def from_urdf_string(
     if len(xml) > _MAX_URDF_CHARS:
         raise ValueError(f"{p}: URDF text longer than {_MAX_URDF_CHARS} characters")
     _check_inertial_numbers(xml, p)
-    try:
-        model = pin.buildModelFromXML(xml)
-    except (RuntimeError, ValueError) as exc:
-        raise ValueError(f"could not parse URDF {p}: {exc}") from exc
+    failed: Exception | None = None
+    with _native_stderr() as said:
+        try:
+            model = pin.buildModelFromXML(xml)
+        except (RuntimeError, ValueError) as exc:
+            failed = exc
+    if failed is not None:
+        why = _parser_error(said[0]) if said else None
+        raise ValueError(f"could not parse URDF {p}: {why or failed}") from failed
+    if said and said[0].strip():  # a parser's warning on a model it built: as before
+        sys.stderr.write(said[0])
     if joints is not None or lock is not None:
         model = _reduce(model, joints, lock, p)
     if model.nq != model.nv:
@@ -165,6 +176,52 @@ def from_urdf_string(
         qlim=np.array([model.lowerPositionLimit, model.upperPositionLimit], dtype=np.float64),
         poses=all_poses,
     )
+
+
+_STDERR_LOCK = threading.Lock()
+
+
+@contextmanager
+def _native_stderr() -> Iterator[list[str]]:
+    """Capture what native code writes to file descriptor 2 meanwhile (the URDF parser,
+    urdfdom, prints its errors there, several lines each): yields a list that receives
+    the text (at most 64 kB) on exit. The CLI's errors are then one line, the parser's
+    reason in it. Without a usable descriptor 2 nothing is captured."""
+    got: list[str] = []
+    with _STDERR_LOCK, tempfile.TemporaryFile() as tmp:
+        try:
+            sys.stderr.flush()
+            saved = os.dup(2)
+        except (OSError, ValueError, AttributeError):
+            yield got
+            return
+        try:
+            os.dup2(tmp.fileno(), 2)
+            yield got
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            got.append(tmp.read(1 << 16).decode("utf-8", "replace"))
+
+
+_PARSER_ERROR = re.compile(r"^\s*Error:\s*(.+?)\s*$", re.M)
+
+
+_XML_ERROR = re.compile(r"Error=(XML_\w+) ErrorID=\S+ \(\S+\) Line number=(\d+)(?::\s*(.*))?")
+
+
+def _parser_error(text: str) -> str | None:
+    """The first error line urdfdom printed ("Error:   <reason>"), or None; its XML
+    parser's codes as "not well-formed XML (CODE at line N: ...)"."""
+    m = _PARSER_ERROR.search(text)
+    if m is None:
+        return None
+    x = _XML_ERROR.match(m.group(1))
+    if x is None:
+        return m.group(1)
+    return (f"not well-formed XML ({x.group(1)} at line {x.group(2)}"
+            + (f": {x.group(3)})" if x.group(3) else ")"))
 
 
 _INERTIAL_TAG = re.compile(r"<\s*(mass|inertia)\b([^<>]*)>")
