@@ -1,4 +1,5 @@
-"""Per-call cost of predict/update on the 2-D cross model, as the best of many loops.
+"""Per-call cost of predict/update on the 2-D cross model (and of the semiparametric
+model of the planar 2-link arm), as the best of many loops.
 
     python benchmarks/call_overhead.py
     python benchmarks/call_overhead.py --base main [--rounds 9]   # A/B in one process
@@ -14,7 +15,9 @@ measured with, before and after. Times are CPU time of this thread
 models trained in both, and the calls timed in alternating rounds; prints each version's
 median µs per call and the median per-round ratio head / base with its range. The
 call is the control loop's: float64 rows, ``out=`` given (LWPR/RFWR ``predict``,
-RLWPR ``predict_one(x, advance=False)``, ``update``).
+RLWPR ``predict_one(x, advance=False)``, ``update``); ``SemiparametricDynamics``
+``predict(x)`` and ``update(x, tau)`` (one sample (3n,), n = 2) with each residual of
+``SEMIPARAMETRIC``, trained by ``fit`` on 1,200 samples of 4 smooth trajectories.
 """
 
 from __future__ import annotations
@@ -69,6 +72,42 @@ def _calls(pkg, name, X, Y):
     return pred, upd, probe, pairs
 
 
+#: The residual learners of the semiparametric rows.
+SEMIPARAMETRIC = ("lwpr", "rlwpr", "none")
+
+
+def _planar_arm(pkg, n: int):
+    """n samples (x = (q, q̇, q̈), τ) of 4 smooth trajectories of the planar arm, τ from a
+    20 % heavier truth plus a configuration-dependent error (something for the residual)."""
+    robot = pkg.robots.from_urdf(pkg.robots.example_urdf("planar2"))
+    t = np.arange(n // 4) * 0.01
+    X = []
+    for k in range(4):
+        w = np.array([0.7 * (k + 1), 1.3])
+        q = np.stack([np.sin(w[0] * t + k), 0.8 * np.cos(w[1] * t + 0.5 * k)], axis=1)
+        qd = np.stack([w[0] * np.cos(w[0] * t + k), -0.8 * w[1] * np.sin(w[1] * t + 0.5 * k)],
+                      axis=1)
+        qdd = -q * w ** 2
+        X.append(np.hstack([q, qd, qdd]))
+    X = np.vstack(X)
+    Y = 1.2 * robot.inverse_dynamics(X[:, :2], X[:, 2:4], X[:, 4:]) + 0.3 * np.sin(X[:, :2])
+    return X, Y, np.repeat(np.arange(4), n // 4)
+
+
+def _semiparametric_calls(pkg, residual: str, n_update: int):
+    """(predict, update) callables on a SemiparametricDynamics of the planar arm with the
+    given residual learner, fitted on 1,200 samples, and their argument lists (500 probe
+    rows; ``n_update`` further samples)."""
+    X, Y, g = _planar_arm(pkg, 1200 + n_update)
+    m = pkg.semiparametric.SemiparametricDynamics(pkg.robots.example_urdf("planar2"),
+                                                  residual=residual)
+    m.fit(X[:1200], Y[:1200], groups=g[:1200])
+    probe = [(np.ascontiguousarray(x),) for x in X[:1200:2][:500]]
+    pairs = [(np.ascontiguousarray(x), np.ascontiguousarray(y))
+             for x, y in zip(X[1200:], Y[1200:], strict=True)]
+    return m.predict, m.update, probe, pairs
+
+
 def single() -> None:
     import rlwpr
 
@@ -80,9 +119,16 @@ def single() -> None:
     for name in ("LWPR", "RFWR", "RLWPR"):
         pred, upd, probe, pairs = _calls(rlwpr, name, X, Y)
         print(f"| {name} | {best_us(pred, probe):.2f} | {best_us(upd, pairs, 10):.2f} |")
+    import rlwpr.robots  # (pinocchio: rlwpr[robots])
+    import rlwpr.semiparametric
+
+    for res in SEMIPARAMETRIC:
+        pred, upd, probe, pairs = _semiparametric_calls(rlwpr, res, 500)
+        print(f"| Semiparametric, {res} residual | {best_us(pred, probe, 10):.2f} | "
+              f"{best_us(upd, pairs, 1):.2f} |")
 
 
-def ab(base: str, rounds: int) -> None:
+def ab(base: str, rounds: int, only_sp: bool = False) -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from _table import ratio_row
     from kernel_ab import _copy_package
@@ -97,10 +143,18 @@ def ab(base: str, rounds: int) -> None:
         sys.path.insert(0, str(tmp))
         tags = ("rlwpr_base", "rlwpr_head")
         pk = {t: importlib.import_module(t) for t in tags}
+        for t in tags:  # (pinocchio: rlwpr[robots])
+            importlib.import_module(f"{t}.robots")
+            importlib.import_module(f"{t}.semiparametric")
         print(f"| model | call | base {base} µs | this tree µs | this / base (median) | range |")
         print("|---|---|---|---|---|---|")
-        for name in ("LWPR", "RFWR", "RLWPR"):
-            c = {t: _calls(pk[t], name, X, Y) for t in tags}
+        for name in (*(("LWPR", "RFWR", "RLWPR") if not only_sp else ()),
+                     *(f"Semiparametric, {r} residual" for r in SEMIPARAMETRIC)):
+            if name.startswith("Semiparametric"):
+                res_name = name.split(", ")[1].split()[0]
+                c = {t: _semiparametric_calls(pk[t], res_name, 500 * rounds) for t in tags}
+            else:
+                c = {t: _calls(pk[t], name, X, Y) for t in tags}
             res: dict[str, dict[str, list[float]]] = {"predict": {t: [] for t in tags},
                                                       "update": {t: [] for t in tags}}
             for r in range(rounds):
@@ -117,9 +171,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--base", default=None, help="git ref to compare with, in one process")
     ap.add_argument("--rounds", type=int, default=9)
+    ap.add_argument("--semiparametric-only", action="store_true",
+                    help="with --base: only the semiparametric rows")
     a = ap.parse_args()
     if a.base:
-        ab(a.base, a.rounds)
+        ab(a.base, a.rounds, a.semiparametric_only)
     else:
         single()
 

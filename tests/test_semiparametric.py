@@ -289,6 +289,42 @@ def test_fresh_model_save_load(tmp_path: Path, residual: str) -> None:
             SemiparametricDynamics(PLANAR, residual=residual).rules()
 
 
+@pytest.mark.parametrize("residual", ["lwpr", "rlwpr", "ssgpr", "none"])
+@pytest.mark.parametrize("outside", ["fade", "clip", "extrapolate"])
+def test_one_sample_predict_is_the_batch_row(residual: str, outside: str) -> None:
+    """predict(x) of one float64 sample (its own path: the residual's one-sample call) is,
+    bit for bit, the row of a batch of one, the mean of predict(x, return_conf=True), and
+    what the next update returns; inside and outside the residual's input box. Bad
+    samples are refused as before, and change nothing."""
+    rng = np.random.default_rng(9)
+    X = rng.normal(size=(80, 6))
+    Y = np.sin(X[:, :2]) + X[:, 2:4]
+    m = SemiparametricDynamics(PLANAR, residual=residual, residual_outside=outside,
+                               residual_params={"seed": 2} if residual == "ssgpr" else None)
+    m.fit(X, Y, groups=np.repeat([0, 1], 40))
+    for x in np.vstack([X[:5], 4.0 * X[5:10]]):
+        p = m.predict(x)
+        assert p.shape == (2,) and np.array_equal(p, m.predict(x[None])[0])
+        assert np.array_equal(p, m.predict(x, return_conf=True)[0])
+        assert np.array_equal(p, m.predict(list(x)))  # (the general path)
+        strided = np.repeat(x[:, None], 2, axis=1)[:, 0]  # a strided view, and read-only
+        ro = x.copy()
+        ro.flags.writeable = False
+        assert np.array_equal(p, m.predict(strided)) and np.array_equal(p, m.predict(ro))
+    p = m.predict(X[11])
+    assert np.array_equal(m.update(X[11], Y[11]), p)
+    s0 = _state(m)
+    for bad, match in [(np.array([np.nan, 0, 0, 0, 0, 0.0]), "X contains NaN or inf"),
+                       (np.array([0, 0, np.inf, 0, 0, 0.0]), "X contains NaN or inf"),
+                       (np.zeros(5), r"shape \(N, 6\)"),
+                       (np.zeros(6, dtype=np.float32) + np.float32(np.nan), "NaN or inf"),
+                       (np.array(["a"] * 6), "numeric")]:
+        with pytest.raises(ValueError, match=match):
+            m.predict(bad)
+    for a, b in zip(_state(m), s0, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_corrupt_files_are_refused(tmp_path: Path) -> None:
     m = SemiparametricDynamics(PLANAR, residual="none")
     p = tmp_path / "m.npz"

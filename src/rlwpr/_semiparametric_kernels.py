@@ -317,19 +317,33 @@ def project_consistent(theta, n_bodies, eps, out):
 
 
 @numba.njit(**_JIT)
+def box_query_one(x, lo, hi, fade, xc):
+    """One query point of the residual learner (``residual_outside``): xc (k,) is x
+    clipped into the box [lo, hi] (k,); returns the gate, 1, or with ``fade``
+    exp(−½‖d‖²), dⱼ = (xⱼ − xcⱼ)/(¼(hiⱼ − loⱼ)) (a zero width taken as 1e-12)."""
+    s = 0.0
+    for j in range(x.shape[0]):
+        v = x[j]
+        c = lo[j] if v < lo[j] else (hi[j] if v > hi[j] else v)
+        xc[j] = c
+        if fade and c != v:
+            w = 0.25 * (hi[j] - lo[j])
+            d = (v - c) / (w if w > 1e-12 else 1e-12)
+            s += d * d
+    return math.exp(-0.5 * s)
+
+
+@numba.njit(**_JIT)
 def box_query(X, lo, hi, fade, Xc, gate):
-    """The residual learner's query points and weights (``residual_outside``): Xc (N, k)
-    is X clipped into the box [lo, hi] (k,); gate (N,) is 1, or with ``fade``
-    exp(−½‖d‖²), dⱼ = (Xⱼ − Xcⱼ)/(¼(hiⱼ − loⱼ)) (a zero width taken as 1e-12)."""
-    N, k = X.shape
-    for i in range(N):
-        s = 0.0
-        for j in range(k):
-            v = X[i, j]
-            c = lo[j] if v < lo[j] else (hi[j] if v > hi[j] else v)
-            Xc[i, j] = c
-            if fade and c != v:
-                w = 0.25 * (hi[j] - lo[j])
-                d = (v - c) / (w if w > 1e-12 else 1e-12)
-                s += d * d
-        gate[i] = math.exp(-0.5 * s)
+    """:func:`box_query_one` for every row of X (N, k): Xc (N, k), gate (N,)."""
+    for i in range(X.shape[0]):
+        gate[i] = box_query_one(X[i], lo, hi, fade, Xc[i])
+
+
+@numba.njit(**_JIT)
+def all_finite(x):
+    """True if every entry of the vector x is finite (no NaN, no ±inf)."""
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True

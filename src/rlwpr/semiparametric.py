@@ -253,6 +253,7 @@ class SemiparametricDynamics:
         n = r.n
         self.n = n
         self.n_in, self.n_out = 3 * n, n
+        self._shape_x = (3 * n,)
         self._pin = pin.Model(r.pin_model)
         if not p["gravity"]:
             self._pin.gravity = pin.Motion.Zero()
@@ -295,7 +296,9 @@ class SemiparametricDynamics:
         # the box of the residual learner's inputs so far (lo > hi: nothing learned yet)
         self._rlo = np.full(self._rk, np.inf)
         self._rhi = np.full(self._rk, -np.inf)
-        self._xq, self._gate = np.empty((1, self._rk)), np.empty(1)
+        self._xq = np.empty(self._rk)  # one sample's query point (update, predict)
+        # the joint basis's constant arguments: smoothing velocity, smooth-sign id
+        self._basis_args = (p["coulomb_smoothing"], K.SIGN_IDS[p["coulomb_shape"]])
         self._A = np.zeros((n, self.n_params))
         self._z = np.empty(self.n_params)
         self._tmp = np.empty(n)
@@ -452,14 +455,18 @@ class SemiparametricDynamics:
 
     # ------------------------------------------------------------------ validation
     def _vec(self, a: ArrayLike, size: int, name: str) -> Array:
-        if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,):
-            if not np.isfinite(a).all():
+        """``a`` as a C-contiguous writeable float64 (size,) vector, checked finite (the
+        kernels' own array type: a strided or read-only one is copied, not compiled for)."""
+        if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,) \
+                and a.flags.c_contiguous and a.flags.writeable:
+            if not K.all_finite(a):
                 raise _bad(f"{name} contains NaN or inf")
             return a
         arr = np.asarray(a)
         if arr.dtype.kind not in "biuf":
             raise _bad(f"{name} must be numeric, got dtype {arr.dtype}")
-        arr = np.ascontiguousarray(arr, dtype=np.float64)
+        arr = np.array(arr, dtype=np.float64, order="C",
+                       copy=None if arr.flags.writeable else True)
         if arr.shape != (size,):
             raise _bad(f"{name} must have shape ({size},), got {arr.shape}")
         if not np.isfinite(arr).all():
@@ -494,8 +501,7 @@ class SemiparametricDynamics:
             Y = pin.computeJointTorqueRegressor(self._pin, self._pin_data, q, qd, qdd)
         A = self._A
         A[:, :10 * n] = Y
-        K.joint_basis(qd, qdd, self._kinds, self._params["coulomb_smoothing"],
-                      K.SIGN_IDS[self._params["coulomb_shape"]], A, 10 * n)
+        K.joint_basis(qd, qdd, self._kinds, *self._basis_args, A, 10 * n)
         return A
 
     def physics(self, X: ArrayLike) -> Array:
@@ -640,6 +646,18 @@ class SemiparametricDynamics:
         (``predict_sequence``): predict whole trajectories one at a time."""
         if type(conf_form) is not str or conf_form != "c":
             conf_code(return_conf, conf_form)  # raises on an unknown form
+        if return_conf is False and type(X) is np.ndarray and X.shape == self._shape_x:
+            # one sample, the control loop's call: no batch-shaped intermediates; the
+            # residual learner's own one-sample predict, as update() calls it (so that
+            # this is the prediction update() returns, bit for bit)
+            xv = self._vec(X, self.n_in, "X")
+            with self._lock_obj:
+                out = np.empty(self.n)
+                K.apply(self._regress(xv), self._cur[4], out)
+                if self._residual is not None:
+                    xq, gate = self._residual_query(xv[:self._rk])
+                    out += gate * self._residual_step(xq)
+            return out
         arr = np.asarray(X)
         single = arr.ndim == 1
         Xv = self._batch(X, self.n_in, "X")
@@ -680,10 +698,8 @@ class SemiparametricDynamics:
         lo, hi = self._rlo, self._rhi
         if mode == "extrapolate" or not lo[0] <= hi[0]:
             return Xr, 1.0
-        if Xr.ndim == 1:  # one sample (update, jacobian): preallocated buffers
-            Xc, gate = self._xq, self._gate
-            K.box_query(Xr.reshape(1, -1), lo, hi, mode == "fade", Xc, gate)
-            return Xc[0], float(gate[0])
+        if Xr.ndim == 1:  # one sample (update, predict, jacobian): a preallocated buffer
+            return self._xq, K.box_query_one(Xr, lo, hi, mode == "fade", self._xq)
         Xc, gate = np.empty_like(Xr), np.empty(Xr.shape[0])
         K.box_query(Xr, lo, hi, mode == "fade", Xc, gate)
         return Xc, (gate if mode == "fade" else 1.0)
@@ -770,8 +786,7 @@ class SemiparametricDynamics:
             for sign, (m, d) in self._jac_models(th):
                 pin.computeRNEADerivatives(m, d, q, qd, qdd)
                 K.add_rnea_derivatives(J, sign, d.dtau_dq, d.dtau_dv, d.M)
-            K.joint_basis_jacobian(qd, self._kinds, self._params["coulomb_smoothing"],
-                                   K.SIGN_IDS[self._params["coulomb_shape"]], th, 10 * n, J)
+            K.joint_basis_jacobian(qd, self._kinds, *self._basis_args, th, 10 * n, J)
             if res is not None:
                 J[:, :self._rk] += self._residual_jacobian(
                     np.ascontiguousarray(xv[:self._rk]), cutoff)
