@@ -103,7 +103,8 @@ class SemiparametricDynamics:
         residual_params: parameters of a residual learner built by name (defaults: those
             of the E1 configuration, ``init_D`` 0.5 and ``w_gen`` 0.2, inputs divided by the
             spread of the first batch :meth:`fit` sees, or by the joint ranges/4, 1 rad/s
-            and 10 rad/s² for a model learned by :meth:`update` alone).
+            and 10 rad/s² for a model learned by :meth:`update` alone). Checked here (a
+            trial build); only for a residual learner given by name.
         friction: joint-basis columns, a subset of :data:`FRICTION_KINDS`.
         armature: add a rotor-inertia column q̈ⱼ per joint.
         gravity: the torques include gravity (False: the gravity-free torque, e.g. E1's
