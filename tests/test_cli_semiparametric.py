@@ -107,3 +107,26 @@ def test_a_fresh_model_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["rlwpr rules: error: the residual learner (lwpr) is built by the first "
                    "update: this model has learned nothing yet, so it has no rules"]
+
+
+def test_bench_refuses_files_that_are_no_semiparametric_model(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``bench --semiparametric FILE``: an empty file, text, another learner's model file,
+    a folder, a missing file: one line on stderr, exit 2, nothing on stdout."""
+    import rlwpr
+
+    data = tmp_path / "d.npz"
+    assert main(["import", str(_log(tmp_path)), "--out", str(data), "--quiet"]) == 0
+    (tmp_path / "empty.npz").write_bytes(b"")
+    (tmp_path / "text.npz").write_text("hello\n")
+    rlwpr.LWPR(6, 2).save(tmp_path / "lwpr.npz")
+    cases = {"empty.npz": "not a model file", "text.npz": "not a model file",
+             "lwpr.npz": "a LWPR with 2 outputs; the bench needs a SemiparametricDynamics",
+             "missing.npz": "no such file", ".": "is a folder"}
+    capsys.readouterr()
+    for name, match in cases.items():
+        rc = main(["bench", "--semiparametric", str(tmp_path / name), "--data", str(data)])
+        got = capsys.readouterr()
+        err = got.err.strip().splitlines()
+        assert rc == 2 and got.out == "" and len(err) == 1, (name, got)
+        assert err[0].startswith("rlwpr bench: error:") and match in err[0], err[0]
