@@ -20,7 +20,9 @@ models keep learning alike); times are CPU time of this thread (``time.thread_ti
 a shared machine's preemption is not counted); the figure is the median over rounds of
 the per-round ratio rlwpr / C, with its range. On a loaded machine only these in-process ratios mean
 something. Cases: ``2d`` (the 2-D cross of learner_speed.py, ~20-60 RFs), ``21d`` (21
-inputs on a 4-D manifold, 6 outputs, hundreds of RFs per output; ~1-2 min).
+inputs on a 4-D manifold, 6 outputs, hundreds of RFs per output; ~1-2 min),
+``21d-large`` (the same stream with narrower RFs, ``init_D`` 8: ~3,500 RFs per output
+after 7,500 updates; ~3-5 min, most of it the C library's training).
 """
 
 from __future__ import annotations
@@ -112,9 +114,12 @@ def _streams(case: str):
         return X, Y, dict(init_D=50.0, init_alpha=250.0, w_gen=0.2), 5000
     r = np.random.default_rng(1234)
     A, b, C = r.normal(0, 1, (21, 4)), r.uniform(0, np.pi, 21), r.normal(0, 1, (6, 4))
-    Z = rng.uniform(-1, 1, (8000, 4))
+    large = case == "21d-large"
+    Z = rng.uniform(-1, 1, (10000 if large else 8000, 4))
     X = np.sin(Z @ A.T + b)
     Y = np.sin(Z @ C.T) + rng.normal(0, 0.02, (len(Z), 6))
+    if large:  # narrower RFs: ~3,500 per output, the size of the issue's 21-input model
+        return X, Y, dict(init_D=8.0, init_alpha=5.0, w_gen=0.2), 7500
     return X, Y, dict(init_D=2.0, init_alpha=5.0, w_gen=0.2), 3000
 
 
@@ -198,14 +203,16 @@ def main() -> None:
     ap.add_argument("--lib", default=None, help="path of the C library (else $RLWPR_LWPR_C_LIB)")
     ap.add_argument("--rounds", type=int, default=9)
     ap.add_argument("--calls", type=int, default=500)
-    ap.add_argument("--cases", nargs="*", default=["2d", "21d"], choices=["2d", "21d"])
+    ap.add_argument("--cases", nargs="*", default=["2d", "21d"],
+                    choices=["2d", "21d", "21d-large"])
     a = ap.parse_args()
     lib = load_library(a.lib)
     if lib is None:
         print("c_library_ab: skipped (no C library: set RLWPR_LWPR_C_LIB or pass --lib)")
         sys.exit(0)
     for case in a.cases:
-        run_case(lib, case, a.rounds, a.calls if case == "2d" else max(20, a.calls // 25))
+        run_case(lib, case, a.rounds, a.calls if case == "2d" else max(
+            20 if case == "21d" else 8, a.calls // (25 if case == "21d" else 60)))
 
 
 if __name__ == "__main__":

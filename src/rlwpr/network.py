@@ -811,7 +811,13 @@ class Network:
                     buf = out
                 else:
                     return _network_predict(self, X, cutoff, False, False, out)
-                if self._read_one(X, cutoff, 0, buf) is not None:
+                # _read_one written out (one method call less per sample: ~5 %)
+                v = self._ver
+                F = self._F
+                sc = self._tls.sc
+                if sc[0] is F and not (
+                        _predict_entry(F, self._G, self._S, self._prm, self._lay, sc[1], X,
+                                       cutoff, 0, buf, sc[2]) or v & 1 or self._ver != v):
                     return buf
             return _network_predict(self, X, cutoff, return_conf, False, out)
         return self._predict(X, cutoff, return_conf, advance=False, out=out)

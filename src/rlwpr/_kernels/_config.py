@@ -38,11 +38,13 @@ _JIT = {**_JIT_ALLOC, **_NO_NRT}
 # gives a helper its caller's fastmath flags (the scan's squared distances).
 _HOT = {**_JIT, "inline": "always"}
 # The large steps of an RF update (the local model's fit and metric terms, the metric
-# step, the recurrent pre-fit) are compiled once, out of line: each has one call site, so
-# inlining saves only a call (~10-20 ns against ~250 ns of arithmetic per RF), and numba
-# copies an inlined function's IR into every caller, which was 1/4 of the cold compile
-# time (docs/architecture.md, "Inlining and reference counting").
-_STEP = _JIT
+# step, the recurrent pre-fit) are inlined into one out-of-line function per active RF,
+# ``update._rf_learn``: one call per RF instead of three to five, each of which passed
+# five or six array structs and returned a tuple (update 0.87x as long on the 2-D cross).
+# Each step has one call site, so its IR is copied once; inlining them further, into the
+# loop over RFs itself, was 0.84x but +40 % cold compile, this +6 %
+# (docs/architecture.md, "Inlining and reference counting").
+_STEP = _HOT
 # the activation scan may reassociate its sums (vectorised squared distances):
 # no nnan/ninf, so comparisons with NaN/inf keep their meaning
 _SCAN = {**_JIT, "fastmath": {"reassoc", "contract"}}

@@ -55,6 +55,43 @@ from .recurrence import (
 
 
 @jit(**_JIT)
+def _rf_learn(row, g, S, lay, prm, ws, j, x, y, w, step, teacher, upd_d, want2):
+    """One active RF's update (lwpr.md §4a-4h, §6): returns its fitted value."""
+    L = as_layout(lay)
+    n = L.n
+    m = L.m
+    olam, ond = L.lam, L.n_data
+    tau = prm[P_TAU_LAMBDA]
+    fin = prm[P_FINAL_LAMBDA] * (1.0 - tau)
+    row[F_W] = w
+    Rr = 0
+    if m > 0:
+        _rec_input(row, S, L, prm, j, step, teacher, row, L.rho)
+        Rr = _rec_prefit(row, g, lay, prm, x, y, w, n, m, ws)
+    yfit, e_cv, e_fit = lm_fit(row, g, lay, prm, x, y, w, n, ws)
+    if m > 0:
+        Rm, so = lm_rec_after_fit(row, lay, m, Rr, w, n, ws)
+        yfit += _rec_term(row, L, m, Rm, ws, so, row, L.rho)
+    if upd_d:
+        ok, h, W, E, dj1, d2j1 = lm_dm_terms(row, lay, w, e_cv, e_fit, want2, ws)
+        if ok:
+            T = _dm_update(row, g, lay, prm, x, w, h, W, E, dj1, d2j1, ws)
+            lm_traces(row, L, w, e_cv, h, T, ws)
+    lm_grow(row, L, prm, n)
+    # 4h. forgetting bookkeeping (sum_w was discounted in the fit already),
+    # for every projection, including one just added
+    R = int(row[F_NREG])
+    for i in range(R):
+        lam = row[olam + i]
+        row[ond + i] = row[ond + i] * lam + 1.0
+        row[olam + i] = tau * lam + fin
+    row[F_NSEEN] += 1.0
+    if m > 0:
+        _rec_advance(row, L, prm, m, yfit, step, w)
+    return yfit
+
+
+@jit(**_JIT)
 def _update_output(F, G, S, prm, lay, ws, j, x, y):
     """One update of sub-model j with normalised (x, y) (§4). Returns the
     prediction made while learning (normalised; 0 where no RF is trustworthy)."""
@@ -73,9 +110,6 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
     isec = -1
     sw = 0.0
     swy = 0.0
-    olam, ond = L.lam, L.n_data
-    tau = prm[P_TAU_LAMBDA]
-    fin = prm[P_FINAL_LAMBDA] * (1.0 - tau)
     nv = prm[P_LOOKUP] != 0.0
     wgen = prm[P_W_GEN]
     na, wmax, imax, wsec, isec = _find_active(F, G, S, prm, lay, ws, j, x, cut, True)
@@ -91,32 +125,7 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
         k = int(ws[ia + q])
         w = ws[iw + q]
         row = F[j, k]
-        g = G[j, k]
-        row[F_W] = w
-        Rr = 0
-        if m > 0:
-            _rec_input(row, S, L, prm, j, step, teacher, row, L.rho)
-            Rr = _rec_prefit(row, g, lay, prm, x, y, w, n, m, ws)
-        yfit, e_cv, e_fit = lm_fit(row, g, lay, prm, x, y, w, n, ws)
-        if m > 0:
-            Rm, so = lm_rec_after_fit(row, lay, m, Rr, w, n, ws)
-            yfit += _rec_term(row, L, m, Rm, ws, so, row, L.rho)
-        if upd_d:
-            ok, h, W, E, dj1, d2j1 = lm_dm_terms(row, lay, w, e_cv, e_fit, want2, ws)
-            if ok:
-                T = _dm_update(row, g, lay, prm, x, w, h, W, E, dj1, d2j1, ws)
-                lm_traces(row, L, w, e_cv, h, T, ws)
-        lm_grow(row, L, prm, n)
-        # 4h. forgetting bookkeeping (sum_w was discounted in the fit already),
-        # for every projection, including one just added
-        R = int(row[F_NREG])
-        for i in range(R):
-            lam = row[olam + i]
-            row[ond + i] = row[ond + i] * lam + 1.0
-            row[olam + i] = tau * lam + fin
-        row[F_NSEEN] += 1.0
-        if m > 0:
-            _rec_advance(row, L, prm, m, yfit, step, w)
+        yfit = _rf_learn(row, G[j, k], S, lay, prm, ws, j, x, y, w, step, teacher, upd_d, want2)
         if row[F_TRUST] != 0.0:
             sw += w
             swy += w * yfit
