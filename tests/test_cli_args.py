@@ -84,7 +84,7 @@ BAD_ARGS = [
     (["bench", "--rounds", "-1"], "--rounds"),
     (["bench", "--presentations", "0"], "--presentations"),
     (["bench", "--lwpr", "{tmp}/missing.npz"], "no such file"),
-    (["bench", "--rlwpr", "{model}"], "the bench needs a RLWPR"),
+    (["bench", "--rlwpr", "{model}"], "the bench needs an RLWPR"),
     (["bench", "--data", "{model}"], "expected an rlwpr data set"),
     (["evaluate", "{text}", "{data}"], "not a model file"),
     (["evaluate", "{foreign}", "{data}"], "not an rlwpr file"),

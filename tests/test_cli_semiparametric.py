@@ -121,7 +121,7 @@ def test_bench_refuses_files_that_are_no_semiparametric_model(
     (tmp_path / "text.npz").write_text("hello\n")
     rlwpr.LWPR(6, 2).save(tmp_path / "lwpr.npz")
     cases = {"empty.npz": "not a model file", "text.npz": "not a model file",
-             "lwpr.npz": "a LWPR with 2 outputs; the bench needs a SemiparametricDynamics",
+             "lwpr.npz": "an LWPR with 2 outputs; the bench needs a SemiparametricDynamics",
              "missing.npz": "no such file", ".": "is a folder"}
     capsys.readouterr()
     for name, match in cases.items():

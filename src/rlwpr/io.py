@@ -64,6 +64,7 @@ from . import _kernels as K
 from . import _layout as L
 from . import lwpr_c
 from ._files import NpzReader, atomic_write, check_max_bytes, read_head
+from ._text import with_article
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
 from .network import NETWORK_CLASSES, Network, register_pickle_converter
 from .semiparametric import SemiparametricDynamics
@@ -106,7 +107,8 @@ def save(model: Network, path: str | os.PathLike[str], format: str = "npz") -> N
     name = type(model).__name__
     if name in ("SSGPR", "SemiparametricDynamics"):
         if format != "npz":
-            raise ValueError(f"a {name} is saved in the npz format only, not {format!r}")
+            raise ValueError(f"{with_article(name)} is saved in the npz format only, "
+                             f"not {format!r}")
         model.save(path)  # type: ignore[attr-defined]
         return
     if name not in NETWORK_CLASSES:
@@ -267,7 +269,8 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         need = 8 * (n_out * k * (stride + gw) + n_out * cap * (stride + gw) + n_out * ns
                     + 4 * nprm + int(lay[L.L_WS]) + 8 * cap)
         if need > z.budget:
-            raise ValueError(f"{where}: a {cname}({n_in}, {n_out}) with {k} RFs per output "
+            raise ValueError(f"{where}: {with_article(cname)}({n_in}, {n_out}) with {k} RFs "
+                             "per output "
                              f"needs {need} bytes, more than the {z.budget} allowed for a file "
                              f"of {z.size} bytes (pass max_bytes= to allow more)")
         arrays = {

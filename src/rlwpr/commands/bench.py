@@ -14,6 +14,7 @@ import json
 import sys
 from typing import Any
 
+from .._text import with_article
 from ._args import (
     MAX_PRESENTATIONS,
     MAX_SEED,
@@ -87,16 +88,18 @@ def run(args: argparse.Namespace) -> int:
                 if (type(models[name]) is not cls
                         or getattr(models[name], "n_in_raw", models[name].n_in) != n_in
                         or models[name].n_out != n):
-                    raise UsageError(f"--{name} {path}: a {type(models[name]).__name__} with "
+                    got = with_article(type(models[name]).__name__)
+                    raise UsageError(f"--{name} {path}: {got} with "
                                      f"{models[name].n_in} inputs and {models[name].n_out} "
-                                     f"outputs; the bench needs a "
-                                     f"{cls.__name__} with {n_in} inputs and {n} outputs "
+                                     f"outputs; the bench needs {with_article(cls.__name__)} "
+                                     f"with {n_in} inputs and {n} outputs "
                                      "(for this data set)")
         sp = loaded.get("semiparametric")
         if sp is not None and (type(sp).__name__ != "SemiparametricDynamics"
                                or sp.n != n):
-            raise UsageError(f"--semiparametric {args.semiparametric}: a "
-                             f"{type(sp).__name__} with {getattr(sp, 'n_out', '?')} outputs; "
+            raise UsageError(f"--semiparametric {args.semiparametric}: "
+                             f"{with_article(type(sp).__name__)} with "
+                             f"{getattr(sp, 'n_out', '?')} outputs; "
                              f"the bench needs a SemiparametricDynamics of {n} joints (for "
                              "this data set)")
         if ds is None:  # simulated only once every model file has been checked

@@ -55,6 +55,7 @@ import numpy as np
 from .. import _kernels as K
 from .. import _layout as L
 from .._kernels import M_MAX, VALUE_MAX
+from .._text import with_article
 from ..network import NETWORK_CLASSES, Network
 from .rules import KINDS, Array, RuleBase
 
@@ -172,7 +173,7 @@ def from_rules(rules: Any, n_in: int | None = None, kind: str | None = None,
         if not isinstance(model, Network):
             raise TypeError(f"model must be a network, got {type(model).__name__}")
         if kind is not None and not isinstance(model, classes.get(kind, ())):  # type: ignore[arg-type]
-            raise ValueError(f"kind={kind!r} but the model is a {type(model).__name__}")
+            raise ValueError(f"kind={kind!r} but the model is {with_article(type(model).__name__)}")
         if model.n_in != n:
             raise ValueError(f"the rules have {n} inputs, the model {model.n_in}")
         if len(rbs) == 1:
@@ -260,8 +261,9 @@ def _write_rules(model: Network, j: int, rb: RuleBase, strength: float, replace:
     assert rb.beta_rec is not None
     brec = rb.beta_rec
     if m == 0 and brec.size and np.any(brec != 0.0):
-        raise ValueError(f"the rules have recurrent terms; a {type(model).__name__} cannot hold "
-                         "them (use kind='RLWPR')")
+        raise ValueError("the rules have recurrent terms; "
+                         f"{with_article(type(model).__name__)} cannot hold them "
+                         "(use kind='RLWPR')")
     if rb.order > m > 0:
         raise ValueError(f"the rules have order {rb.order}, the model order {m}")
     B = np.zeros((rb.n_rules, m))
