@@ -92,3 +92,19 @@ def test_sweep_rows_on_an_imported_set(data):
     assert len(tasks) == 2 and {t.inputs for t in tasks} == {"q,qd,qdd"}
     row = train_row(ds, tasks[0])
     assert len(row["test_nmse_per_joint"]) == 7 and np.isfinite(row["test_nmse_full"])
+
+
+def test_evaluate_a_model_of_another_arm_says_so(data, tmp_path, capsys):
+    """An 18-input LWPR (the PUMA's q, q̇, q̈) on this 7-joint set: one line that names the
+    data set's joints and fields, exit 2, nothing on stdout."""
+    from rlwpr import LWPR
+
+    model = LWPR(18, 7)
+    model.save(tmp_path / "puma_like.npz")
+    capsys.readouterr()
+    assert main(["evaluate", str(tmp_path / "puma_like.npz"), str(data / "arm.npz")]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    err = cap.err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert "18 inputs" in err and "7-joint" in err and "q,qd,qdd" in err and "--inputs" in err

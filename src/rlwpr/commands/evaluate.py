@@ -55,7 +55,11 @@ def evaluate(model: Any, ds: Any, inputs: str | None = None, split: str = "both"
     if names is None and ds.n_joints == 6:
         names = _DEFAULT_INPUTS.get(n_in)
     if names is None:
-        raise ValueError(f"model has {n_in} inputs: give --inputs")
+        own = ds.defaults["inputs"]
+        raise ValueError(f"the model has {n_in} inputs, but the fields of this "
+                         f"{ds.n_joints}-joint data set ({own}) have {ds.n_joints} columns "
+                         f"each and no first few of them make {n_in}: is the model of "
+                         "another arm? Else give --inputs FIELDS")
     out = {}
     for s in (("train", "test") if split == "both" else (split,)):
         part = getattr(ds, s)
