@@ -216,6 +216,16 @@ def test_bad_input_is_refused_and_changes_nothing() -> None:
     ({"prior_floor": {"masses": 1.0}}, "unknown kind"),
     ({"torque_scale": [1.0, -1.0]}, "torque_scale"),
     ({"coulomb_shape": "sigmoid"}, "coulomb_shape"),
+    # residual_params are checked when the model is made, not at its first update
+    ({"residual_params": {"w_gen": 2.0}}, r"residual_params for the lwpr residual: w_gen "
+                                          r"must be <= 1.0, got 2.0"),
+    ({"residual": "rlwpr", "residual_params": {"nope": 1}},
+     r"residual_params for the rlwpr residual: unknown parameter\(s\) for RLWPR: nope"),
+    ({"residual": "ssgpr", "residual_params": {"n_features": 0}}, "n_features must be"),
+    ({"residual": None, "residual_params": {"w_gen": 0.1}}, "not to none"),
+    ({"residual": rlwpr.LWPR(6, 2), "residual_params": {"w_gen": 0.1}}, "not to an instance"),
+    ({"residual_params": [("w_gen", 0.1)]}, "residual_params must be None or a mapping"),
+    ({"prior_floor": 0.1}, "prior_floor must be None or a mapping"),
 ])
 def test_bad_parameters(kw: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):
@@ -243,6 +253,76 @@ def test_save_load_round_trip(tmp_path: Path, residual: str) -> None:
     back.update(X[0], Y[0])
     m.update(X[0], Y[0])
     np.testing.assert_array_equal(back.predict(X[:3]), m.predict(X[:3]))
+
+
+@pytest.mark.parametrize("residual", list(rlwpr.semiparametric.RESIDUALS))
+def test_fresh_model_save_load(tmp_path: Path, residual: str) -> None:
+    """A model saved before any update (its named residual learner not built yet) loads
+    back equal: same parameters, predictions and confidence, still without a residual
+    learner, which the first fit then builds as it would have in the saved model."""
+    m = SemiparametricDynamics(PLANAR, residual=residual, torque_scale="auto",
+                               residual_params={"seed": 3} if residual == "ssgpr" else None)
+    p = tmp_path / "m.npz"
+    m.save(p)
+    back = rlwpr.load(p)
+    rng = np.random.default_rng(4)
+    X = rng.normal(size=(40, 6))
+    Y = np.sin(X[:, :2]) + X[:, 2:4]
+    assert back.residual is None and back.params == m.params and back.n_data == 0
+    np.testing.assert_array_equal(back.theta, m.theta)
+    for a, b in zip(back.predict(X, return_conf=True), m.predict(X, return_conf=True),
+                    strict=True):
+        np.testing.assert_array_equal(a, b)
+    groups = np.repeat([0, 1], 20)
+    back.fit(X, Y, epochs=2, groups=groups)
+    m.fit(X, Y, epochs=2, groups=groups)
+    assert (back.residual is None) == (residual == "none")
+    np.testing.assert_array_equal(back.predict(X[:5]), m.predict(X[:5]))
+    np.testing.assert_array_equal(back.theta, m.theta)
+    if residual != "none":  # a learned model whose file lacks its residual is refused
+        m.save(p)
+        data = dict(np.load(p))
+        np.savez(tmp_path / "bad.npz", **{k: v for k, v in data.items() if k != "residual"})
+        with pytest.raises(ValueError, match="does not match the file's entries"):
+            rlwpr.load(tmp_path / "bad.npz")
+        with pytest.raises(ValueError, match="learned nothing yet"):
+            SemiparametricDynamics(PLANAR, residual=residual).rules()
+
+
+@pytest.mark.parametrize("residual", ["lwpr", "rlwpr", "ssgpr", "none"])
+@pytest.mark.parametrize("outside", ["fade", "clip", "extrapolate"])
+def test_one_sample_predict_is_the_batch_row(residual: str, outside: str) -> None:
+    """predict(x) of one float64 sample (its own path: the residual's one-sample call) is,
+    bit for bit, the row of a batch of one, the mean of predict(x, return_conf=True), and
+    what the next update returns; inside and outside the residual's input box. Bad
+    samples are refused as before, and change nothing."""
+    rng = np.random.default_rng(9)
+    X = rng.normal(size=(80, 6))
+    Y = np.sin(X[:, :2]) + X[:, 2:4]
+    m = SemiparametricDynamics(PLANAR, residual=residual, residual_outside=outside,
+                               residual_params={"seed": 2} if residual == "ssgpr" else None)
+    m.fit(X, Y, groups=np.repeat([0, 1], 40))
+    for x in np.vstack([X[:5], 4.0 * X[5:10]]):
+        p = m.predict(x)
+        assert p.shape == (2,) and np.array_equal(p, m.predict(x[None])[0])
+        assert np.array_equal(p, m.predict(x, return_conf=True)[0])
+        assert np.array_equal(p, m.predict(list(x)))  # (the general path)
+        strided = np.repeat(x[:, None], 2, axis=1)[:, 0]  # a strided view, and read-only
+        ro = x.copy()
+        ro.flags.writeable = False
+        assert np.array_equal(p, m.predict(strided)) and np.array_equal(p, m.predict(ro))
+    p = m.predict(X[11])
+    assert np.array_equal(m.update(X[11], Y[11]), p)
+    s0 = _state(m)
+    for bad, match in [(np.array([np.nan, 0, 0, 0, 0, 0.0]), "X contains NaN or inf"),
+                       (np.array([0, 0, np.inf, 0, 0, 0.0]), "X contains NaN or inf"),
+                       (np.zeros(5), r"shape \(N, 6\)"),
+                       (np.zeros(6, dtype=np.float32) + np.float32(np.nan), "NaN or inf"),
+                       (np.array(["a"] * 6), "numeric")]:
+        with pytest.raises(ValueError, match=match):
+            m.predict(bad)
+    for a, b in zip(_state(m), s0, strict=True):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_corrupt_files_are_refused(tmp_path: Path) -> None:

@@ -56,6 +56,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import _semiparametric_kernels as K
 from ._files import NpzReader, atomic_write
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
+from .network import conf_code
 
 Array = NDArray[np.float64]
 
@@ -102,7 +103,8 @@ class SemiparametricDynamics:
         residual_params: parameters of a residual learner built by name (defaults: those
             of the E1 configuration, ``init_D`` 0.5 and ``w_gen`` 0.2, inputs divided by the
             spread of the first batch :meth:`fit` sees, or by the joint ranges/4, 1 rad/s
-            and 10 rad/s² for a model learned by :meth:`update` alone).
+            and 10 rad/s² for a model learned by :meth:`update` alone). Checked here (a
+            trial build); only for a residual learner given by name.
         friction: joint-basis columns, a subset of :data:`FRICTION_KINDS`.
         armature: add a rotor-inertia column q̈ⱼ per joint.
         gravity: the torques include gravity (False: the gravity-free torque, e.g. E1's
@@ -168,6 +170,10 @@ class SemiparametricDynamics:
         self._joints = None if joints is None else [str(j) for j in joints]
         self._lock = (None if lock is None else dict(lock) if isinstance(lock, Mapping)
                       else {str(k): None for k in lock})
+        for name, v in (("residual_params", residual_params), ("prior_floor", prior_floor)):
+            if v is not None and not (isinstance(v, Mapping) and all(isinstance(k, str)
+                                                                     for k in v)):
+                raise _bad(f"{name} must be None or a mapping of names to values, got {v!r}")
         params = {"friction": list(friction), "armature": armature, "gravity": gravity,
                   "forgetting": forgetting, "prior_std": prior_std,
                   "prior_floor": dict(prior_floor or {}),
@@ -180,6 +186,7 @@ class SemiparametricDynamics:
         self._residual_params = dict(residual_params or {})
         self._residual: Any = None
         self._residual_name = self._check_residual(residual)
+        self._check_residual_params()
         self._n_updates = 0
         self._lock_obj = threading.RLock()
 
@@ -247,6 +254,7 @@ class SemiparametricDynamics:
         n = r.n
         self.n = n
         self.n_in, self.n_out = 3 * n, n
+        self._shape_x = (3 * n,)
         self._pin = pin.Model(r.pin_model)
         if not p["gravity"]:
             self._pin.gravity = pin.Motion.Zero()
@@ -289,7 +297,9 @@ class SemiparametricDynamics:
         # the box of the residual learner's inputs so far (lo > hi: nothing learned yet)
         self._rlo = np.full(self._rk, np.inf)
         self._rhi = np.full(self._rk, -np.inf)
-        self._xq, self._gate = np.empty((1, self._rk)), np.empty(1)
+        self._xq = np.empty(self._rk)  # one sample's query point (update, predict)
+        # the joint basis's constant arguments: smoothing velocity, smooth-sign id
+        self._basis_args = (p["coulomb_smoothing"], K.SIGN_IDS[p["coulomb_shape"]])
         self._A = np.zeros((n, self.n_params))
         self._z = np.empty(self.n_params)
         self._tmp = np.empty(n)
@@ -301,8 +311,11 @@ class SemiparametricDynamics:
         P = self.n_params
         R = np.diag(self._lam0)
         b = self._lam0 * self.theta0
-        Lc = np.diag(np.sqrt(self._lam0))
-        theta = self.theta0.copy()
+        Lc, theta = np.empty((P, P)), np.empty(P)
+        # θ = R⁻¹b as every later state (an update, a loaded file) computes it: θ₀ to
+        # rounding, and a model saved before learning loads back bit for bit
+        K._cholesky(R, Lc)
+        K._solve_chol(Lc, b, theta)
         used = np.empty(P)
         self._consistent_copy(theta, used)
         return (R, b, Lc, theta, used)
@@ -330,6 +343,25 @@ class SemiparametricDynamics:
                        f"{getattr(residual, 'n_out', '?')}")
         self._residual = residual
         return type(residual).__name__.lower()
+
+    def _check_residual_params(self) -> None:
+        """A named residual learner is built by the first update or fit (its input scales
+        from the data): build one now with the default scales and drop it, so that bad
+        ``residual_params`` are refused here, as a ValueError naming them (~1 ms); so are
+        any for a residual learner not built by name (an instance, or none)."""
+        if self._residual is not None or self._residual_name == "none":
+            if self._residual_params:
+                raise _bad("residual_params apply to a residual learner built by name ("
+                           f"{', '.join(r for r in RESIDUALS if r != 'none')}), not to "
+                           f"{'none' if self._residual is None else 'an instance'}")
+            return
+        try:
+            self._build_residual(None, None)
+        except (TypeError, ValueError) as exc:
+            raise _bad(f"residual_params for the {self._residual_name} residual: {exc}") \
+                from None
+        finally:
+            self._residual = None
 
     def _build_residual(self, X: Array | None, E: Array | None) -> None:
         """The residual learner of a name, its input scales from the batch X (or defaults)."""
@@ -424,14 +456,18 @@ class SemiparametricDynamics:
 
     # ------------------------------------------------------------------ validation
     def _vec(self, a: ArrayLike, size: int, name: str) -> Array:
-        if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,):
-            if not np.isfinite(a).all():
+        """``a`` as a C-contiguous writeable float64 (size,) vector, checked finite (the
+        kernels' own array type: a strided or read-only one is copied, not compiled for)."""
+        if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (size,) \
+                and a.flags.c_contiguous and a.flags.writeable:
+            if not K.all_finite(a):
                 raise _bad(f"{name} contains NaN or inf")
             return a
         arr = np.asarray(a)
         if arr.dtype.kind not in "biuf":
             raise _bad(f"{name} must be numeric, got dtype {arr.dtype}")
-        arr = np.ascontiguousarray(arr, dtype=np.float64)
+        arr = np.array(arr, dtype=np.float64, order="C",
+                       copy=None if arr.flags.writeable else True)
         if arr.shape != (size,):
             raise _bad(f"{name} must have shape ({size},), got {arr.shape}")
         if not np.isfinite(arr).all():
@@ -466,8 +502,7 @@ class SemiparametricDynamics:
             Y = pin.computeJointTorqueRegressor(self._pin, self._pin_data, q, qd, qdd)
         A = self._A
         A[:, :10 * n] = Y
-        K.joint_basis(qd, qdd, self._kinds, self._params["coulomb_smoothing"],
-                      K.SIGN_IDS[self._params["coulomb_shape"]], A, 10 * n)
+        K.joint_basis(qd, qdd, self._kinds, *self._basis_args, A, 10 * n)
         return A
 
     def physics(self, X: ArrayLike) -> Array:
@@ -587,8 +622,8 @@ class SemiparametricDynamics:
     partial_fit = fit
 
     # ------------------------------------------------------------------ prediction
-    def predict(self, X: ArrayLike, cutoff: float | None = None, return_conf: bool = False
-                ) -> Any:
+    def predict(self, X: ArrayLike, cutoff: float | None = None, return_conf: bool = False,
+                *, conf_form: str = "c") -> Any:
         """τ̂ for one x (3n,) → (n,) or a batch (N, 3n) → (N, n).
 
         ``cutoff`` is accepted for the networks' call signature ``predict(x, cutoff)`` (the
@@ -600,10 +635,30 @@ class SemiparametricDynamics:
         ``torque_scale``), and the residual learner's own (LWPR/RFWR/RLWPR confidence,
         SSGPR predictive standard deviation).
 
+        ``conf_form``: the form of an LWPR/RFWR/RLWPR residual's confidence, as
+        :meth:`rlwpr.network.Network.predict` (``"c"``, the C library's one-pass formula,
+        default; ``"two_pass"``, the same quantity without its cancellation); checked
+        whatever the residual (a bad value: ValueError, nothing predicted); the
+        parameters' part and an SSGPR residual's standard deviation have one form.
+
         A recurrent residual (RLWPR, :attr:`is_recurrent`): one x is the step the next
         :meth:`update` will learn (its state unchanged, as ``predict_one(advance=False)``);
         a batch is one trajectory in time order from a reset state, free-running
         (``predict_sequence``): predict whole trajectories one at a time."""
+        if type(conf_form) is not str or conf_form != "c":
+            conf_code(return_conf, conf_form)  # raises on an unknown form
+        if return_conf is False and type(X) is np.ndarray and X.shape == self._shape_x:
+            # one sample, the control loop's call: no batch-shaped intermediates; the
+            # residual learner's own one-sample predict, as update() calls it (so that
+            # this is the prediction update() returns, bit for bit)
+            xv = self._vec(X, self.n_in, "X")
+            with self._lock_obj:
+                out = np.empty(self.n)
+                K.apply(self._regress(xv), self._cur[4], out)
+                if self._residual is not None:
+                    xq, gate = self._residual_query(xv[:self._rk])
+                    out += gate * self._residual_step(xq)
+            return out
         arr = np.asarray(X)
         single = arr.ndim == 1
         Xv = self._batch(X, self.n_in, "X")
@@ -623,11 +678,11 @@ class SemiparametricDynamics:
             if res is not None:
                 Xr, gate = self._residual_query(np.ascontiguousarray(Xv[:, :self._rk]))
                 if self.is_recurrent:
-                    r, c = self._recurrent_residual(Xr, single, conf is not None)
+                    r, c = self._recurrent_residual(Xr, single, conf is not None, conf_form)
                 elif conf is None:
                     r, c = np.asarray(res.predict(Xr)).reshape(N, n), None
                 else:
-                    r, c = self._residual_conf(Xr)
+                    r, c = self._residual_conf(Xr, conf_form)
                 out += (gate[:, None] if isinstance(gate, np.ndarray) else gate) * r
                 if conf is not None:
                     conf += c ** 2
@@ -644,10 +699,8 @@ class SemiparametricDynamics:
         lo, hi = self._rlo, self._rhi
         if mode == "extrapolate" or not lo[0] <= hi[0]:
             return Xr, 1.0
-        if Xr.ndim == 1:  # one sample (update, jacobian): preallocated buffers
-            Xc, gate = self._xq, self._gate
-            K.box_query(Xr.reshape(1, -1), lo, hi, mode == "fade", Xc, gate)
-            return Xc[0], float(gate[0])
+        if Xr.ndim == 1:  # one sample (update, predict, jacobian): a preallocated buffer
+            return self._xq, K.box_query_one(Xr, lo, hi, mode == "fade", self._xq)
         Xc, gate = np.empty_like(Xr), np.empty(Xr.shape[0])
         K.box_query(Xr, lo, hi, mode == "fade", Xc, gate)
         return Xc, (gate if mode == "fade" else 1.0)
@@ -674,28 +727,36 @@ class SemiparametricDynamics:
             return np.array(res.predict_one(xr, advance=False), dtype=np.float64)
         return np.asarray(res.predict(xr), dtype=np.float64)
 
-    def _recurrent_residual(self, Xr: Array, single: bool, conf: bool
+    def _recurrent_residual(self, Xr: Array, single: bool, conf: bool, conf_form: str = "c"
                             ) -> tuple[Array, Array | None]:
         """A recurrent residual: one sample as the next step (state unchanged), a batch as
         one trajectory from a reset state (``predict_sequence``, free-running)."""
         res = self._residual
         if single:
-            got = res.predict_one(Xr[0], advance=False, return_conf=conf)
+            got = res.predict_one(Xr[0], advance=False, return_conf=conf, conf_form=conf_form)
         else:
-            got = res.predict_sequence(Xr, return_conf=conf)
+            got = res.predict_sequence(Xr, return_conf=conf, conf_form=conf_form)
         r, c = got if conf else (got, None)
         return np.asarray(r).reshape(Xr.shape[0], self.n), (
             None if c is None else np.asarray(c).reshape(Xr.shape[0], self.n))
 
-    def _residual_conf(self, Xv: Array) -> tuple[Array, Array]:
+    def _residual_conf(self, Xv: Array, conf_form: str = "c") -> tuple[Array, Array]:
+        """The residual learner's prediction and one-sigma confidence at Xv (N, rk): an
+        SSGPR's predictive standard deviation, a network's confidence of ``conf_form``; a
+        learner instance without a confidence adds none (a ``conf_form`` other than
+        "c" is then refused)."""
         res = self._residual
         name = type(res).__name__
         if name == "SSGPR":
             r, var = res.predict(Xv, return_var=True)
             return np.asarray(r), np.sqrt(np.asarray(var))
+        kw = {} if conf_form == "c" else {"conf_form": conf_form}
         try:
-            r, c = res.predict(Xv, return_conf=True)
+            r, c = res.predict(Xv, return_conf=True, **kw)
         except TypeError:
+            if kw:
+                raise _bad(f"the residual learner ({self._residual_name}) takes no "
+                           f"conf_form") from None
             return np.asarray(res.predict(Xv)), np.zeros((Xv.shape[0], self.n))
         return np.asarray(r), np.asarray(c)
 
@@ -726,8 +787,7 @@ class SemiparametricDynamics:
             for sign, (m, d) in self._jac_models(th):
                 pin.computeRNEADerivatives(m, d, q, qd, qdd)
                 K.add_rnea_derivatives(J, sign, d.dtau_dq, d.dtau_dv, d.M)
-            K.joint_basis_jacobian(qd, self._kinds, self._params["coulomb_smoothing"],
-                                   K.SIGN_IDS[self._params["coulomb_shape"]], th, 10 * n, J)
+            K.joint_basis_jacobian(qd, self._kinds, *self._basis_args, th, 10 * n, J)
             if res is not None:
                 J[:, :self._rk] += self._residual_jacobian(
                     np.ascontiguousarray(xv[:self._rk]), cutoff)
@@ -791,6 +851,9 @@ class SemiparametricDynamics:
         """The residual learner's rule base for one joint (see :func:`rlwpr.fuzzy.extract_rules`).
         The rules describe the residual only: the torque is the physics plus their output."""
         res = self._residual
+        if res is None and self._residual_name != "none":
+            raise _bad(f"the residual learner ({self._residual_name}) is built by the first "
+                       "update: this model has learned nothing yet, so it has no rules")
         if res is None or not hasattr(res, "rules"):
             raise _bad(f"the residual learner ({self._residual_name}) has no rules")
         return res.rules(output=output, **kwargs)
@@ -872,7 +935,13 @@ class SemiparametricDynamics:
         if len(box) < 2:  # written before the residual's input box was kept
             p["residual_outside"] = "extrapolate"
         rname = p.pop("residual", "none")
-        if rname not in RESIDUALS or (blob is None) != (rname == "none"):
+        nu = header.get("n_updates", 0)
+        if isinstance(nu, bool) or not isinstance(nu, int) or nu < 0:
+            raise ValueError(f"{where}: invalid n_updates {nu!r}")
+        # a named residual learner is built on the first update: a model saved before any
+        # has none embedded (and is loaded so, to be built as the saved one would be)
+        if rname not in RESIDUALS or (blob is not None and rname == "none") \
+                or (blob is None and rname != "none" and nu > 0):
             raise ValueError(f"{where}: residual {rname!r} does not match the file's entries")
         from .robots import from_urdf_string
 
@@ -918,14 +987,18 @@ class SemiparametricDynamics:
                                  f"({model._rk},) arrays, finite with lo <= hi (or +inf "
                                  "and -inf before the residual has learned)")
             model._rlo[:], model._rhi[:] = lo, hi
-        nu = header.get("n_updates", 0)
-        if isinstance(nu, bool) or not isinstance(nu, int) or nu < 0:
-            raise ValueError(f"{where}: invalid n_updates {nu!r}")
         model._n_updates = nu
         model._w_set = bool(header.get("w_set", True))
         rp = header.get("residual_params", {})
-        model._residual_params = rp if isinstance(rp, dict) else {}
+        if not isinstance(rp, dict):
+            raise ValueError(f"{where}: header field 'residual_params' must be an object")
+        model._residual_params = rp
         model._residual_name = rname
+        if blob is None and rname != "none":  # a learner to be built by the first update
+            try:
+                model._check_residual_params()
+            except ValueError as exc:
+                raise ValueError(f"invalid model in {where}: {exc}") from None
         if blob is not None:
             res = _model_from_bytes(blob.tobytes(), where)
             if getattr(res, "n_in", None) != model._rk or getattr(res, "n_out", None) != n:
