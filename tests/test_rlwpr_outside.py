@@ -165,3 +165,33 @@ def test_jacobian_is_that_of_the_clipped_network(trained):
         fd = (trained._predict(xc + e, 0.001, False, advance=False)  # network inputs
               - trained._predict(xc - e, 0.001, False, advance=False)) / (2 * h)
         np.testing.assert_allclose(J[:, i], fd, rtol=1e-4, atol=1e-6)
+
+
+def test_one_sample_clip_is_the_batch_clip_and_refuses_nan():
+    """The compiled one-sample path (K.clip_to_box) predicts what np.clip and the
+    extrapolating network give at the clipped input; every input kind (strided, list,
+    float32) clips alike; a NaN or inf is refused with nothing changed, not clipped."""
+    m = RLWPR(2, 1, init_D=4.0, w_gen=0.2).fit(_sequences(6, 1), 2)
+    lo, hi = m.input_box
+    ext = _extrapolating(m)
+    rng = np.random.default_rng(3)
+    X = rng.uniform(-3.0, 3.0, (40, 2))
+    for x in X:
+        want = ext.predict_one(np.clip(x, lo, hi), advance=False)
+        np.testing.assert_array_equal(m.predict_one(x, advance=False), want)
+        np.testing.assert_array_equal(m.predict_one(list(x), advance=False), want)
+        strided = np.repeat(x, 2)[::2]
+        np.testing.assert_array_equal(m.predict_one(strided, advance=False), want)
+    np.testing.assert_array_equal(m.predict_sequence(X), ext.predict_sequence(np.clip(X, lo, hi)))
+    before = copy.deepcopy(m)
+    for bad in ([np.nan, 0.0], [0.0, np.inf]):
+        with pytest.raises(ValueError, match="NaN or inf"):
+            m.predict_one(np.array(bad))
+    np.testing.assert_array_equal(m.predict_one(X[0], advance=False),
+                                  before.predict_one(X[0], advance=False))
+    # a streamed update widens the box by exactly its input, whatever the input's kind
+    for x in (np.array([5.0, -5.0]), [6.0, 0.0], np.array([0.0, -7.0], np.float32)):
+        m.update(x, [0.0])
+    lo2, hi2 = m.input_box
+    np.testing.assert_array_equal(lo2, [lo[0], -7.0])
+    np.testing.assert_array_equal(hi2, [6.0, hi[1]])

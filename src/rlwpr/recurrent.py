@@ -69,9 +69,22 @@ from . import _kernels as K
 from . import _layout as L
 from . import _params as P
 from ._mixins import SaveAndRules
-from .network import _C, Array, Network, _bad, conf_code, network_class
+from .network import _C, _F64, _ND, Array, Network, _bad, conf_code, network_class
 
 _network_update = Network.update
+_BOX: list[Any] = []  # [widen_box, clip_to_box] entry points, once _box_entries ran
+
+
+def _box_entries() -> list[Any]:
+    """The compiled entry points (no type dispatch) of K.widen_box and K.clip_to_box for
+    a C-contiguous (2, n) box and float64 vectors of any stride (the kernels check the
+    lengths); called only with arguments of exactly these types."""
+    if not _BOX:
+        from numba import types as T
+
+        box, v = T.float64[:, ::1], T.float64[:]
+        _BOX[:] = [K.widen_box.compile((box, v)), K.clip_to_box.compile((v, box, v))]
+    return _BOX
 _RECURRENCE = {"local": 0, "global": 1}
 _SCHEDULE = {"all": 0, "cyclic": 1}
 _LOCAL_MODELS = {"pls": L.LM_PLS, "rls": L.LM_RLS}
@@ -147,9 +160,9 @@ class RLWPR(SaveAndRules, Network):
         super().__init__(int(n_in) + len(taps), n_out, **params)
         self._xa = np.zeros(self.n_in)
         # the box of the network inputs learned from (rlwpr.md §1c): lo > hi while
-        # nothing is learned; (−inf, +inf) when unknown (a file written without it)
-        self._lo = np.full(self.n_in, np.inf)
-        self._hi = np.full(self.n_in, -np.inf)
+        # nothing is learned; (−inf, +inf) when unknown (a file written without it).
+        # Row 0 lo, row 1 hi (one array: the compiled widen and clip take it whole).
+        self._box = np.array([np.full(self.n_in, np.inf), np.full(self.n_in, -np.inf)])
         self._clip = self._params["outside"] == "clip"
         # streamed warm-up (rlwpr.md §1, "Streaming and the norms"): held-back samples
         # and resets of a fresh network whose norms are still to be estimated
@@ -235,7 +248,10 @@ class RLWPR(SaveAndRules, Network):
         if not len(self._taps):
             if self._warm is None:  # the common call: straight to Network.update's fast path
                 r = _network_update(self, x, y, out)
-                self._seen(x)
+                if type(x) is _ND and x.ndim == 1 and x.dtype is _F64:  # _seen, inlined
+                    (_BOX or _box_entries())[0](self._box, x)
+                else:
+                    self._seen(x)
                 return r
             return self._update_net(x, y, out)
         x = self._x_net(x, advance=False)
@@ -246,8 +262,9 @@ class RLWPR(SaveAndRules, Network):
 
     def _seen(self, x: ArrayLike) -> None:
         """Widen the input box to a learned network input x (n_in,) (rlwpr.md §1c)."""
-        np.minimum(self._lo, x, out=self._lo)
-        np.maximum(self._hi, x, out=self._hi)
+        if not (type(x) is _ND and x.dtype is _F64 and x.ndim == 1):
+            x = np.asarray(x, dtype=np.float64).reshape(-1)
+        (_BOX or _box_entries())[0](self._box, x)
 
     def _seen_rows(self, X: Array) -> None:
         """Widen the input box to learned network inputs X (N, n_in)."""
@@ -262,7 +279,7 @@ class RLWPR(SaveAndRules, Network):
         a prediction's inputs are clipped into it (rlwpr.md §1c). lo > hi (±inf) before
         anything is learned; (−inf, +inf) for a model loaded from a file written without
         it (nothing clipped)."""
-        return self._lo.copy(), self._hi.copy()
+        return self._box[0].copy(), self._box[1].copy()
 
     def _learn_batch(self, X: Array, Y: Array) -> Array:
         out = super()._learn_batch(X, Y)
@@ -273,7 +290,17 @@ class RLWPR(SaveAndRules, Network):
                  out: Array | None = None):
         """Network._predict at the inputs clipped into the input box (``outside="clip"``,
         once something is learned); a bad X is left to Network._predict to refuse."""
-        if self._clip and self._lo[0] <= self._hi[0]:
+        if self._clip:
+            if type(X) is _ND and X.ndim == 1 and X.dtype is _F64:  # one sample: compiled
+                buf = getattr(self._tls, "xc", None)  # this thread's: no allocation
+                if buf is None or buf.shape[0] != self.n_in:
+                    buf = self._tls.xc = np.empty(self.n_in)
+                if (_BOX or _box_entries())[1](X, self._box, buf):
+                    return super()._predict(buf, cutoff, return_conf, advance, out)
+                # a NaN / inf or a wrong length: refused by Network._predict, not clipped
+                return super()._predict(X, cutoff, return_conf, advance, out)
+            if not self._box[0, 0] <= self._box[1, 0]:  # nothing learned: nothing to clip
+                return super()._predict(X, cutoff, return_conf, advance, out)
             if type(X) is not np.ndarray or X.dtype != np.float64:
                 try:
                     X = np.asarray(X, dtype=np.float64)
@@ -285,21 +312,22 @@ class RLWPR(SaveAndRules, Network):
                 buf = getattr(self._tls, "xc", None)  # this thread's: no allocation
                 if buf is None or buf.shape[0] != self.n_in:
                     buf = self._tls.xc = np.empty(self.n_in)
-                X = np.clip(X, self._lo, self._hi, out=buf)
+                X = np.clip(X, self._box[0], self._box[1], out=buf)
             elif X.ndim == 2 and X.shape[1] == self.n_in:
-                X = np.clip(X, self._lo, self._hi)
+                X = np.clip(X, self._box[0], self._box[1])
         return super()._predict(X, cutoff, return_conf, advance, out)
 
     def jacobian(self, x: ArrayLike, cutoff: float = 0.001) -> Array:
         """∂ŷ/∂x at one network input x (n_in,), as :meth:`Network.jacobian
         <rlwpr.network.Network.jacobian>`; with ``outside="clip"`` that of the clipped
         network: taken at the clipped input, 0 along every input outside the box."""
-        if not (self._clip and self._lo[0] <= self._hi[0]):
+        if not (self._clip and self._box[0, 0] <= self._box[1, 0]):
             return super().jacobian(x, cutoff)
         self._check_x(x)  # NaN / inf refused, not clipped finite
         xv = self._vec(x, self.n_in, "x")
-        J = super().jacobian(np.clip(xv, self._lo, self._hi), cutoff)
-        J[:, (xv < self._lo) | (xv > self._hi)] = 0.0
+        lo, hi = self._box
+        J = super().jacobian(np.clip(xv, lo, hi), cutoff)
+        J[:, (xv < lo) | (xv > hi)] = 0.0
         return J
 
     def _update_net(self, x: ArrayLike, y: ArrayLike, out: Array | None) -> Array:
@@ -693,8 +721,8 @@ class RLWPR(SaveAndRules, Network):
     def _state(self) -> dict[str, Array]:
         with self._lock:  # RFs and input box of one state
             st = super()._state()
-            if np.isfinite(self._lo).all() and np.isfinite(self._hi).all():
-                st["box_lo"], st["box_hi"] = self._lo.copy(), self._hi.copy()
+            if np.isfinite(self._box).all():
+                st["box_lo"], st["box_hi"] = self._box[0].copy(), self._box[1].copy()
         return st
 
     def _set_extra_state(self, arrays: dict[str, Array], where: str) -> None:
@@ -706,7 +734,7 @@ class RLWPR(SaveAndRules, Network):
             raise ValueError(f"{where} has entries {bad} an RLWPR does not have")
         if not arrays:
             if any(self.num_rfs) or self.n_data:
-                self._lo[:], self._hi[:] = -np.inf, np.inf
+                self._box[0], self._box[1] = -np.inf, np.inf
             return
         lo, hi = arrays.get("box_lo"), arrays.get("box_hi")
         if lo is None or hi is None:
@@ -717,7 +745,7 @@ class RLWPR(SaveAndRules, Network):
                                  f"values, got shape {a.shape}")
         if not (lo <= hi).all():
             raise ValueError(f"the input box in {where} has box_lo > box_hi")
-        self._lo[:], self._hi[:] = lo, hi
+        self._box[0], self._box[1] = lo, hi
 
     # ------------------------------------------------------------------ inspection
     def _extra_fields(self, j: int, rfs: dict[str, Array]) -> None:

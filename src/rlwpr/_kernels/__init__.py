@@ -15,13 +15,15 @@ One module per concern (``docs/architecture.md`` has the map):
 * local models: PLS (LWPR, :mod:`.pls`) and full RLS (RFWR, :mod:`.rls`);
 * the recurrent extension (RLWPR, :mod:`.recurrence`), wrapping whichever
   local model;
-* the entry points: :mod:`.update`, :mod:`.predict`, :mod:`.slopes`.
+* the entry points: :mod:`.update`, :mod:`.predict`, :mod:`.slopes`; RLWPR's input box
+  (:mod:`.box`).
 
 This package's namespace is what the Python side calls.
 """
 
 from ._config import BAD_X, BAD_Y, BIG_X, BIG_Y, M_MAX, NOT_FAST, OK, RLS_P_MAX, VALUE_MAX
 from .activation import _active_set
+from .box import clip_to_box, widen_box
 from .lifecycle import _init_rf, new_rf
 from .neighbours import rebuild_neighbours
 from .predict import predict_batch, predict_batch_parallel, predict_fast, predict_one
@@ -32,7 +34,9 @@ from .update import update, update_batch, update_fast
 
 __all__ = [
     "BAD_X", "BAD_Y", "BIG_X", "BIG_Y", "M_MAX", "NOT_FAST", "OK", "RLS_P_MAX", "VALUE_MAX",
-    "_active_set", "_init_rf", "_rec_rls", "jacobian", "learn_samples", "local_slopes", "new_rf",
+    "_active_set", "_init_rf", "_rec_rls", "clip_to_box", "jacobian", "learn_samples",
+    "local_slopes", "new_rf",
     "predict_batch", "predict_batch_parallel", "predict_fast", "predict_one",
     "rebuild_neighbours", "reset_recurrence", "update", "update_batch", "update_fast",
+    "widen_box",
 ]
