@@ -236,10 +236,14 @@ def test_e3_failure_is_reported_not_a_crash(tmp_path, monkeypatch):
 
     monkeypatch.setattr(e3, "run_e3", failing)
     small = tmp_path / "small.json"
-    small.write_text(json.dumps({"quick": {
-        "e1": {"presentations": 3000, "eval_every": 3000},
-        "e3": {"settings": {"repetitions": 2}},
-        "peers": {"rows": ["ridge"]}}}))
+    small.write_text(json.dumps({"quick": {  # everything small: only E3's report is tested
+        "dataset": {"n_samples": 4000, "n_test": 600},
+        "e1": {"presentations": 3000, "eval_every": 3000, "eval_train_samples": 300,
+               "eval_test_samples": 300},
+        "e2": {"rounds": 1, "eval_samples": 50},
+        "e3": {"settings": {"repetitions": 2, "train_samples": 600, "train_epochs": 1}},
+        "e4": {"n_samples": 1500, "n_test": 500},
+        "peers": {"rows": ["ridge"], "other_toolbox": {"n_samples": 200}}}}))
     out = tmp_path / "rep"
     args = _parser().parse_args(["reproduce", "--quick", "--out", str(out), "--quiet",
                                  "--config", str(small)])
