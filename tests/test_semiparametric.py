@@ -465,7 +465,7 @@ def test_residual_outside_its_data_box(tmp_path: Path) -> None:
     # the prediction update returns (made before learning) is the one predict made
     before = fade.predict(far)
     np.testing.assert_array_equal(fade.update(far, np.zeros(2)), before)
-    assert fade._rhi[0] == far[0] and fade._rlo[1] == far[1]  # the box grew
+    assert fade._rbox[1, 0] == far[0] and fade._rbox[0, 1] == far[1]  # the box grew
     p = tmp_path / "m.npz"
     fade.save(p)
     back = rlwpr.load(p)

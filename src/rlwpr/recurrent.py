@@ -291,29 +291,21 @@ class RLWPR(SaveAndRules, Network):
         """Network._predict at the inputs clipped into the input box (``outside="clip"``,
         once something is learned); a bad X is left to Network._predict to refuse."""
         if self._clip:
-            if type(X) is _ND and X.ndim == 1 and X.dtype is _F64:  # one sample: compiled
-                buf = getattr(self._tls, "xc", None)  # this thread's: no allocation
-                if buf is None or buf.shape[0] != self.n_in:
-                    buf = self._tls.xc = np.empty(self.n_in)
-                if (_BOX or _box_entries())[1](X, self._box, buf):
-                    return super()._predict(buf, cutoff, return_conf, advance, out)
-                # a NaN / inf or a wrong length: refused by Network._predict, not clipped
-                return super()._predict(X, cutoff, return_conf, advance, out)
-            if not self._box[0, 0] <= self._box[1, 0]:  # nothing learned: nothing to clip
-                return super()._predict(X, cutoff, return_conf, advance, out)
-            if type(X) is not np.ndarray or X.dtype != np.float64:
+            if not (type(X) is _ND and X.dtype is _F64):
+                self._check_feature_names(X)  # before a table's names are lost
                 try:
                     X = np.asarray(X, dtype=np.float64)
                 except (TypeError, ValueError):
                     return super()._predict(X, cutoff, return_conf, advance, out)
-            if not np.isfinite(X).all():  # refused by Network._predict, not clipped finite
-                return super()._predict(X, cutoff, return_conf, advance, out)
-            if X.ndim == 1 and X.shape[0] == self.n_in:
-                buf = getattr(self._tls, "xc", None)  # this thread's: no allocation
+            if X.ndim == 1:  # one sample: compiled, into this thread's buffer
+                buf = getattr(self._tls, "xc", None)
                 if buf is None or buf.shape[0] != self.n_in:
                     buf = self._tls.xc = np.empty(self.n_in)
-                X = np.clip(X, self._box[0], self._box[1], out=buf)
-            elif X.ndim == 2 and X.shape[1] == self.n_in:
+                if (_BOX or _box_entries())[1](X, self._box, buf):
+                    X = buf
+                # else a NaN / inf or a wrong length: refused below, not clipped
+            elif (X.ndim == 2 and X.shape[1] == self.n_in and self._box[0, 0] <= self._box[1, 0]
+                  and np.isfinite(X).all()):  # (a NaN / inf is refused below)
                 X = np.clip(X, self._box[0], self._box[1])
         return super()._predict(X, cutoff, return_conf, advance, out)
 

@@ -55,6 +55,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _semiparametric_kernels as K
 from ._files import NpzReader, atomic_write
+from ._kernels import widen_box
 from ._version import MODEL_FORMAT, MODEL_FORMAT_VERSION, __version__
 from .network import conf_code
 
@@ -295,8 +296,7 @@ class SemiparametricDynamics:
         self._w_set = not (isinstance(ts, str) and ts == "auto")
         self._rk = len(p["residual_inputs"].split(",")) * n  # the residual's input width
         # the box of the residual learner's inputs so far (lo > hi: nothing learned yet)
-        self._rlo = np.full(self._rk, np.inf)
-        self._rhi = np.full(self._rk, -np.inf)
+        self._rbox = np.array([np.full(self._rk, np.inf), np.full(self._rk, -np.inf)])
         self._xq = np.empty(self._rk)  # one sample's query point (update, predict)
         # the joint basis's constant arguments: smoothing velocity, smooth-sign id
         self._basis_args = (p["coulomb_smoothing"], K.SIGN_IDS[p["coulomb_shape"]])
@@ -559,8 +559,7 @@ class SemiparametricDynamics:
                 if order != "residual_first":  # the error left by the updated parameters
                     K.apply(A, sp[4], phys)
                 res.update(xr, yv - phys)
-                np.minimum(self._rlo, xr, out=self._rlo)
-                np.maximum(self._rhi, xr, out=self._rhi)
+                widen_box(self._rbox, xr)
             self._cur, self._spare = sp, cur
             self._n_updates += 1
             return before
@@ -696,7 +695,7 @@ class SemiparametricDynamics:
         its prediction (a number, or (N,)): ``residual_outside`` (the constructor's
         docstring); the learner's own query and weight 1 before it has learned."""
         mode = self._params["residual_outside"]
-        lo, hi = self._rlo, self._rhi
+        lo, hi = self._rbox
         if mode == "extrapolate" or not lo[0] <= hi[0]:
             return Xr, 1.0
         if Xr.ndim == 1:  # one sample (update, predict, jacobian): a preallocated buffer
@@ -805,7 +804,7 @@ class SemiparametricDynamics:
             return Jr
         Jr[:, xq != xr] = 0.0
         if self._params["residual_outside"] == "fade":
-            L = np.maximum(0.25 * (self._rhi - self._rlo), 1e-12)
+            L = np.maximum(0.25 * (self._rbox[1] - self._rbox[0]), 1e-12)
             Jr = gate * Jr - np.outer(self._residual_step(xq), gate * (xr - xq) / L ** 2)
         return Jr
 
@@ -896,7 +895,7 @@ class SemiparametricDynamics:
                       "theta0": self.theta0.copy(), "prior_sd": self.prior_sd.copy(),
                       "w": self._w.copy()}
             # the residual's input box (+inf / -inf before it has learned)
-            arrays["residual_lo"], arrays["residual_hi"] = self._rlo.copy(), self._rhi.copy()
+            arrays["residual_lo"], arrays["residual_hi"] = self._rbox.copy()
             if self._residual is not None:
                 arrays["residual"] = np.frombuffer(_model_bytes(self._residual),
                                                    dtype=np.uint8).copy()
@@ -986,7 +985,7 @@ class SemiparametricDynamics:
                 raise ValueError(f"{where}: the residual's input box must be two "
                                  f"({model._rk},) arrays, finite with lo <= hi (or +inf "
                                  "and -inf before the residual has learned)")
-            model._rlo[:], model._rhi[:] = lo, hi
+            model._rbox[0], model._rbox[1] = lo, hi
         model._n_updates = nu
         model._w_set = bool(header.get("w_set", True))
         rp = header.get("residual_params", {})
