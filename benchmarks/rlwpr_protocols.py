@@ -1,7 +1,7 @@
 """RLWPR (q, q̇) against LWPR on several protocols of one log (prints markdown and JSON).
 
     python benchmarks/rlwpr_protocols.py [CSV] [--protocols split,folds,time]
-        [--rows 0,1,2,3] [--epochs 10] [--out FILE.jsonl]
+        [--rows 0,1,2,3] [--epochs 10] [--lag L] [--out FILE.jsonl]
 
 CSV: a log ``rlwpr import`` reads (default: the KUKA LWR log, ``$RLWPR_KUKA_CSV`` or
 ``kuka_lwr_log.csv`` in ``$RLWPR_KUKA_LWR``; skips with one line when absent).
@@ -18,7 +18,11 @@ Protocols (each a list of train/test partitions of the imported log, by movement
 Rows (the ``rlwpr train`` defaults: the configuration's E1 parameters, 10 epochs of the
 training rows, RLWPR with input history on q̇ in sample order, guarded on the training
 movements, free-running): 0 LWPR (q, q̇); 1 LWPR (q, q̇, q̈ causal, the importer's
-``butter-causal``); 2 RLWPR (q, q̇) defaults; 3 RLWPR (q, q̇) output recurrence only.
+``butter-causal``); 2 RLWPR (q, q̇) defaults; 3 RLWPR (q, q̇) output recurrence only;
+4 LWPR on (q, q̇, q̇(n) − q̇(n−L)), the causal features of RLWPR's input history at lag
+``--lag`` L (its feed-forward part when the guard closes every recurrence: the screen
+of ``docs/rlwpr-e1.md`` §12). ``--lag`` also sets RLWPR's ``history_lag`` in rows 2-3
+(default: what ``rlwpr train`` chooses from the log's sample rate).
 Every trained network is also evaluated with its inputs clipped into the box of the
 training inputs it has seen (``clip``: per input, the smallest and largest training
 value — for RLWPR including its input-history differences), the same network, so the
@@ -71,6 +75,19 @@ def partitions(ds: Any, protocol: str) -> list[tuple[str, np.ndarray, np.ndarray
     raise ValueError(f"unknown protocol {protocol!r}")
 
 
+def lagged_features(Xall: np.ndarray, mv: np.ndarray, cols: list[int], lag: int
+                    ) -> np.ndarray:
+    """Xall followed by x_i(n) − x_i(n − lag) of the columns ``cols``, within every
+    movement of ``mv`` (x taken as constant before the movement's first row), computed
+    here independently of RLWPR (row 4's features)."""
+    D = np.zeros((len(Xall), len(cols)))
+    for k in np.unique(mv):
+        r = np.flatnonzero(mv == k)
+        V = Xall[r][:, cols]
+        D[r] = V - V[np.maximum(np.arange(len(r)) - lag, 0)]
+    return np.hstack([Xall, D])
+
+
 def pieces(mask: np.ndarray, mv: np.ndarray) -> list[np.ndarray]:
     """Row indices of the runs of consecutive rows of one movement inside ``mask``."""
     rows = np.flatnonzero(mask)
@@ -121,22 +138,30 @@ def _evaluate(model: Any, Xall: np.ndarray, Yall: np.ndarray, mv: np.ndarray,
 
 
 def run_row(row: int, ds: Any, tr: np.ndarray, te: np.ndarray, epochs: int, cfg: dict,
-            guard_window: float = 0.0, hold: bool = False) -> dict[str, Any]:
+            guard_window: float = 0.0, hold: bool = False, lag: int | None = None
+            ) -> dict[str, Any]:
     """Train row ``row`` on the rows ``tr``, evaluate on ``te``. ``guard_window`` > 0
     (RLWPR): also re-apply the guard on the last ``guard_window`` of every training
-    movement (keys ``gw_*``); ``hold``: those windows are left out of the training."""
+    movement (keys ``gw_*``); ``hold``: those windows are left out of the training.
+    ``lag``: RLWPR's ``history_lag`` and row 4's lag (None: from the log's rate)."""
     mv = np.asarray(ds.data["movement"])
     inputs = "q,qd,qdd" if row == 1 else "q,qd"
     Xall, Yall = ds.inputs(inputs), ds.targets()
+    if lag is None:
+        lag = e1.history_lag(ds.generation.get("sample_rate_hz"))
+    if row == 4:
+        Xall = lagged_features(Xall, mv, e1.history_indices(ds, inputs, "qd"), lag)
     win = _windows(tr, mv, guard_window) if guard_window > 0 else np.zeros(len(mv), bool)
     if hold:
         tr = tr & ~win
     train = ds.subset(tr, "train")
     X, Y, g = Xall[tr], Yall[tr], mv[tr]
-    if row >= 2:
+    if row in (2, 3):
         params = e1.rlwpr_params(train, cfg["rlwpr"], "q,qd")
         if row == 3:
             params["input_history"] = []
+        else:
+            params["history_lag"] = lag
         model: Any = RLWPR(X.shape[1], Y.shape[1], **params)
         order = e1._order_of(cfg)
     else:
@@ -153,7 +178,8 @@ def run_row(row: int, ds: Any, tr: np.ndarray, te: np.ndarray, epochs: int, cfg:
     else:
         Xn = X
     lo, hi = Xn.min(0), Xn.max(0)
-    res: dict[str, Any] = {"secs": secs, "rfs": [min(model.num_rfs), max(model.num_rfs)]}
+    res: dict[str, Any] = {"secs": secs, "rfs": [min(model.num_rfs), max(model.num_rfs)],
+                           "lag": lag}
     _evaluate(model, Xall, Yall, mv, te, lo, hi, res)
     if isinstance(model, RLWPR):
         res["box_matches"] = bool(np.array_equal(model.input_box[0], lo)
@@ -170,9 +196,10 @@ def run_row(row: int, ds: Any, tr: np.ndarray, te: np.ndarray, epochs: int, cfg:
     return res
 
 
-def e1_rows(rows: list[int], out: str | None) -> None:
+def e1_rows(rows: list[int], out: str | None, lag: int | None = None) -> None:
     """E1 quick (``configs/paper.json`` quick, seed 0): the same rows on E1's inputs
-    (desired q_d, q̇_d; row 1 with q̈_d), the configuration's budget, the whole test set."""
+    (desired q_d, q̇_d; row 1 with q̈_d), the configuration's budget, the whole test set;
+    ``lag``: as :func:`run_row` (None: from the data set's 100 Hz rate)."""
     from rlwpr.datasets import make_dataset
     from rlwpr.experiments.reproduce import load_config
     from rlwpr.recurrent import split_sequences
@@ -181,13 +208,25 @@ def e1_rows(rows: list[int], out: str | None) -> None:
     dc, c = cfg["dataset"], cfg["e1"]
     ds = make_dataset(n_samples=int(dc["n_samples"]), seed=0, n_test=int(dc["n_test"]),
                       coulomb=bool(dc["coulomb"]))
+    if lag is None:
+        lag = e1.history_lag(ds.generation.get("sample_rate_hz"))
     for r in rows:
         inputs = "q_d,qd_d,qdd_d" if r == 1 else "q_d,qd_d"
         d = e1.training_data(ds, inputs, c, 0)
-        if r >= 2:
+        if r == 4:  # the lagged difference of q̇_d as LWPR features, per movement
+            cols = e1.history_indices(ds.train, inputs, "qd_d")
+            d = {**d, "X": lagged_features(d["X"], d["groups"], cols, lag),
+                 "X_test": lagged_features(d["X_test"], d["groups_test"], cols, lag)}
+            tr_ev = d["evals"]["train"]
+            te_ev = d["evals"]["test"]
+            d["evals"] = {k: (lagged_features(e[0], e[2], cols, lag), e[1], e[2])
+                          for k, e in (("train", tr_ev), ("test", te_ev))}
+        if r in (2, 3):
             params = e1.rlwpr_params(ds.train, c["rlwpr"])
             if r == 3:
                 params["input_history"] = []
+            else:
+                params["history_lag"] = lag
             model: Any = RLWPR(d["X"].shape[1], d["Y"].shape[1], **params)
             order = e1._order_of(c)
         else:
@@ -197,7 +236,8 @@ def e1_rows(rows: list[int], out: str | None) -> None:
         e1.train_with_curve(model, d["X"], d["Y"], d["groups"], P, P, d["evals"], seed=0,
                             **order)
         res: dict[str, Any] = {"protocol": "e1 quick", "part": "test", "row": ROWS[r],
-                               "secs": time.perf_counter() - t}
+                               "secs": time.perf_counter() - t, "lag": lag,
+                               "rfs": [min(model.num_rfs), max(model.num_rfs)]}
         Xt, Yt, gt = d["X_test"], d["Y_test"], d["groups_test"]
         if isinstance(model, RLWPR):
             for mode in ("plain", "clip"):
@@ -217,7 +257,7 @@ def e1_rows(rows: list[int], out: str | None) -> None:
 
 
 ROWS = ["LWPR (q, q̇)", "LWPR (q, q̇, q̈ causal)", "RLWPR (q, q̇) defaults",
-        "RLWPR (q, q̇) output recurrence only"]
+        "RLWPR (q, q̇) output recurrence only", "LWPR (q, q̇, q̇(n) − q̇(n−L))"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -233,9 +273,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="RLWPR: re-guard on the last this fraction of every training movement")
     ap.add_argument("--hold", action="store_true",
                     help="with --guard-window: leave those windows out of the training")
+    ap.add_argument("--lag", type=int, default=None,
+                    help="RLWPR's history_lag and row 4's lag (default: from the log's rate)")
     a = ap.parse_args(argv)
     if a.e1:
-        e1_rows([int(r) for r in a.rows.split(",")], a.out)
+        e1_rows([int(r) for r in a.rows.split(",")], a.out, a.lag)
         return 0
     from rlwpr.data import import_log
     from rlwpr.experiments.reproduce import load_config
@@ -260,7 +302,7 @@ def main(argv: list[str] | None = None) -> int:
                 with open(a.out, "a") as f:
                     f.write(json.dumps(rec) + "\n")
             for r in rows:
-                res = run_row(r, ds, tr, te, a.epochs, cfg, a.guard_window, a.hold)
+                res = run_row(r, ds, tr, te, a.epochs, cfg, a.guard_window, a.hold, a.lag)
                 rec = {"protocol": proto, "part": name, "row": ROWS[r], **res}
                 print(json.dumps(rec), flush=True)
                 if a.out:

@@ -343,8 +343,13 @@ RECURRENT: dict[str, Param] = {
                            "was at least this (else the network's; rlwpr.md §1)"),
     "nonneg_recurrence": Param(False, Boolean(), "keep β_rec ≥ 0"),
     "input_history": Param((), Indices(),
-                           "inputs whose one-step difference x_i(n) − x_i(n−1) is appended "
-                           "to the local models' inputs (input history; rlwpr.md §1b)"),
+                           "inputs whose difference x_i(n) − x_i(n−L) (L = history_lag) is "
+                           "appended to the local models' inputs (input history; rlwpr.md "
+                           "§1b)"),
+    "history_lag": Param(1, Integer(1, 10_000),
+                         "the input history's lag L in samples: the local models see "
+                         "x_i(n) − x_i(n−L) (1: the one-step difference; rlwpr train sets "
+                         "it from a log's sample rate; rlwpr.md §1b)"),
     "norm_warmup": Param(1000, Integer(0),
                          "streamed update() on a fresh network with norm_in / norm_out None: "
                          "the first this many samples are held back, the norms set to their "

@@ -36,8 +36,10 @@ The readings of the paper that ``rlwpr.md`` fixes, and this implementation follo
   2n samples on its first projection, LWPR's own rule; ours: before, the only bound
   on a new RF's Γ was LWPR's absolute init_S2, which made β_rec's learning depend
   on the input normalisation);
-* ``input_history`` (ours): the one-step differences of chosen inputs are inputs of
-  the local models too (an output recurrence cannot differentiate its inputs);
+* ``input_history`` (ours): the differences x_i(n) − x_i(n−L) of chosen inputs are
+  inputs of the local models too (an output recurrence cannot differentiate its
+  inputs); L = ``history_lag`` samples (default 1; ``rlwpr train`` sets it from a log's
+  sample rate);
 * streamed :meth:`RLWPR.update` on a fresh network estimates norms left None from
   its first ``norm_warmup`` samples, held back and then learned (ours);
 * ``teacher_forcing=True`` (off-line training only): the history is the
@@ -124,10 +126,11 @@ class RLWPR(SaveAndRules, Network):
     relative error reduction the recurrent term must achieve for an RF to use
     it, default 0.2; None: always used), ``local_model`` ("pls" as LWPR, or
     "rls" as RFWR, with ``init_P``), ``input_history`` (indices of inputs whose
-    one-step difference x_i(n) − x_i(n−1) the local models also see; then ``n_in``
+    difference x_i(n) − x_i(n−L) the local models also see; then ``n_in``
     counts them and ``n_in_raw`` is what the caller gives; ``docs/algorithm/rlwpr.md``
-    §1b), ``norm_warmup`` (samples a streamed :meth:`update` holds back to estimate
-    norms left None, default 1000; 0: norms of 1). Unlike LWPR, ``template_projections``
+    §1b), ``history_lag`` (that lag L in samples, default 1), ``norm_warmup``
+    (samples a streamed :meth:`update` holds back to estimate norms left None,
+    default 1000; 0: norms of 1). Unlike LWPR, ``template_projections``
     defaults to False: an RF created next to a trustworthy one copies its metric but
     starts with 2 projections.
     """
@@ -145,6 +148,8 @@ class RLWPR(SaveAndRules, Network):
         self._LM = _LOCAL_MODELS[lm]  # instance attribute: the local-model type of this network
         taps = T["input_history"].constraint.check("input_history",
                                                    params.get("input_history", ()))
+        lag = int(T["history_lag"].constraint.check("history_lag",  # type: ignore[arg-type]
+                                                    params.get("history_lag", 1)))
         if not isinstance(n_in, numbers.Integral) or isinstance(n_in, bool) or n_in < 1:
             raise _bad(f"n_in must be a positive integer, got {n_in!r}")
         if any(i >= n_in for i in taps):
@@ -155,7 +160,12 @@ class RLWPR(SaveAndRules, Network):
         #: plus one difference per ``input_history`` index (rlwpr.md §1b)
         self.n_in_raw = int(n_in)
         self._taps = np.array(taps, dtype=np.int64)
-        self._xprev = np.zeros(len(taps))
+        #: the input history's lag L (``history_lag``) and a ring of the last L values of
+        #: the ``input_history`` inputs: row (n mod L) holds x(n − L) at step n, every row
+        #: x(0) after a trajectory's first step (the input constant before it)
+        self._lag = lag
+        self._xprev = np.zeros((lag, len(taps)))
+        self._xpos = 0
         self._have_prev = False
         super().__init__(int(n_in) + len(taps), n_out, **params)
         self._xa = np.zeros(self.n_in)
@@ -196,33 +206,54 @@ class RLWPR(SaveAndRules, Network):
     # ------------------------------------------------------------------ input history
     @property
     def input_history(self) -> tuple[int, ...]:
-        """Indices of the inputs whose one-step difference the local models also see."""
+        """Indices of the inputs whose difference x_i(n) − x_i(n−L) the local models also
+        see (L = :attr:`history_lag`)."""
         return tuple(int(i) for i in self._taps)
+
+    @property
+    def history_lag(self) -> int:
+        """The input history's lag L in samples (``history_lag``, rlwpr.md §1b)."""
+        return self._lag
 
     def with_input_history(self, X: ArrayLike) -> Array:
         """One trajectory's network inputs (N, n_in): X (N, n_in_raw) followed by the
-        difference x_i(n) − x_i(n−1) of every ``input_history`` input i, 0 at the first
-        row (the input taken as constant before the trajectory, as after :meth:`reset`).
-        What the local models and the rules (``rlwpr.fuzzy``) see."""
+        difference x_i(n) − x_i(n−L) (L = ``history_lag``) of every ``input_history``
+        input i; for n < L it is x_i(n) − x_i(0) (the input taken as constant before the
+        trajectory, as after :meth:`reset`), so 0 at the first row. What the local models
+        and the rules (``rlwpr.fuzzy``) see."""
         Xv = self._batch(X, self.n_in_raw, "X")
         if not len(self._taps):
             return Xv
-        D = np.zeros((Xv.shape[0], len(self._taps)))
-        D[1:] = np.diff(Xv[:, self._taps], axis=0)
-        return np.hstack([Xv, D])
+        V = Xv[:, self._taps]
+        back = np.maximum(np.arange(Xv.shape[0]) - self._lag, 0)  # row n − L, at least 0
+        return np.hstack([Xv, V - V[back]])
 
     def _x_net(self, x: ArrayLike, advance: bool) -> Array:
-        """One sample's network input (validated), from the stream's previous input;
-        ``advance``: this sample becomes the previous input."""
+        """One sample's network input (validated), from the stream's last L inputs;
+        ``advance``: this sample joins them (the oldest leaves the ring)."""
         xv = self._vec(x, self.n_in_raw, "x")
         xa, t, r = self._xa, self._taps, self.n_in_raw
         xa[:r] = xv
+        old = self._xprev[self._xpos]  # x(n − L)
         for k in range(len(t)):
-            xa[r + k] = xv[t[k]] - self._xprev[k] if self._have_prev else 0.0
+            xa[r + k] = xv[t[k]] - old[k] if self._have_prev else 0.0
         if advance:
-            self._xprev[:] = xv[t]
-            self._have_prev = True
+            if self._have_prev:
+                old[:] = xv[t]
+            else:  # a trajectory's first step: x(n) = x(0) for every n < 0 too
+                self._xprev[:] = xv[t]
+                self._have_prev = True
+            self._xpos = (self._xpos + 1) % self._lag
         return xa
+
+    def _set_input_state(self, Xv: Array) -> None:
+        """The stream's input ring after the trajectory of network inputs Xv (N, n_in),
+        as :meth:`_x_net` would have left it (N ≥ 1)."""
+        N, L = Xv.shape[0], self._lag
+        ms = np.arange(N - L, N)
+        self._xprev[ms % L] = Xv[np.maximum(ms, 0)][:, self._taps]
+        self._xpos = N % L
+        self._have_prev = True
 
     # ------------------------------------------------------------------ streaming warm-up
     @property
@@ -415,6 +446,7 @@ class RLWPR(SaveAndRules, Network):
         """
         y0 = self._history(y_prev, "y_prev")
         self._have_prev = False  # the input is taken as constant before the trajectory
+        self._xpos = 0
         with self._writer:
             if self._warm is not None:  # replayed at the warm-up's end
                 self._warm.append((None, None if y_prev is None else
@@ -509,8 +541,7 @@ class RLWPR(SaveAndRules, Network):
         Xv = self.with_input_history(X)
         r = self._predict_seq(Xv, cutoff, return_conf, y_prev, history)
         if len(self._taps) and len(Xv):
-            self._xprev[:] = Xv[-1, self._taps]
-            self._have_prev = True
+            self._set_input_state(Xv)
         return r
 
     def _predict_seq(self, X: Array, cutoff: float, return_conf: bool,
@@ -738,6 +769,16 @@ class RLWPR(SaveAndRules, Network):
         if not (lo <= hi).all():
             raise ValueError(f"the input box in {where} has box_lo > box_hi")
         self._box[0], self._box[1] = lo, hi
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # a pickle written before history_lag: the one-step history (lag 1, its one
+        # previous input as the ring's only row)
+        if "_lag" not in state and "_xprev" in state:
+            state = {**state, "_lag": 1, "_xpos": 0,
+                     "_xprev": np.asarray(state["_xprev"], dtype=np.float64).reshape(1, -1)}
+            if isinstance(state.get("_params"), dict):
+                state["_params"] = {**state["_params"], "history_lag": 1}
+        super().__setstate__(state)
 
     # ------------------------------------------------------------------ inspection
     def _extra_fields(self, j: int, rfs: dict[str, Array]) -> None:

@@ -54,9 +54,10 @@ def default_names(model: object) -> tuple[list[str] | None, list[str] | None, st
         return None, None, None, None
     names = [f"{f}{j}" for f in fields for j in range(1, n_out + 1)]
     units = [_UNITS[f] for f in fields for _ in range(n_out)]
-    for i in getattr(model, "input_history", ()):  # RLWPR's input differences (rlwpr.md §1b)
-        names.append(f"Δ{names[i]}")
-        units.append(f"{units[i]} per sample")
+    lag = int(getattr(model, "history_lag", 1))  # RLWPR: x_i(n) − x_i(n−L) (rlwpr.md §1b)
+    for i in getattr(model, "input_history", ()):
+        names.append(f"Δ{names[i]}" if lag == 1 else f"Δ{lag}{names[i]}")
+        units.append(f"{units[i]} per sample" if lag == 1 else f"{units[i]} per {lag} samples")
     return names, units, target + "{j}", "N m"
 
 

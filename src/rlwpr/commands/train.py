@@ -153,9 +153,14 @@ def run(args: argparse.Namespace) -> int:
         cls(ds.n_joints * len(fields), ds.n_joints, **params)  # parameter values checked
         tr, te = ds.train, ds.test
         X, Y = tr.inputs(inputs), tr.targets()
-        if cls is RLWPR and "input_history" not in params:  # the config's fields → columns
-            params.update({k: v for k, v in e1.rlwpr_params(tr, spec, inputs).items()
-                           if k == "input_history"})
+        rate = ds.generation.get("sample_rate_hz")
+        rate = float(rate) if isinstance(rate, (int, float)) and rate > 0 else None
+        if cls is RLWPR:
+            if "input_history" not in params:  # the config's fields → columns
+                params.update({k: v for k, v in e1.rlwpr_params(tr, spec, inputs).items()
+                               if k == "input_history"})
+            if params.get("input_history") and "history_lag" not in params:
+                params["history_lag"] = e1.history_lag(rate)  # from the sample rate
         model = cls(X.shape[1], Y.shape[1], **params)
     except (UsageError, ConfigError, ValueError, TypeError, OSError, KeyError) as exc:
         print(f"rlwpr train: error: {exc}", file=sys.stderr)
@@ -195,7 +200,12 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         test = f"{curve.test_nmse[-1]:.4f}" if len(te) else "— (no test split)"
         done = curve.presentations[-1]
-        print(f"{cls.__name__} on {inputs} ({X.shape[1]} inputs): {done} presentations in "
+        hist = ""
+        if cls is RLWPR and model.input_history:  # what the input history is (rlwpr.md §1b)
+            at = f" at {rate:.4g} Hz" if rate is not None else ""
+            hist = (f"; input history on {len(model.input_history)} inputs, history_lag "
+                    f"{model.history_lag} samples{at}")
+        print(f"{cls.__name__} on {inputs} ({X.shape[1]} inputs{hist}): {done} presentations in "
               f"{secs:.1f} s; train nMSE {curve.train_nmse[-1]:.4f}, test nMSE {test}; "
               f"RFs per output {model.num_rfs}; wrote {args.out} "
               f"({time.perf_counter() - t0:.1f} s in all, of which {compile_s:.1f} s numba "

@@ -379,14 +379,30 @@ def history_indices(part: Any, inputs: str, fields: str | None) -> list[int]:
     return out
 
 
-def rlwpr_params(part: Any, rcfg: Mapping[str, Any], inputs: str | None = None
-                 ) -> dict[str, Any]:
+#: The time span [s] of RLWPR's input history on a data set that states its sample rate:
+#: ``history_lag = max(1, round(HISTORY_SPAN_S · rate))`` (docs/rlwpr-e1.md §12).
+HISTORY_SPAN_S = 0.01
+
+
+def history_lag(rate_hz: float | None, span_s: float = HISTORY_SPAN_S) -> int:
+    """RLWPR's ``history_lag`` for data sampled at ``rate_hz`` [Hz]: the number of
+    samples in ``span_s`` seconds, at least 1 (1 when the rate is unknown, None)."""
+    if rate_hz is None:
+        return 1
+    return max(1, round(float(span_s) * float(rate_hz)))
+
+
+def rlwpr_params(part: Any, rcfg: Mapping[str, Any], inputs: str | None = None,
+                 rate_hz: float | None = None) -> dict[str, Any]:
     """RLWPR's parameters of an ``e1.rlwpr`` section: its ``params`` and, when the section
-    names ``input_history`` fields, their columns among the inputs."""
+    names ``input_history`` fields, their columns among the inputs and — unless the
+    section's ``params`` give ``history_lag`` — the lag :func:`history_lag` chooses for
+    data sampled at ``rate_hz`` (None: unknown, lag 1)."""
     params = dict(rcfg.get("params", {}))
     cols = history_indices(part, inputs or rcfg["inputs"], rcfg.get("input_history"))
     if cols:
         params["input_history"] = cols
+        params.setdefault("history_lag", history_lag(rate_hz))
     return params
 
 
