@@ -205,9 +205,52 @@ def test_rules_labels_say_the_lag():
 
 
 def test_the_rate_rule():
-    assert e1.history_lag(None) == 1
-    for rate in (50.0, 100.0, 103.0, 150.0):
+    """max(1, round(span · rate)); the measured default span gives 1 at every rate."""
+    for rate in (None, 50.0, 100.0, 103.0, 1000.0, 8000.0):
         assert e1.history_lag(rate) == 1
-    assert e1.history_lag(1000.0) == max(1, round(e1.HISTORY_SPAN_S * 1000.0))
-    assert e1.history_lag(1000.0, span_s=0.02) == 20
-    assert e1.history_lag(1e7, span_s=1.0) == int(1e7)  # the parameter's bound refuses it
+    assert e1.history_lag(1000.0, span_s=0.01) == 10
+    assert e1.history_lag(103.0, span_s=0.01) == 1
+    assert e1.history_lag(100.0, span_s=0.025) == 2  # round half to even
+    assert e1.history_lag(1000.0, span_s=1e-4) == 1
+    assert e1.history_lag(None, span_s=0.01) == 1
+
+
+@pytest.mark.parametrize("span", [None, 0.01])
+def test_rlwpr_train_sets_the_lag_from_the_logs_rate(tmp_path, capsys, monkeypatch, span):
+    """On an imported 1 kHz log ``rlwpr train --model rlwpr --inputs q,qd`` chooses
+    history_lag from the sample rate (e1.history_lag: 1 with the measured span, 10 with
+    a 10 ms one), says so and stores it; ``--param history_lag=N`` overrides it; a bad
+    N is one line on stderr, exit 2."""
+    if span is not None:
+        monkeypatch.setattr(e1, "HISTORY_SPAN_S", span)
+    pytest.importorskip("pinocchio")
+    pytest.importorskip("scipy")
+    from rlwpr.cli import main
+    from rlwpr.data import load_dataset
+    from rlwpr.data.synthetic import synthetic_log, write_csv
+
+    write_csv(tmp_path / "arm.csv", synthetic_log(0.4, 1000.0, seed=3, n_trajectories=3))
+    data = tmp_path / "arm.npz"
+    assert main(["import", str(tmp_path / "arm.csv"), "--out", str(data), "--test", "0.3",
+                 "--quiet"]) == 0
+    rate = load_dataset(data).generation["sample_rate_hz"]
+    assert abs(rate - 1000.0) < 5.0
+    want = e1.history_lag(rate)
+    assert want == (1 if span is None else 10)
+    capsys.readouterr()
+    assert main(["train", str(data), "--model", "rlwpr", "--inputs", "q,qd",
+                 "--presentations", "300", "--out", str(tmp_path / "m.npz")]) == 0
+    line = capsys.readouterr().out
+    assert f"history_lag {want} at {rate:.4g} Hz" in line, line
+    m = load(tmp_path / "m.npz")
+    assert m.history_lag == want and m.input_history == tuple(range(7, 14))
+    assert main(["train", str(data), "--model", "rlwpr", "--inputs", "q,qd", "--quiet",
+                 "--presentations", "300", "--param", "history_lag=7",
+                 "--out", str(tmp_path / "m7.npz")]) == 0
+    assert load(tmp_path / "m7.npz").history_lag == 7
+    capsys.readouterr()
+    assert main(["train", str(data), "--model", "rlwpr", "--inputs", "q,qd", "--quiet",
+                 "--param", "history_lag=0", "--out", str(tmp_path / "bad.npz")]) == 2
+    err = capsys.readouterr().err
+    assert "history_lag" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "bad.npz").exists()

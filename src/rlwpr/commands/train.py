@@ -204,7 +204,7 @@ def run(args: argparse.Namespace) -> int:
         if cls is RLWPR and model.input_history:  # what the input history is (rlwpr.md §1b)
             at = f" at {rate:.4g} Hz" if rate is not None else ""
             hist = (f"; input history on {len(model.input_history)} inputs, history_lag "
-                    f"{model.history_lag} samples{at}")
+                    f"{model.history_lag}{at}")
         print(f"{cls.__name__} on {inputs} ({X.shape[1]} inputs{hist}): {done} presentations in "
               f"{secs:.1f} s; train nMSE {curve.train_nmse[-1]:.4f}, test nMSE {test}; "
               f"RFs per output {model.num_rfs}; wrote {args.out} "

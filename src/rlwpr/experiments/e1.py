@@ -380,16 +380,22 @@ def history_indices(part: Any, inputs: str, fields: str | None) -> list[int]:
 
 
 #: The time span [s] of RLWPR's input history on a data set that states its sample rate:
-#: ``history_lag = max(1, round(HISTORY_SPAN_S · rate))`` (docs/rlwpr-e1.md §12).
-HISTORY_SPAN_S = 0.01
+#: ``history_lag = max(1, round(HISTORY_SPAN_S · rate))``. Chosen by measurement on
+#: KUKA (103 Hz), E1 (100 Hz) and two synthetic 1 kHz logs (q̇ logged / estimated, two
+#: protocols each): the one-step difference (L = 1) was best at 100 Hz and best on
+#: average at 1 kHz, so the span is 0 — one sample at every rate (docs/rlwpr-e1.md §12).
+HISTORY_SPAN_S = 0.0
 
 
-def history_lag(rate_hz: float | None, span_s: float = HISTORY_SPAN_S) -> int:
+def history_lag(rate_hz: float | None, span_s: float | None = None) -> int:
     """RLWPR's ``history_lag`` for data sampled at ``rate_hz`` [Hz]: the number of
-    samples in ``span_s`` seconds, at least 1 (1 when the rate is unknown, None)."""
+    samples in ``span_s`` seconds (default :data:`HISTORY_SPAN_S`; round half to even),
+    at least 1 (1 when the rate is unknown, None). With the default span: 1 at every
+    rate."""
     if rate_hz is None:
         return 1
-    return max(1, round(float(span_s) * float(rate_hz)))
+    span = HISTORY_SPAN_S if span_s is None else float(span_s)
+    return max(1, round(span * float(rate_hz)))
 
 
 def rlwpr_params(part: Any, rcfg: Mapping[str, Any], inputs: str | None = None,
