@@ -381,9 +381,10 @@ def history_indices(part: Any, inputs: str, fields: str | None) -> list[int]:
 
 #: The time span [s] of RLWPR's input history on a data set that states its sample rate:
 #: ``history_lag = max(1, round(HISTORY_SPAN_S · rate))``. Chosen by measurement on
-#: KUKA (103 Hz), E1 (100 Hz) and two synthetic 1 kHz logs (q̇ logged / estimated, two
-#: protocols each): the one-step difference (L = 1) was best at 100 Hz and best on
-#: average at 1 kHz, so the span is 0 — one sample at every rate (docs/rlwpr-e1.md §12).
+#: KUKA (103 Hz), E1 (100 Hz) and four synthetic 1 kHz logs (q̇ logged / estimated, slow
+#: / fast paths, trajectory and time splits): the one-step difference (L = 1) was best
+#: at 100 Hz, best on average at 1 kHz and tied with L = 3, 10 where q̈ matters, so the
+#: span is 0 — one sample at every rate (docs/rlwpr-e1.md §12).
 HISTORY_SPAN_S = 0.0
 
 
