@@ -513,3 +513,21 @@ def test_with_scaled_inertias() -> None:
     np.testing.assert_allclose(M2 - arm, 2 * (r.mass_matrix(q) - arm), rtol=1e-12, atol=1e-12)
     with pytest.raises(ValueError, match="positive"):
         r.with_scaled_inertias(np.zeros(6))
+
+
+def test_recurrent_residual_follows_residual_outside() -> None:
+    """An RLWPR residual learner: "extrapolate" means its local models carried on, so it
+    is built with its own ``outside="extrapolate"`` (its default would clip into its own
+    box); with "fade"/"clip" it keeps its default, and a value given in
+    ``residual_params`` is kept either way."""
+    rng = np.random.default_rng(3)
+    X = rng.uniform(-0.5, 0.5, size=(120, 6))
+    Y = np.c_[np.sin(3 * X[:, 0]), np.cos(2 * X[:, 1])]
+    seen = {}
+    for mode, given in (("extrapolate", {}), ("fade", {}), ("extrapolate", {"outside": "clip"})):
+        m = SemiparametricDynamics(PLANAR, residual="rlwpr", residual_outside=mode,
+                                   residual_params=given)
+        m.fit(X, Y)
+        seen[mode, bool(given)] = m.residual.params["outside"]
+    assert seen == {("extrapolate", False): "extrapolate", ("fade", False): "clip",
+                    ("extrapolate", True): "clip"}

@@ -136,8 +136,10 @@ class SemiparametricDynamics:
             quarter of the box's width, so that far from its data the model is the
             physics alone, which is what extrapolates; ``"clip"`` the prediction at the
             nearest point of the box; ``"extrapolate"`` the learner's own (its local
-            models' slopes carried on). Measured in docs/semiparametric.md §5 (KUKA
-            trajectories that leave the training range). Files written without the box
+            models' slopes carried on; a named ``"rlwpr"`` residual is then built with
+            ``outside="extrapolate"`` unless ``residual_params`` says otherwise).
+            Measured in docs/semiparametric.md §5 (KUKA trajectories that leave the
+            training range). Files written without the box
             load with ``"extrapolate"``.
     """
 
@@ -396,6 +398,10 @@ class SemiparametricDynamics:
         p.setdefault("init_D", 0.5)
         p.setdefault("w_gen", 0.2)
         p.setdefault("norm_in", spread.tolist())
+        if name == "rlwpr" and self._params["residual_outside"] == "extrapolate":
+            # "extrapolate" is the local models' slopes carried on: RLWPR's own default
+            # (clip into its box of learned inputs) would override it
+            p.setdefault("outside", "extrapolate")
         if E is not None and E.shape[0] > 1:
             es = E.std(axis=0)
             p.setdefault("norm_out", np.where(es > 1e-9, es, 1.0).tolist())
