@@ -92,52 +92,44 @@ def _rf_learn(row, g, S, lay, prm, ws, j, x, y, w, step, teacher, upd_d, want2):
 
 
 @jit(**_JIT)
-def _update_output(F, G, S, prm, lay, ws, j, x, y):
-    """One update of sub-model j with normalised (x, y) (§4). Returns the
-    prediction made while learning (normalised; 0 where no RF is trustworthy)."""
+def _can_create(S, prm, j):
+    """True if output j may get another RF (``max_rfs`` not reached; 0: no limit)."""
+    cap = prm[P_MAX_RFS]
+    return cap <= 0.0 or S[j, S_NUM_RFS] < cap
+
+
+@jit(**_JIT)
+def _update_active(F, G, S, prm, lay, ws, j, x, cut):
+    """The active RFs of an update (activation._find_active) and what learning adds with
+    neighbour search: a full scan to confirm w_max when an RF may be created (creation
+    needs the global w_max), then links between the most active RF and the others.
+    Returns (count, w_max, i_max, w_sec, i_sec) as _active_set."""
+    na, wmax, imax, wsec, isec = _find_active(F, G, S, prm, lay, ws, j, x, cut, True)
+    if prm[P_LOOKUP] != 0.0:
+        if wmax <= prm[P_W_GEN] and _can_create(S, prm, j):
+            na, wmax, imax, wsec, isec = _active_set(F, G, S, prm, lay, ws, j, x, cut)
+        if imax >= 0 and wmax > cut:
+            _link_active(G, lay, ws, j, imax, na)
+    return na, wmax, imax, wsec, isec
+
+
+@jit(**_JIT)
+def _create_or_prune(F, G, S, prm, lay, j, x, y, cut, wmax, imax, wsec, isec):
+    """After the loop over the active RFs (§4): a new RF at x if no RF was activated
+    more than w_gen, else prune one of the two most active if they overlap more than
+    w_prune; records the step's winner for the next neighbour search."""
     L = as_layout(lay)
     n = L.n
-    m = L.m
-    cut = prm[P_W_CUTOFF]
-    upd_d = prm[P_UPDATE_D] != 0.0
-    want2 = prm[P_META] != 0.0
-    teacher = prm[P_TEACHER] != 0.0
-    nrf = int(S[j, S_NUM_RFS])
-    step = S[j, S_STEP]
-    wmax = 0.0
-    imax = -1
-    wsec = 0.0
-    isec = -1
-    sw = 0.0
-    swy = 0.0
-    nv = prm[P_LOOKUP] != 0.0
     wgen = prm[P_W_GEN]
-    na, wmax, imax, wsec, isec = _find_active(F, G, S, prm, lay, ws, j, x, cut, True)
-    cap = prm[P_MAX_RFS]
-    can_create = cap <= 0.0 or S[j, S_NUM_RFS] < cap
-    if nv and wmax <= wgen and can_create:  # creating an RF needs the global w_max: confirm
-        na, wmax, imax, wsec, isec = _active_set(F, G, S, prm, lay, ws, j, x, cut)
-    if nv and imax >= 0 and wmax > cut:
-        _link_active(G, lay, ws, j, imax, na)
-    ia = L.ws_size
-    iw = ia + F.shape[1]
-    for q in range(na):
-        k = int(ws[ia + q])
-        w = ws[iw + q]
-        row = F[j, k]
-        yfit = _rf_learn(row, G[j, k], S, lay, prm, ws, j, x, y, w, step, teacher, upd_d, want2)
-        if row[F_TRUST] != 0.0:
-            sw += w
-            swy += w * yfit
-    # after the loop: create or prune
     S[j, S_PREV_WIN] = imax if wmax > cut else -1.0
     if wmax <= wgen:
-        if can_create:
+        if _can_create(S, prm, j):
+            nrf = int(S[j, S_NUM_RFS])
             tmpl = -1
             if imax >= 0 and wmax > 0.1 * wgen and F[j, imax, F_TRUST] != 0.0:
                 tmpl = imax
             _init_rf(F, G, S, lay, prm, j, nrf, x, y, tmpl)
-            if nv:
+            if prm[P_LOOKUP] != 0.0:
                 _link_new(F, G, S, prm, lay, j, nrf, x)
             S[j, S_PREV_WIN] = nrf
     elif wsec > prm[P_W_PRUNE]:
@@ -148,6 +140,39 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y):
         else:  # "wider" (C library): the most active RF only if strictly wider
             victim = imax if ta < tb else isec
         _delete_rf(F, G, S, lay, prm, j, victim)
+
+
+@jit(**_JIT)
+def _update_output(F, G, S, prm, lay, ws, j, x, y):
+    """One update of sub-model j with normalised (x, y) (§4). Returns the
+    prediction made while learning (normalised; 0 where no RF is trustworthy).
+
+    The active set before the loop over active RFs and the creation or pruning after it
+    are out-of-line calls: written out here, the neighbour search's branches (not taken
+    without it) made the whole update ~8 % slower on a 2-D model, the loop around the
+    per-RF calls then keeping more state alive (docs/architecture.md, "Where the
+    microseconds go")."""
+    L = as_layout(lay)
+    m = L.m
+    cut = prm[P_W_CUTOFF]
+    upd_d = prm[P_UPDATE_D] != 0.0
+    want2 = prm[P_META] != 0.0
+    teacher = prm[P_TEACHER] != 0.0
+    step = S[j, S_STEP]
+    sw = 0.0
+    swy = 0.0
+    na, wmax, imax, wsec, isec = _update_active(F, G, S, prm, lay, ws, j, x, cut)
+    ia = L.ws_size
+    iw = ia + F.shape[1]
+    for q in range(na):
+        k = int(ws[ia + q])
+        w = ws[iw + q]
+        row = F[j, k]
+        yfit = _rf_learn(row, G[j, k], S, lay, prm, ws, j, x, y, w, step, teacher, upd_d, want2)
+        if row[F_TRUST] != 0.0:
+            sw += w
+            swy += w * yfit
+    _create_or_prune(F, G, S, prm, lay, j, x, y, cut, wmax, imax, wsec, isec)
     yhat = swy / sw if sw > 0.0 else 0.0
     S[j, S_N_UPDATES] += 1.0
     if m > 0:
