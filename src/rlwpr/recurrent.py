@@ -228,27 +228,31 @@ class RLWPR(SaveAndRules, Network):
         back = np.maximum(np.arange(Xv.shape[0]) - self._lag, 0)  # row n − L, at least 0
         return np.hstack([Xv, V - V[back]])
 
-    def _x_net(self, x: ArrayLike, advance: bool) -> Array:
-        """One sample's network input (validated), from the stream's last L inputs;
-        ``advance``: this sample joins them (the oldest leaves the ring)."""
+    def _x_net(self, x: ArrayLike) -> Array:
+        """One sample's network input (validated), from the stream's last L inputs (the
+        stream's state unchanged: :meth:`_advance_input` moves it)."""
         xv = self._vec(x, self.n_in_raw, "x")
         xa, t, r = self._xa, self._taps, self.n_in_raw
         xa[:r] = xv
         old = self._xprev[self._xpos]  # x(n − L)
         for k in range(len(t)):
             xa[r + k] = xv[t[k]] - old[k] if self._have_prev else 0.0
-        if advance:
-            if self._have_prev:
-                old[:] = xv[t]
-            else:  # a trajectory's first step: x(n) = x(0) for every n < 0 too
-                self._xprev[:] = xv[t]
-                self._have_prev = True
-            self._xpos = (self._xpos + 1) % self._lag
         return xa
+
+    def _advance_input(self, xv: Array) -> None:
+        """The raw input xv (n_in_raw,), already validated, joins the stream's last L
+        inputs (the oldest leaves the ring)."""
+        t = self._taps
+        if self._have_prev:
+            self._xprev[self._xpos] = xv[t]
+        else:  # a trajectory's first step: x(n) = x(0) for every n < 0 too
+            self._xprev[:] = xv[t]
+            self._have_prev = True
+        self._xpos = (self._xpos + 1) % self._lag
 
     def _set_input_state(self, Xv: Array) -> None:
         """The stream's input ring after the trajectory of network inputs Xv (N, n_in),
-        as :meth:`_x_net` would have left it (N ≥ 1)."""
+        as :meth:`_advance_input` would have left it (N ≥ 1)."""
         N, L = Xv.shape[0], self._lag
         ms = np.arange(N - L, N)
         self._xprev[ms % L] = Xv[np.maximum(ms, 0)][:, self._taps]
@@ -285,10 +289,10 @@ class RLWPR(SaveAndRules, Network):
                     self._seen(x)
                 return r
             return self._update_net(x, y, out)
-        x = self._x_net(x, advance=False)
+        x = self._x_net(x)
         self._vec(y, self.n_out, "y")  # bad y: refused before the input state moves
         r = self._update_net(x, y, out)
-        self._x_net(x[:self.n_in_raw], advance=True)
+        self._advance_input(x[:self.n_in_raw])
         return r
 
     def _seen(self, x: ArrayLike) -> None:
@@ -502,7 +506,7 @@ class RLWPR(SaveAndRules, Network):
                 and not isinstance(advance, np.bool_):  # "no" would be truthy: advancing
             raise TypeError(f"advance must be True or False, got {advance!r}")
         if len(self._taps):
-            x = self._x_net(x, advance=False)
+            x = self._x_net(x)
         if history is not None:
             h = self._history(history, "history")
             self._check_x(x)
@@ -510,7 +514,7 @@ class RLWPR(SaveAndRules, Network):
             K.reset_recurrence(self._S, self._lay, h)
         r = self._predict(x, cutoff, return_conf, advance=bool(advance), out=out)
         if len(self._taps) and advance:
-            self._x_net(x[:self.n_in_raw], advance=True)
+            self._advance_input(x[:self.n_in_raw])
         return r
 
     def _check_x(self, x: ArrayLike) -> None:
