@@ -210,7 +210,10 @@ def test_ctrl_c_in_reproduce_says_what_it_left(tmp_path, monkeypatch, capsys):
 def test_real_sigint_during_train(files, tmp_path):
     """A real Ctrl-C (SIGINT) to a training process: exit 130, one line, no traceback."""
     out = tmp_path / "m.npz"
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    # the package under test (installed or the source tree), so that its compiled-kernel
+    # cache is the one the rest of the suite fills: a PYTHONPATH of the clone's src/
+    # would compile every kernel again beside an installed package (~90 s cold)
+    env = {**os.environ, "PYTHONPATH": str(Path(rlwpr.__file__).parents[1])}
     proc = subprocess.Popen(
         [sys.executable, "-c", "import sys; from rlwpr.cli import main; sys.exit(main())",
          "train", str(files / "puma.npz"), "--out", str(out), "--model", "lwpr",
