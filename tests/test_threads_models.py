@@ -260,3 +260,29 @@ def test_fast_path_equals_the_validating_path(cls):
         with pytest.raises(ValueError) as eb:
             b.update(bad.tolist(), Y[0].tolist())
         assert str(ea.value) == str(eb.value)
+
+
+def test_rlwpr_box_widening_is_atomic_between_writers():
+    """RLWPR widens its input box after the update, outside the writer lock; each bound
+    is a read-compare-write, so the compiled widening must keep the GIL (one call atomic
+    against another thread's; a released GIL lets one writer's smaller bound overwrite
+    another's larger one). Checked on the kernel's options, then on the result of two
+    writers: the box is the elementwise min/max of everything learned."""
+    from rlwpr import RLWPR
+    from rlwpr import _kernels as K
+
+    assert K.widen_box.targetoptions.get("nogil", False) is False
+    m = RLWPR(3, 1, norm_in=[1, 1, 1], norm_out=[1], gate_margin=None)
+    rng = np.random.default_rng(3)
+    rows = [rng.uniform(-1, 1, (400, 3)) * s for s in (1.0, 2.0)]
+
+    def write(X):
+        for x in X:
+            m.update(x, np.array([x.sum()]))
+
+    ts = [threading.Thread(target=write, args=(X,)) for X in rows]
+    [t.start() for t in ts]
+    [t.join() for t in ts]
+    lo, hi = m.input_box
+    both = np.vstack(rows)
+    assert np.array_equal(lo, both.min(0)) and np.array_equal(hi, both.max(0))

@@ -14,7 +14,13 @@ import math
 from ._config import _JIT, jit
 
 
-@jit(**_JIT)
+# widen_box keeps the GIL: RLWPR widens the box after the update, outside the writer
+# lock, and each bound is a read-compare-write; holding the GIL makes one call atomic
+# against any other thread's, so two concurrent writers cannot lose a widening (one
+# thread's larger bound overwritten by the other's smaller one). It is ~n compares,
+# cheaper than releasing and re-taking the GIL. (A reader clipping meanwhile, without
+# the GIL, sees every bound either before or after its widening: both are valid.)
+@jit(**{**_JIT, "nogil": False})
 def widen_box(box, x):
     """Widen ``box`` to contain x (n,), any stride; x is a learned (finite) input.
     Returns 1, or 0 (nothing changed) if x is not of the box's length."""
