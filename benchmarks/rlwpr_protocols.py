@@ -1,7 +1,8 @@
 """RLWPR (q, q̇) against LWPR on several protocols of one log (prints markdown and JSON).
 
     python benchmarks/rlwpr_protocols.py [CSV] [--protocols split,folds,time]
-        [--rows 0,1,2,3] [--epochs 10] [--lag L] [--out FILE.jsonl]
+        [--rows 0,1,2,3] [--epochs 10] [--lag L] [--param NAME=VALUE ...]
+        [--out FILE.jsonl]
 
 CSV: a log ``rlwpr import`` reads (default: the KUKA LWR log, ``$RLWPR_KUKA_CSV`` or
 ``kuka_lwr_log.csv`` in ``$RLWPR_KUKA_LWR``; skips with one line when absent).
@@ -138,12 +139,13 @@ def _evaluate(model: Any, Xall: np.ndarray, Yall: np.ndarray, mv: np.ndarray,
 
 
 def run_row(row: int, ds: Any, tr: np.ndarray, te: np.ndarray, epochs: int, cfg: dict,
-            guard_window: float = 0.0, hold: bool = False, lag: int | None = None
-            ) -> dict[str, Any]:
+            guard_window: float = 0.0, hold: bool = False, lag: int | None = None,
+            extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """Train row ``row`` on the rows ``tr``, evaluate on ``te``. ``guard_window`` > 0
     (RLWPR): also re-apply the guard on the last ``guard_window`` of every training
     movement (keys ``gw_*``); ``hold``: those windows are left out of the training.
-    ``lag``: RLWPR's ``history_lag`` and row 4's lag (None: from the log's rate)."""
+    ``lag``: RLWPR's ``history_lag`` and row 4's lag (None: from the log's rate);
+    ``extra``: RLWPR parameters over the configuration's (rows 2-3, ``--param``)."""
     mv = np.asarray(ds.data["movement"])
     inputs = "q,qd,qdd" if row == 1 else "q,qd"
     Xall, Yall = ds.inputs(inputs), ds.targets()
@@ -162,6 +164,7 @@ def run_row(row: int, ds: Any, tr: np.ndarray, te: np.ndarray, epochs: int, cfg:
             params["input_history"] = []
         else:
             params["history_lag"] = lag
+        params.update(extra or {})
         model: Any = RLWPR(X.shape[1], Y.shape[1], **params)
         order = e1._order_of(cfg)
     else:
@@ -196,7 +199,8 @@ def run_row(row: int, ds: Any, tr: np.ndarray, te: np.ndarray, epochs: int, cfg:
     return res
 
 
-def e1_rows(rows: list[int], out: str | None, lag: int | None = None) -> None:
+def e1_rows(rows: list[int], out: str | None, lag: int | None = None,
+            extra: dict[str, Any] | None = None) -> None:
     """E1 quick (``configs/paper.json`` quick, seed 0): the same rows on E1's inputs
     (desired q_d, q̇_d; row 1 with q̈_d), the configuration's budget, the whole test set;
     ``lag``: as :func:`run_row` (None: from the data set's 100 Hz rate)."""
@@ -227,6 +231,7 @@ def e1_rows(rows: list[int], out: str | None, lag: int | None = None) -> None:
                 params["input_history"] = []
             else:
                 params["history_lag"] = lag
+            params.update(extra or {})
             model: Any = RLWPR(d["X"].shape[1], d["Y"].shape[1], **params)
             order = e1._order_of(c)
         else:
@@ -275,9 +280,20 @@ def main(argv: list[str] | None = None) -> int:
                     help="with --guard-window: leave those windows out of the training")
     ap.add_argument("--lag", type=int, default=None,
                     help="RLWPR's history_lag and row 4's lag (default: from the log's rate)")
+    ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                    help="an RLWPR parameter for rows 2-3 (VALUE as JSON), repeatable")
     a = ap.parse_args(argv)
+    extra: dict[str, Any] = {}
+    for item in a.param:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            ap.error(f"--param takes NAME=VALUE, got {item!r}")
+        try:
+            extra[name] = json.loads(value)
+        except json.JSONDecodeError:
+            ap.error(f"--param {name}: VALUE must be JSON, got {value!r}")
     if a.e1:
-        e1_rows([int(r) for r in a.rows.split(",")], a.out, a.lag)
+        e1_rows([int(r) for r in a.rows.split(",")], a.out, a.lag, extra)
         return 0
     from rlwpr.data import import_log
     from rlwpr.experiments.reproduce import load_config
@@ -302,7 +318,8 @@ def main(argv: list[str] | None = None) -> int:
                 with open(a.out, "a") as f:
                     f.write(json.dumps(rec) + "\n")
             for r in rows:
-                res = run_row(r, ds, tr, te, a.epochs, cfg, a.guard_window, a.hold, a.lag)
+                res = run_row(r, ds, tr, te, a.epochs, cfg, a.guard_window, a.hold, a.lag,
+                              extra)
                 rec = {"protocol": proto, "part": name, "row": ROWS[r], **res}
                 print(json.dumps(rec), flush=True)
                 if a.out:
