@@ -1,9 +1,10 @@
 """Where the compiled LWPR update spends its time, phase by phase, on the 2-D cross.
 
-    python benchmarks/update_phases.py [--rounds 21] [--calls 500]
+    python benchmarks/update_phases.py [--rounds 21] [--calls 500] [--case 2d|21d]
 
 The stream and model are those of ``c_library_ab.py --cases 2d`` (5,000 updates, then
-the timed rows continue the stream). The update kernel is rebuilt here several times,
+the timed rows continue the stream), or with ``--case 21d`` its 21-input, 6-output
+stream (3,000 updates first). The update kernel is rebuilt here several times,
 each copy stopping after one more phase of the per-RF step (``_kernels.update``:
 ``_update_output`` and ``_rf_learn`` with the phases cut; everything else is the
 package's own compiled helpers), and every copy runs the same rows in a compiled loop
@@ -177,13 +178,17 @@ def make_loop(upd):
 
 @njit(**{k: v for k, v in _JIT.items() if k != "cache"})
 def count_active(F, G, S, prm, lay, ws, X, Y, out, start, count, na_out):
-    """The package kernel over the rows, recording the active count before each update."""
+    """The package kernel over the rows, recording the active count before each update
+    (summed over the outputs)."""
     L = as_layout(lay)
     cut = prm[P_W_CUTOFF]
     for i in range(start, start + count):
         xn = ws[L.w_xn:L.w_xn + L.n]
         _normalise_x(X[i], prm, L, xn)
-        na_out[i - start] = _find_active(F, G, S, prm, lay, ws, 0, xn, cut, True)[0]
+        na = 0
+        for j in range(L.n_out):
+            na += _find_active(F, G, S, prm, lay, ws, j, xn, cut, True)[0]
+        na_out[i - start] = na
         K.update(F, G, S, prm, lay, ws, X[i], Y[i], out[i])
 
 
@@ -191,9 +196,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=21)
     ap.add_argument("--calls", type=int, default=500)
+    ap.add_argument("--case", choices=("2d", "21d"), default="2d")
     a = ap.parse_args()
-    X, Y, kw, n_train = _streams("2d")
-    m = LWPR(2, 1, **kw)
+    X, Y, kw, n_train = _streams(a.case)
+    X, Y = np.ascontiguousarray(X), np.ascontiguousarray(Y)
+    m = LWPR(X.shape[1], Y.shape[1], **kw)
     for i in range(n_train):
         m.update(X[i], Y[i])
     state = (m._F, m._G, m._S, m._prm, m._lay, m._ws)
@@ -206,7 +213,7 @@ def main() -> None:
     outs = {}
     for name in ("bookkeeping", "package kernel"):  # compile all; check the copy
         st = [s.copy() for s in state]
-        o = np.zeros((len(X), 1))
+        o = np.zeros(Y.shape)
         loops[name](*st, X, Y, o, n_train, total)
         outs[name] = o
         for other in names:
@@ -215,19 +222,20 @@ def main() -> None:
     same = bool(np.array_equal(outs["bookkeeping"], outs["package kernel"]))
     st = [s.copy() for s in state]
     na = np.zeros(total, np.int64)
-    count_active(*st, X, Y, np.zeros((len(X), 1)), n_train, total, na)
+    count_active(*st, X, Y, np.zeros(Y.shape), n_train, total, na)
     res = {name: [] for name in names}
     for r in range(a.rounds):
         order = names if r % 2 else names[::-1]
         start = n_train + r * a.calls
         for name in order:
             st = [s.copy() for s in state]
-            o = np.zeros((len(X), 1))
+            o = np.zeros(Y.shape)
             t = time.thread_time()
             loops[name](*st, X, Y, o, start, a.calls)
             res[name].append((time.thread_time() - t) / a.calls * 1e6)
-    print(f"2-D cross, {m.num_rfs[0]} RFs after {n_train} updates; active RFs per update "
-          f"(w > w_cutoff): median {np.median(na):.0f}, mean {na.mean():.2f}, "
+    what = "2-D cross" if a.case == "2d" else "21 inputs, 6 outputs"
+    print(f"{what}, {m.num_rfs} RFs after {n_train} updates; active RFs per update "
+          f"(w > w_cutoff, over all outputs): median {np.median(na):.0f}, mean {na.mean():.2f}, "
           f"range {na.min()}-{na.max()}; whole copy = package kernel bit for bit: {same}")
     print(f"µs per update in a compiled loop, {a.rounds} interleaved rounds of {a.calls}; "
           f"load {os.getloadavg()[0]:.1f}\n")
