@@ -326,12 +326,12 @@ def _assemble(cls: type[Network], n_in: int, n_out: int, params: dict[str, Any],
     if arrays["G"].shape[1] != k or arrays["prm"].shape != model._prm.shape:
         raise ValueError(f"state arrays in {where} have inconsistent shapes")
     _validate_state(model, arrays, where)
-    F, G, S, prm = arrays["F"], arrays["G"], arrays["S"], arrays["prm"]
     model._ensure_capacity(k)
-    model._F[:, :k] = F
-    model._G[:, :k] = G
-    model._S[:] = S
-    model._prm[:] = prm
+    model._F[:, :k] = arrays["F"]
+    model._G[:, :k] = arrays["G"]
+    model._S[:] = arrays["S"]
+    model._prm[:] = arrays["prm"]
+    arrays.clear()  # the arrays read are copied in: free them before the trial (big models)
     model._norm_auto = (bool(auto[0]), bool(auto[1]))
     if hasattr(model, "_set_extra_state"):
         model._set_extra_state(extra, where)
@@ -357,14 +357,24 @@ def _trial(model: Network, where: str) -> None:
     learning 4 of those samples (their own predictions as targets) on a copy. A state
     that passes every range check and still turns non-finite (or refuses to learn) is
     refused here, naming the step."""
-    import copy
-
     n = int(getattr(model, "n_in_raw", model.n_in))  # RLWPR: without its input history
     pts = [(model._G[j, k, :model.n_in] * model.norm_in)[:n]
            for j in range(model.n_out) for k in range(min(model.num_rfs[j], _TRIAL_POINTS))]
     if not pts:
         return
-    trial = copy.deepcopy(model)
+    # the trial is a copy of the RFs in use only (a deepcopy copies the arrays' whole
+    # capacity twice, through __getstate__ and as its own copy of that state: loading a
+    # model with a 3.9 GB F array peaked at 12.2 GB)
+    F, G = model._F, model._G
+    k = max(model.num_rfs)
+    # views, with room for the RFs the trial's 4 updates may make (no growth in the trial)
+    model._F, model._G = F[:, :k + 5], G[:, :k + 5]
+    try:
+        state = model.__getstate__()  # copies every array, these views included
+    finally:
+        model._F, model._G = F, G
+    trial = type(model).__new__(type(model))
+    trial.__setstate__(state)
     recurrent = hasattr(trial, "predict_one")
     try:
         with np.errstate(all="ignore"):

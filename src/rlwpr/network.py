@@ -562,20 +562,30 @@ class Network:
         """Allocated RF slots per output (grows by doubling)."""
         return self._F.shape[1]
 
-    def _grow(self) -> None:
-        cap = self.capacity
-        F = np.zeros((self.n_out, 2 * cap, self._F.shape[2]))
-        G = np.zeros((self.n_out, 2 * cap, self._G.shape[2]))
-        F[:, :cap] = self._F
-        G[:, :cap] = self._G
+    def _grow(self, cap: int | None = None) -> None:
+        """Reallocate the RF arrays with room for ``cap`` RFs per output (default: twice
+        the present capacity), keeping the RFs; one allocation and one copy."""
+        old = self.capacity
+        cap = 2 * old if cap is None else cap
+        F = np.zeros((self.n_out, cap, self._F.shape[2]))
+        G = np.zeros((self.n_out, cap, self._G.shape[2]))
+        F[:, :old] = self._F
+        G[:, :old] = self._G
         self._F, self._G = F, G
-        # scratch incl. active lists (indices, activations, search queue, visit stamps)
-        self._ws = np.zeros(int(self._lay[L.L_WS]) + 8 * cap)
+        # scratch incl. four capacity-sized lists (indices, activations, search queue,
+        # visit stamps)
+        self._ws = np.zeros(int(self._lay[L.L_WS]) + 4 * cap)
 
     def _ensure_capacity(self, count: int) -> None:
-        """Grow until an output with ``count`` RFs has room for one more."""
-        while count >= self.capacity:
-            self._grow()
+        """Grow until an output with ``count`` RFs has room for one more: the capacity
+        doubled as often as needed, reached in one reallocation (a model loaded with K
+        RFs per output allocates its arrays once, not log2(K) times)."""
+        cap = self.capacity
+        if count < cap:
+            return
+        while count >= cap:
+            cap *= 2
+        self._grow(cap)
 
     # ------------------------------------------------------------------ learning
     def update(self, x: ArrayLike, y: ArrayLike, out: Array | None = None) -> Array:

@@ -279,8 +279,7 @@ def _write_rules(model: Network, j: int, rb: RuleBase, strength: float, replace:
     total = start + rb.n_rules
     if cap_rfs > 0 and total > cap_rfs:
         raise ValueError(f"{total} RFs would exceed max_rfs={int(cap_rfs)}")
-    while model.capacity <= total:
-        model._grow()
+    model._ensure_capacity(total)
     ni, no = model.norm_in, float(model.norm_out[j])
     s_all = rb.sigma / ni
     narrow = s_all < 1.0 / M_MAX
