@@ -55,6 +55,22 @@ def _state(m: LWPR) -> tuple:
     return m._F.copy(), m._G.copy(), m._S.copy(), m._prm.copy(), m._lay, m._ws.copy()
 
 
+def _entry_loop(upf, st, rows, s: int, e: int, out, junk=None) -> float:
+    """µs per call of the entry point ``upf`` over rows s..e; with ``junk``, a
+    ``sorted(junk)`` after every call (its own time is the caller's to subtract)."""
+    t = time.thread_time()
+    if junk is None:
+        for i in range(s, e):
+            x, y = rows[i]
+            upf(*st, x, y, out)
+    else:
+        for i in range(s, e):
+            x, y = rows[i]
+            upf(*st, x, y, out)
+            sorted(junk)
+    return (time.thread_time() - t) / (e - s) * 1e6
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rounds", type=int, default=29)
@@ -95,19 +111,9 @@ def main() -> None:
         t = time.thread_time()
         _loop(*st, Xr, Yr, s, e, out)
         res["compiled loop"].append((time.thread_time() - t) / a.calls * 1e6)
-        st = _state(m)
-        t = time.thread_time()
-        for i in range(s, e):
-            x, y = rows[i]
-            upf(*st, x, y, out)
-        res["entry point"].append((time.thread_time() - t) / a.calls * 1e6)
-        st = _state(m)
-        t = time.thread_time()
-        for i in range(s, e):
-            x, y = rows[i]
-            upf(*st, x, y, out)
-            sorted(junk)
-        res["entry point + Python work"].append((time.thread_time() - t) / a.calls * 1e6 - work)
+        res["entry point"].append(_entry_loop(upf, _state(m), rows, s, e, out))
+        res["entry point + Python work"].append(
+            _entry_loop(upf, _state(m), rows, s, e, out, junk) - work)
         m2 = copy.deepcopy(m)
         upd = m2.update
         t = time.thread_time()

@@ -45,7 +45,7 @@ def _numbers(x):
 
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
-    # The whole --quick pipeline, with E1 at 12,000 presentations instead of 30,000
+    # The whole --quick pipeline, with E1 at 6,000 presentations instead of 30,000
     # (tests/data/quick_pipeline.json, deep-merged as --config does): E1's input-history
     # RLWPR made the quick run ~3x longer, and the suite must stay under 10 min on 2 cores.
     out = tmp_path_factory.mktemp("report")
