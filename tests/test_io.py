@@ -186,7 +186,7 @@ def test_load_allocates_the_rf_arrays_once_and_trials_on_the_rfs_in_use(cls, tmp
 
     def counting(self, cap=None):
         grows.append(self.capacity if cap is None else cap)
-        return orig(self, cap)
+        return orig(self) if cap is None else orig(self, cap)
 
     monkeypatch.setattr(Network, "_grow", counting)
     back = load(path)
