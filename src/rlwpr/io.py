@@ -364,7 +364,7 @@ def _trial(model: Network, where: str) -> None:
         return
     # the trial is a copy of the RFs in use only (a deepcopy copies the arrays' whole
     # capacity twice, through __getstate__ and as its own copy of that state: loading a
-    # model with a 3.9 GB F array peaked at 12.2 GB)
+    # model with a 3.9 GB F array peaked at 12.2 GB; 4.8 GB with this trial)
     F, G = model._F, model._G
     k = max(model.num_rfs)
     # views, with room for the RFs the trial's 4 updates may make (no growth in the trial)
@@ -386,7 +386,7 @@ def _trial(model: Network, where: str) -> None:
                 preds.append(np.asarray(p, dtype=np.float64).reshape(-1))
             for x, p in list(zip(pts, preds, strict=True))[:4]:
                 trial.update(x, p)
-            st = trial._state()
+            st = trial._state(copy=False)
             if not all(np.isfinite(a).all() for a in st.values()):
                 raise ValueError("learning one sample makes the state non-finite")
     except (ValueError, FloatingPointError, ZeroDivisionError) as exc:

@@ -240,9 +240,9 @@ class LinearPart:
             return np.zeros(self.n_in), 0.0  # type: ignore[attr-defined]
         return self._read(lambda: (self._LW[:-1, j] / self._nin(), float(self._LW[-1, j])))
 
-    def _state(self) -> dict[str, np.ndarray]:
+    def _state(self, copy: bool = True) -> dict[str, np.ndarray]:
         with self._lock:  # type: ignore[attr-defined]  # RFs and linear part of one state
-            st = super()._state()  # type: ignore[misc]
+            st = super()._state(copy)  # type: ignore[misc]
             if self._LW is not None:
                 st["LW"], st["LP"] = self._LW.copy(), self._LP.copy()
         return st

@@ -1071,12 +1071,14 @@ class Network:
         return int(output)
 
     # ------------------------------------------------------------------ state
-    def _state(self) -> dict[str, Array]:
-        """The learned state, trimmed to the RFs in use (for saving and for tests)."""
+    def _state(self, copy: bool = True) -> dict[str, Array]:
+        """The learned state, trimmed to the RFs in use (for saving and for tests);
+        ``copy=False``: views of the arrays (the loader's check of its trial copy, which
+        nothing else uses: no second copy of a big model's RFs)."""
         with self._lock:
             k = max([*self.num_rfs, 0])
-            return {"F": self._F[:, :k].copy(), "G": self._G[:, :k].copy(),
-                    "S": self._S.copy(), "prm": self._prm.copy()}
+            st = {"F": self._F[:, :k], "G": self._G[:, :k], "S": self._S, "prm": self._prm}
+            return {n: a.copy() for n, a in st.items()} if copy else st
 
     _UNPICKLED: ClassVar[tuple[str, ...]] = ("_lock", "_depth", "_ver", "_writer", "_tls",
                                              "_shx", "_shy", "_plain", "_canon")

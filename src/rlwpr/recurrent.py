@@ -745,9 +745,9 @@ class RLWPR(SaveAndRules, Network):
             return self._learn_batch(Xv, Yv)
 
     # ------------------------------------------------------------------ state
-    def _state(self) -> dict[str, Array]:
+    def _state(self, copy: bool = True) -> dict[str, Array]:
         with self._lock:  # RFs and input box of one state
-            st = super()._state()
+            st = super()._state(copy)
             if np.isfinite(self._box).all():
                 st["box_lo"], st["box_hi"] = self._box[0].copy(), self._box[1].copy()
         return st
