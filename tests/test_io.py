@@ -164,8 +164,9 @@ def test_load_allocates_the_rf_arrays_once_and_trials_on_the_rfs_in_use(cls, tmp
     """A loaded model with K RFs per output reaches its capacity in one reallocation (not
     log2(K/16) doublings), and the loader's trial copies the RFs in use, not the arrays'
     whole capacity: for a 1 kHz real-arm model (F of 3.9 GB) this took the load's peak
-    memory from 12.2 to 4.8 GB (with the trial checked without a copy). The model is the one saved, as every other test of this
-    file checks; here its arrays' sizes and the grow calls."""
+    memory from 12.2 to 4.8 GB (with the trial checked without a copy). That the model
+    is the one saved, every other test of this file checks; here its arrays' sizes and
+    the grow calls."""
     from rlwpr import _layout as L
     from rlwpr.network import Network
 
