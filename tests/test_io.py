@@ -202,3 +202,27 @@ def test_load_allocates_the_rf_arrays_once_and_trials_on_the_rfs_in_use(cls, tmp
     np.testing.assert_array_equal(back.predict(X[:50]) if cls is LWPR else
                                   back.predict_sequence(X[:50]),
                                   m.predict(X[:50]) if cls is LWPR else m.predict_sequence(X[:50]))
+
+
+def test_deepcopy_copies_the_arrays_once_and_is_independent():
+    """copy.deepcopy of a network copies its arrays once (the default protocol copied the
+    state __getstate__ had already copied: twice the model's size at its peak), and the
+    copy is a separate model with the same state."""
+    import copy
+    import tracemalloc
+
+    m = LWPR(6, 2, init_D=8.0)
+    m._ensure_capacity(1000)  # arrays of ~1,000 RF slots: the copy dominates the trace
+    X = np.random.default_rng(2).uniform(-1, 1, (50, 6))
+    m.fit(X, X[:, :2] ** 2, epochs=1)
+    size = sum(a.nbytes for a in (m._F, m._G, m._S, m._prm, m._ws))
+    tracemalloc.start()
+    try:
+        c = copy.deepcopy(m)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 1.3 * size, (peak, size)
+    assert_same_state(state_snapshot(c), state_snapshot(m))
+    c.update(X[0], np.zeros(2))
+    assert c.n_data == m.n_data + 1 and c._F is not m._F

@@ -362,19 +362,10 @@ def _trial(model: Network, where: str) -> None:
            for j in range(model.n_out) for k in range(min(model.num_rfs[j], _TRIAL_POINTS))]
     if not pts:
         return
-    # the trial is a copy of the RFs in use only (a deepcopy copies the arrays' whole
-    # capacity twice, through __getstate__ and as its own copy of that state: loading a
-    # model with a 3.9 GB F array peaked at 12.2 GB; 4.8 GB with this trial)
-    F, G = model._F, model._G
-    k = max(model.num_rfs)
-    # views, with room for the RFs the trial's 4 updates may make (no growth in the trial)
-    model._F, model._G = F[:, :k + 5], G[:, :k + 5]
-    try:
-        state = model.__getstate__()  # copies every array, these views included
-    finally:
-        model._F, model._G = F, G
-    trial = type(model).__new__(type(model))
-    trial.__setstate__(state)
+    # a copy of the RFs in use only, with room for the RFs its 4 updates may make (not the
+    # arrays' whole capacity: loading a model with a 3.9 GB F array peaked at 12.2 GB with
+    # a deepcopy here, 4.8 GB with this)
+    trial = model._copy_in_use(spare=5)
     recurrent = hasattr(trial, "predict_one")
     try:
         with np.errstate(all="ignore"):

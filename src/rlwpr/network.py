@@ -11,6 +11,7 @@ rule itself is in :mod:`rlwpr._kernels`; ``save``, ``rules`` and ``to_fis`` come
 
 from __future__ import annotations
 
+import copy
 import math
 import numbers
 import os
@@ -1086,6 +1087,33 @@ class Network:
     #: Version of the pickled state (``__getstate__``); a pickle without it or with another
     #: is converted through the file loader's checks (rlwpr.io.from_pickled_state).
     _PICKLE_VERSION: ClassVar[int] = 2
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> Network:
+        """A copy through :meth:`__getstate__` (which copies every array, under the lock):
+        the other values are deep-copied, the arrays not a second time (the default
+        protocol deep-copies the state __getstate__ returns, so every array twice)."""
+        return self._copy_of(self.__getstate__(), memo)
+
+    def _copy_of(self, state: dict[str, Any], memo: dict[int, Any] | None = None) -> Network:
+        new = type(self).__new__(type(self))
+        if memo is not None:
+            memo[id(self)] = new
+        new.__setstate__({k: v if isinstance(v, np.ndarray) else copy.deepcopy(v, memo)
+                          for k, v in state.items()})
+        return new
+
+    def _copy_in_use(self, spare: int) -> Network:
+        """A copy holding the RFs in use with room for ``spare`` more per output (not the
+        arrays' whole capacity): the loader's trial of a big model (rlwpr.io._trial)."""
+        with self._lock:
+            F, G = self._F, self._G
+            k = max([*self.num_rfs, 0]) + spare
+            self._F, self._G = F[:, :k], G[:, :k]  # views: __getstate__ copies them
+            try:
+                state = self.__getstate__()
+            finally:
+                self._F, self._G = F, G
+        return self._copy_of(state)
 
     def __getstate__(self) -> dict[str, Any]:
         with self._lock:  # a consistent copy, not one taken half-way through an update

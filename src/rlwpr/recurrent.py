@@ -234,9 +234,12 @@ class RLWPR(SaveAndRules, Network):
         xv = self._vec(x, self.n_in_raw, "x")
         xa, t, r = self._xa, self._taps, self.n_in_raw
         xa[:r] = xv
-        old = self._xprev[self._xpos]  # x(n − L)
-        for k in range(len(t)):
-            xa[r + k] = xv[t[k]] - old[k] if self._have_prev else 0.0
+        hist = xa[r:]
+        if self._have_prev:  # x(n) − x(n − L), into the preallocated input (no allocation)
+            np.take(xv, t, out=hist)
+            hist -= self._xprev[self._xpos]
+        else:
+            hist[:] = 0.0
         return xa
 
     def _advance_input(self, xv: Array) -> None:
@@ -244,7 +247,7 @@ class RLWPR(SaveAndRules, Network):
         inputs (the oldest leaves the ring)."""
         t = self._taps
         if self._have_prev:
-            self._xprev[self._xpos] = xv[t]
+            np.take(xv, t, out=self._xprev[self._xpos])
         else:  # a trajectory's first step: x(n) = x(0) for every n < 0 too
             self._xprev[:] = xv[t]
             self._have_prev = True
