@@ -2,7 +2,7 @@
 
     python benchmarks/rlwpr_protocols.py [CSV] [--protocols split,folds,time]
         [--rows 0,1,2,3] [--epochs 10] [--lag L] [--param NAME=VALUE ...]
-        [--out FILE.jsonl]
+        [--burn-in B] [--out FILE.jsonl]
 
 CSV: a log ``rlwpr import`` reads (default: the KUKA LWR log, ``$RLWPR_KUKA_CSV`` or
 ``kuka_lwr_log.csv`` in ``$RLWPR_KUKA_LWR``; skips with one line when absent).
@@ -200,7 +200,7 @@ def run_row(row: int, ds: Any, tr: np.ndarray, te: np.ndarray, epochs: int, cfg:
 
 
 def e1_rows(rows: list[int], out: str | None, lag: int | None = None,
-            extra: dict[str, Any] | None = None) -> None:
+            extra: dict[str, Any] | None = None, burn_in: int | None = None) -> None:
     """E1 quick (``configs/paper.json`` quick, seed 0): the same rows on E1's inputs
     (desired q_d, q̇_d; row 1 with q̈_d), the configuration's budget, the whole test set;
     ``lag``: as :func:`run_row` (None: from the data set's 100 Hz rate)."""
@@ -210,6 +210,8 @@ def e1_rows(rows: list[int], out: str | None, lag: int | None = None,
 
     cfg = load_config(quick=True)
     dc, c = cfg["dataset"], cfg["e1"]
+    if burn_in is not None:
+        c["rlwpr"]["burn_in"] = burn_in
     ds = make_dataset(n_samples=int(dc["n_samples"]), seed=0, n_test=int(dc["n_test"]),
                       coulomb=bool(dc["coulomb"]))
     if lag is None:
@@ -242,6 +244,7 @@ def e1_rows(rows: list[int], out: str | None, lag: int | None = None,
                             **order)
         res: dict[str, Any] = {"protocol": "e1 quick", "part": "test", "row": ROWS[r],
                                "secs": time.perf_counter() - t, "lag": lag,
+                               "burn_in": int(c["rlwpr"]["burn_in"]),
                                "rfs": [min(model.num_rfs), max(model.num_rfs)]}
         Xt, Yt, gt = d["X_test"], d["Y_test"], d["groups_test"]
         if isinstance(model, RLWPR):
@@ -282,7 +285,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="RLWPR's history_lag and row 4's lag (default: from the log's rate)")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                     help="an RLWPR parameter for rows 2-3 (VALUE as JSON), repeatable")
+    ap.add_argument("--burn-in", type=int, default=None, metavar="B",
+                    help="rows 2-3: the sample order's free-running burn-in (default: the "
+                         "configuration's e1.rlwpr.burn_in)")
     a = ap.parse_args(argv)
+    if a.burn_in is not None and a.burn_in < 0:
+        ap.error(f"--burn-in must be a non-negative integer, got {a.burn_in}")
     extra: dict[str, Any] = {}
     for item in a.param:
         name, sep, value = item.partition("=")
@@ -293,7 +301,7 @@ def main(argv: list[str] | None = None) -> int:
         except json.JSONDecodeError:
             ap.error(f"--param {name}: VALUE must be JSON, got {value!r}")
     if a.e1:
-        e1_rows([int(r) for r in a.rows.split(",")], a.out, a.lag, extra)
+        e1_rows([int(r) for r in a.rows.split(",")], a.out, a.lag, extra, a.burn_in)
         return 0
     from rlwpr.data import import_log
     from rlwpr.experiments.reproduce import load_config
@@ -304,6 +312,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     ds = import_log(str(path), test=0.3)
     cfg = load_config()["e1"]
+    if a.burn_in is not None:
+        cfg["rlwpr"]["burn_in"] = a.burn_in
     rows = [int(r) for r in a.rows.split(",")]
     for proto in a.protocols.split(","):
         for name, tr, te in partitions(ds, proto):
@@ -320,7 +330,8 @@ def main(argv: list[str] | None = None) -> int:
             for r in rows:
                 res = run_row(r, ds, tr, te, a.epochs, cfg, a.guard_window, a.hold, a.lag,
                               extra)
-                rec = {"protocol": proto, "part": name, "row": ROWS[r], **res}
+                rec = {"protocol": proto, "part": name, "row": ROWS[r],
+                       "burn_in": int(cfg["rlwpr"]["burn_in"]), **res}
                 print(json.dumps(rec), flush=True)
                 if a.out:
                     with open(a.out, "a") as f:

@@ -248,6 +248,17 @@ def test_fast_path_equals_the_validating_path(cls):
         else:
             pa, pb = a.predict(x, return_conf=True), b.predict(x.tolist(), return_conf=True)
         assert all(np.array_equal(u, v) for u, v in zip(pa, pb, strict=True))
+        if cls != "RLWPR":  # the control loop's predict(x, out=): K.predict_plain's entry
+            o = np.full(1, np.nan)
+            assert a.predict(x, out=o) is o and np.array_equal(o, pb[0])
+            assert np.array_equal(a.predict(x), pb[0])
+            strided_x, strided_o = np.repeat(x, 2)[::2], np.full(2, np.nan)[::2]
+            assert np.array_equal(a.predict(strided_x, out=strided_o), pb[0])
+            assert np.array_equal(strided_o, pb[0])
+    if cls != "RLWPR":
+        from rlwpr import network
+
+        assert network._plain_entry is network._ENTRY[3]  # bound, not the first-call stub
     c = pickle.loads(pickle.dumps(a))  # unpickled arrays: float64, another dtype object
     assert c._plain
     xp = pickle.loads(pickle.dumps(X[0]))

@@ -58,16 +58,16 @@ _ND = np.ndarray
 _F64 = np.dtype(np.float64)
 _C = "c"  # the default conf_form (an identity check on the hot path; any other is checked)
 _empty = np.empty
-_ENTRY: list[Any] = []  # [update_fast, predict_fast, predict_one] entry points
+_ENTRY: list[Any] = []  # [update_fast, predict_fast, predict_one, predict_plain] entry points
 
 
 def _entry_points() -> list[Any]:
     """The compiled entry points (CPython-callable, no type dispatch) of K.update_fast,
-    K.predict_fast and K.predict_one for C-contiguous float64 state, int64 ``lay`` and
-    float64 vectors (of any stride for the first two). Only called with arguments of
-    exactly these types (``Network._plain``); binds them to ``_update_entry`` /
-    ``_predict_entry`` on first use."""
-    global _update_entry, _predict_entry
+    K.predict_fast, K.predict_one and K.predict_plain for C-contiguous float64 state,
+    int64 ``lay`` and float64 vectors (of any stride but for predict_one). Only called
+    with arguments of exactly these types (``Network._plain``); binds them to
+    ``_update_entry`` / ``_predict_entry`` / ``_plain_entry`` on first use."""
+    global _update_entry, _predict_entry, _plain_entry
     if not _ENTRY:
         from numba import types as T
 
@@ -77,8 +77,9 @@ def _entry_points() -> list[Any]:
         upf = K.update_fast.compile((*state, v, v, v))
         prf = K.predict_fast.compile((*state, v, T.float64, T.int64, v, a1))
         pr = K.predict_one.compile((*state, a1, T.float64, T.boolean, T.int64, a1, a1))
-        _ENTRY[:] = [upf, prf, pr]
-    _update_entry, _predict_entry = _ENTRY[0], _ENTRY[1]
+        prp = K.predict_plain.compile((*state, v, T.float64, v))
+        _ENTRY[:] = [upf, prf, pr, prp]
+    _update_entry, _predict_entry, _plain_entry = _ENTRY[0], _ENTRY[1], _ENTRY[3]
     return _ENTRY
 
 
@@ -90,9 +91,14 @@ def _first_predict(*args: Any) -> int:
     return _entry_points()[1](*args)
 
 
+def _first_plain(*args: Any) -> int:
+    return _entry_points()[3](*args)
+
+
 # one global read on the hot path: the compiled entry points once _entry_points ran
 _update_entry: Any = _first_update
 _predict_entry: Any = _first_predict
+_plain_entry: Any = _first_plain
 
 
 #: predict(conf_form=...): the kernels' confidence code (lwpr.md §7)
@@ -827,8 +833,8 @@ class Network:
                 F = self._F
                 sc = self._tls.sc
                 if sc[0] is F and not (
-                        _predict_entry(F, self._G, self._S, self._prm, self._lay, sc[1], X,
-                                       cutoff, 0, buf, sc[2]) or v & 1 or self._ver != v):
+                        _plain_entry(F, self._G, self._S, self._prm, self._lay, sc[1], X,
+                                     cutoff, buf) or v & 1 or self._ver != v):
                     return buf
             return _network_predict(self, X, cutoff, return_conf, False, out)
         return self._predict(X, cutoff, return_conf, advance=False, out=out)

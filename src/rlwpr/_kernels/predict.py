@@ -161,6 +161,35 @@ def predict_fast(F, G, S, prm, lay, ws, x, cutoff, want_conf, out, conf):
 
 
 @jit(**_JIT)
+def predict_plain(F, G, S, prm, lay, ws, x, cutoff, out):
+    """:func:`predict_fast` without a confidence: the control loop's ``predict(x, out=)``.
+
+    Two arguments fewer to hand over from Python (the confidence code and buffer), and
+    the confidence's branches compiled out (``want_conf`` 0 at the call): the call
+    costs ~0.08 µs less on a 2-input model (docs/architecture.md, "Where the
+    microseconds go"). The same predictions as predict_fast with ``want_conf`` 0, bit
+    for bit; NOT_FAST as predict_fast."""
+    L = as_layout(lay)
+    if not (contiguous_of(x, L.n) and contiguous_of(out, L.n_out) and 0.0 <= cutoff < 1.0):
+        return NOT_FAST
+    return _predict_plain(F, G, S, prm, lay, ws, as_contiguous(x), cutoff, as_contiguous(out))
+
+
+@jit(**_JIT)
+def _predict_plain(F, G, S, prm, lay, ws, x, cutoff, out):
+    L = as_layout(lay)
+    n = L.n
+    xn = ws[L.w_xn:L.w_xn + n]
+    if not _normalise_x(x, prm, L, xn):
+        return BAD_X
+    ono = L.norm_out
+    for j in range(L.n_out):
+        yh, _, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, False, 0, True)
+        out[j] = prm[ono + j] * yh
+    return OK
+
+
+@jit(**_JIT)
 def _predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf, nv):
     L = as_layout(lay)
     n = L.n
