@@ -183,6 +183,42 @@ def test_fork_while_another_thread_updates_does_not_deadlock():
     assert res == {"LWPR": 8, "RFWR": 8, "RLWPR": 8}
 
 
+
+def test_fork_after_a_parallel_batch_prediction_the_child_predicts_one():
+    """0.3.0: large batches ran numba's parallel kernel; with its OpenMP layer a forked
+    child (a multiprocessing worker, say) of a process that had predicted one was killed
+    as soon as it predicted a large batch itself ("Terminating: fork() called from a
+    process already using GNU OpenMP", exit -15). Python threads now split the rows: the
+    parent's threaded batch equals the row-by-row one, and the child's too."""
+    r = _child("""
+        import os, time, numba
+        from rlwpr import LWPR
+        from rlwpr import network
+        X = np.random.default_rng(0).uniform(-1, 1, (6000, 2)); y = np.sin(3 * X[:, 0])
+        m = LWPR(2, 1); m.fit(X[:800], y[:800])
+        assert numba.get_num_threads() >= 2 and len(X) >= 2 * network.ROWS_PER_THREAD
+        numba.set_num_threads(1)
+        one = m.predict(X)
+        numba.set_num_threads(2)
+        two = m.predict(X)
+        rows = np.array([m.predict(x) for x in X[:50]])
+        pid = os.fork()
+        if pid == 0:
+            os._exit(0 if np.array_equal(m.predict(X), one) else 3)
+        t0 = time.time()
+        while time.time() - t0 < 60:
+            p, st = os.waitpid(pid, os.WNOHANG)
+            if p:
+                break
+            time.sleep(0.01)
+        else:
+            os.kill(pid, 9); os.waitpid(pid, 0); st = None
+        print(np.array_equal(one, two), np.array_equal(rows, one[:50]),
+              os.waitstatus_to_exitcode(st) if st is not None else "timeout")
+    """, timeout=300, env={"NUMBA_NUM_THREADS": "2"})
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.split()[-3:] == ["True", "True", "0"], (r.stdout, r.stderr[-2000:])
+
 # ============================================================== consistency of saves
 @pytest.mark.parametrize("fmt", ["lwpr-binary", "lwpr-xml"])
 def test_c_format_save_writes_one_state_while_another_thread_updates(fmt, tmp_path,

@@ -16,9 +16,8 @@ import rlwpr._kernels as K
 from rlwpr import LWPR
 from rlwpr._kernels import _config, predict
 
-# allocating kernels that keep NRT on purpose (a scratch vector per call; a workspace
-# copy per thread)
-ALLOCATING = {"local_slopes", "predict_batch_parallel"}
+# allocating kernels that keep NRT on purpose (a scratch vector per call)
+ALLOCATING = {"local_slopes"}
 
 
 def _dispatchers():

@@ -235,3 +235,112 @@ def test_actuator_lag_of_the_plant():
     rec0 = simulate(Plant(robot, gravity=False, viscous=False), ctrl, traj, duration=0.05,
                     q0=robot.qn, t0=0.0, record_every=1)
     assert np.array_equal(rec0.tau, rec0.tau_cmd)
+
+
+def _three_output_sequences(n_seq: int = 5, length: int = 240):
+    rng = np.random.default_rng(4)
+    seqs = []
+    for k in range(n_seq):
+        t = np.linspace(0.0, 4.0, length)
+        X = np.stack([np.sin(t * (1 + 0.3 * k)), np.cos(0.7 * t * (1 + 0.1 * k)),
+                      np.sin(0.5 * t + k)], 1)
+        Y = np.stack([X[:, 0] * X[:, 1], np.sin(X[:, 2]) + 0.1 * X[:, 0], X[:, 1] ** 2], 1)
+        seqs.append((X, Y + 0.01 * rng.normal(size=Y.shape)))
+    return seqs
+
+
+@pytest.mark.parametrize("params", [{}, {"lookup": "neighbours"}, {"recurrence": "global"},
+                                    {"order": 2, "input_history": []}])
+def test_sample_order_outputs_in_parallel_equal_the_serial_loop(params, monkeypatch):
+    """With more than one numba thread the outputs of an RLWPR learn in parallel threads
+    (K.learn_samples_outputs); the state after every call is the serial loop's bit for bit
+    (RFs, metrics, recurrence, the stored own outputs), including calls during which the
+    arrays grow (16 RF slots at the start)."""
+    import numba
+
+    seqs = _three_output_sequences()
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has one thread here (NUMBA_NUM_THREADS=1)")
+
+    used = []
+    real = SampleOrder._learn_outputs
+
+    def spy(self, order, end, hist):
+        done = real(self, order, end, hist)
+        used.append(done)
+        return done
+
+    monkeypatch.setattr(SampleOrder, "_learn_outputs", spy)
+    models = {}
+    before = numba.get_num_threads()
+    try:
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
+            m = RLWPR(3, 3, **{"init_D": 2.0, "w_gen": 0.2, "input_history": [1], **params})
+            so = SampleOrder(m, seqs, burn_in=10, seed=0)
+            for n in (700, 1300, 1500):  # calls that end inside an epoch and across one
+                so.learn(n)
+            models[threads] = (m, so)
+    finally:
+        numba.set_num_threads(before)
+    half = len(used) // 2  # the same calls at 1 thread, then at 2: parallel at 2 only
+    assert half >= 3 and used == [False] * half + [True] * half
+    (a, sa), (b, sb) = models[1], models[2]
+    assert max(a.num_rfs) > 16, "the arrays grew during the run"
+    for k in ("_F", "_G", "_S"):
+        assert np.array_equal(getattr(a, k), getattr(b, k)), k
+    assert np.array_equal(sa.own, sb.own)
+    assert np.array_equal(a.predict_sequence(seqs[0][0]), b.predict_sequence(seqs[0][0]))
+
+
+_FORK_AFTER_PARALLEL = """
+import os, sys, time
+import numpy as np, numba
+from rlwpr import RLWPR
+from rlwpr.recurrent import SampleOrder
+sys.path.insert(0, {tests!r})
+from test_rlwpr_recurrence import _three_output_sequences
+seqs = _three_output_sequences()
+def train(threads):
+    numba.set_num_threads(threads)
+    m = RLWPR(3, 3, init_D=2.0, w_gen=0.2, input_history=[1])
+    SampleOrder(m, seqs, burn_in=10, seed=0).learn(400)
+    return m
+ref = train(1)
+train(2)  # the parallel path in the parent first
+pid = os.fork()
+if pid == 0:
+    os._exit(0 if np.array_equal(train(2)._F, ref._F) else 3)
+t0 = time.time()
+while time.time() - t0 < 60:
+    p, st = os.waitpid(pid, os.WNOHANG)
+    if p:
+        print(os.waitstatus_to_exitcode(st)); break
+    time.sleep(0.01)
+else:
+    os.kill(pid, 9); os.waitpid(pid, 0); print("timeout")
+"""
+
+
+def test_sample_order_in_parallel_then_fork_the_child_learns():
+    """The parallel sample order uses Python threads, not a numba thread pool: with
+    numba's OpenMP layer a fork() after any parallel kernel aborts the child ("fork()
+    called from a process already using GNU OpenMP"). A fresh process trains with two
+    threads, forks, and the child trains again, to the serial loop's state."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2 or not hasattr(os, "fork"):
+        pytest.skip("needs two numba threads and os.fork")
+    code = _FORK_AFTER_PARALLEL.format(tests=str(Path(__file__).parent))
+    import rlwpr
+
+    env = {**os.environ, "PYTHONPATH": str(Path(rlwpr.__file__).parents[1])}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=600, env=env)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip().splitlines()[-1] == "0", (r.stdout, r.stderr[-2000:])

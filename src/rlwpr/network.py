@@ -18,6 +18,7 @@ import os
 import threading
 import weakref
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, ClassVar
 
 import numba
@@ -44,8 +45,9 @@ def _bad(msg: str) -> ValueError:
     return ValueError(msg)
 
 
-#: One parallel batch prediction at a time in the process (see _predict_rows).
-_PARALLEL = threading.Lock()
+#: A read-only batch of at least this many rows per thread is split over threads
+#: (Network._predict_rows; numba.get_num_threads() of them at most).
+ROWS_PER_THREAD = 2048
 
 # The fast path (docs/architecture.md, "Where the microseconds go"): the control loop's
 # call — float64 vectors — is checked with a few attribute reads (type, dtype, ndim; `out`
@@ -201,8 +203,7 @@ def _after_fork_parent() -> None:
 
 
 def _after_fork_child() -> None:
-    global _PARALLEL, _LIVE_LOCK
-    _PARALLEL = threading.Lock()  # a parallel batch of another thread is not in the child
+    global _LIVE_LOCK
     _LIVE_LOCK = threading.Lock()
     for obj in _FORK_HELD:
         obj._init_sync()
@@ -952,21 +953,32 @@ class Network:
         return (out, conf) if return_conf else out
 
     def _predict_rows(self, Xv: Array, cut: float, want: int, out: Array, conf: Array) -> None:
-        F = self._F
+        """Read-only rows of a batch (K.predict_batch). A batch of ``ROWS_PER_THREAD`` rows
+        per thread or more is split into consecutive chunks, one per thread (up to
+        ``numba.get_num_threads()``: the calling thread and Python threads, each with its
+        own workspace; the kernel releases the GIL), with the result of one call bit for
+        bit. Python threads rather than a numba ``prange``: with numba's OpenMP layer a
+        parallel kernel makes any later fork() of the process abort the child as soon as
+        the child runs one too."""
+        F, G, S, prm, lay = self._F, self._G, self._S, self._prm, self._lay
         ws, _ = self._scratch(F)
-        if Xv.shape[0] < 4096 or numba.get_num_threads() < 2:
-            K.predict_batch(F, self._G, self._S, self._prm, self._lay, ws, Xv, cut, False, want,
-                            out, conf)
-        elif _PARALLEL.acquire(blocking=False):  # large batches: rows are independent
-            try:
-                K.predict_batch_parallel(F, self._G, self._S, self._prm, self._lay, ws, Xv, cut,
-                                         want, out, conf, numba.get_num_threads())
-            finally:
-                _PARALLEL.release()
-        else:  # another thread runs a parallel batch: numba's "workqueue" threading layer
-            # aborts the process on concurrent parallel launches, so predict in this thread
-            K.predict_batch(F, self._G, self._S, self._prm, self._lay, ws, Xv, cut, False, want,
-                            out, conf)
+        N = Xv.shape[0]
+        T = min(numba.get_num_threads(), N // ROWS_PER_THREAD)
+        if T < 2:
+            K.predict_batch(F, G, S, prm, lay, ws, Xv, cut, False, want, out, conf)
+            return
+        cuts = [N * c // T for c in range(T + 1)]
+
+        def rows(c: int, w: Array) -> None:
+            a, b = cuts[c], cuts[c + 1]
+            K.predict_batch(F, G, S, prm, lay, w, Xv[a:b], cut, False, want, out[a:b],
+                            conf[a:b])
+
+        with ThreadPoolExecutor(max_workers=T - 1) as ex:
+            futures = [ex.submit(rows, c, ws.copy()) for c in range(1, T)]
+            rows(0, ws)
+            for f in futures:
+                f.result()
 
     def jacobian(self, x: ArrayLike, cutoff: float = 0.001) -> Array:
         """∂ŷ/∂x at one input: (n_out, n_in), user units, from the local linear

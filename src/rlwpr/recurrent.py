@@ -62,8 +62,10 @@ from __future__ import annotations
 import itertools
 import numbers
 from collections.abc import Iterable, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, ClassVar
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -850,6 +852,48 @@ class SampleOrder:
         self._order = np.empty(0, dtype=np.int64)
         self._pos = 0
 
+    #: The outputs in parallel threads when the network has at least this many outputs
+    #: and numba's thread count (``numba.set_num_threads``, ``NUMBA_NUM_THREADS``) is above 1.
+    PARALLEL_MIN_OUTPUTS: ClassVar[int] = 2
+
+    def _learn_outputs(self, order: Array, end: int, hist: Array) -> bool:
+        """Present ``order[self._pos:end]`` with the outputs in parallel threads: each
+        output's presentations are K.learn_output (the serial loop's arithmetic for that
+        output; it reads no other output's state, and releases the GIL), outputs handed
+        to up to ``numba.get_num_threads()`` Python threads as they become free (the
+        outputs with the most RFs first). The state is the serial loop's bit for bit.
+        Python threads, not a numba ``prange``: with numba's OpenMP layer a parallel
+        kernel makes a later ``fork()`` of the process abort the child when the child runs
+        one too. False, having done nothing, with one output or one thread."""
+        m = self.model
+        threads = min(numba.get_num_threads(), m.n_out)
+        if m.n_out < self.PARALLEL_MIN_OUTPUTS or threads < 2:
+            return False
+        pos = np.full(m.n_out, self._pos, dtype=np.int64)
+        norm_out = m.norm_out
+        try:
+            while (pos < end).any():
+                cap = m.capacity
+                state = (m._F, m._G, m._S, m._prm, m._lay)
+                wss = np.zeros((m.n_out, m._ws.shape[0]))  # a workspace per output
+
+                def run(j: int, state: tuple = state, wss: Array = wss, cap: int = cap) -> None:
+                    pos[j] = K.learn_output(*state, wss[j], self.X, self.Y, order,
+                                            self.start, self.own, norm_out, self.burn_in,
+                                            0.001, int(pos[j]), hist, cap, j)
+
+                # the outputs with the most RFs (the longest to learn) first, as threads free
+                todo = sorted((j for j in range(m.n_out) if pos[j] < end),
+                              key=lambda j: -m._S[j, L.S_NUM_RFS])
+                with ThreadPoolExecutor(max_workers=min(threads, len(todo))) as ex:
+                    futures = [ex.submit(run, j) for j in todo]
+                    for f in futures:
+                        f.result()
+                m._ensure_capacity(int(m._S[:, L.S_NUM_RFS].max()))
+        finally:  # also when interrupted: no output is left at a full capacity
+            m._ensure_capacity(int(m._S[:, L.S_NUM_RFS].max()))
+        return True
+
     @property
     def n_samples(self) -> int:
         """Samples per epoch."""
@@ -869,13 +913,14 @@ class SampleOrder:
                                    else np.arange(N)).astype(np.int64)
                     self._pos = 0
                 end = min(len(self._order), self._pos + left)
-                pos = self._pos
-                while pos < end:
-                    pos = K.learn_samples(m._F, m._G, m._S, m._prm, m._lay, m._ws, self.X,
-                                        self.Y, self._order[:end], self.start, self.own,
-                                        m.norm_out, self.burn_in, 0.001, pos, hist, conf,
-                                        m.capacity)
-                    m._ensure_capacity(int(m._S[:, L.S_NUM_RFS].max()))
+                if not self._learn_outputs(self._order[:end], end, hist):
+                    pos = self._pos
+                    while pos < end:
+                        pos = K.learn_samples(m._F, m._G, m._S, m._prm, m._lay, m._ws,
+                                              self.X, self.Y, self._order[:end], self.start,
+                                              self.own, m.norm_out, self.burn_in, 0.001, pos,
+                                              hist, conf, m.capacity)
+                        m._ensure_capacity(int(m._S[:, L.S_NUM_RFS].max()))
                 m._seen_rows(self.X[self._order[self._pos:end]])
                 left -= end - self._pos
                 self._pos = end

@@ -28,21 +28,20 @@ from .lifecycle import _init_rf, new_rf
 from .neighbours import rebuild_neighbours
 from .predict import (
     predict_batch,
-    predict_batch_parallel,
     predict_fast,
     predict_one,
     predict_plain,
 )
 from .recurrence import _rec_rls, reset_recurrence
-from .sample_order import learn_samples
+from .sample_order import learn_output, learn_samples
 from .slopes import jacobian, local_slopes
 from .update import update, update_batch, update_fast
 
 __all__ = [
     "BAD_X", "BAD_Y", "BIG_X", "BIG_Y", "M_MAX", "NOT_FAST", "OK", "RLS_P_MAX", "VALUE_MAX",
-    "_active_set", "_init_rf", "_rec_rls", "clip_to_box", "jacobian", "learn_samples",
-    "local_slopes", "new_rf",
-    "predict_batch", "predict_batch_parallel", "predict_fast", "predict_one", "predict_plain",
+    "_active_set", "_init_rf", "_rec_rls", "clip_to_box", "jacobian", "learn_output",
+    "learn_samples", "local_slopes", "new_rf",
+    "predict_batch", "predict_fast", "predict_one", "predict_plain",
     "rebuild_neighbours", "reset_recurrence", "update", "update_batch", "update_fast",
     "widen_box",
 ]

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 
-from numba import prange
-
 from .._layout import (
     F_NREG,
     F_SSP,
@@ -212,17 +210,4 @@ def predict_batch(F, G, S, prm, lay, ws, X, cutoff, advance, want_conf, out, con
     """Predict every row of X (validated by the caller), in order."""
     for i in range(X.shape[0]):
         predict_one(F, G, S, prm, lay, ws, X[i], cutoff, advance, want_conf, out[i], conf[i])
-    return OK
-
-
-@jit(cache=True, nogil=True, error_model="numpy", parallel=True)
-def predict_batch_parallel(F, G, S, prm, lay, ws, X, cutoff, want_conf, out, conf, n_chunks):
-    """predict_batch for feed-forward models, rows split over threads (each with
-    its own copy of the workspace); the state is only read."""
-    N = X.shape[0]
-    for c in prange(n_chunks):
-        wsc = ws.copy()
-        for i in range(c * N // n_chunks, (c + 1) * N // n_chunks):
-            _predict_one(F, G, S, prm, lay, wsc, X[i], cutoff, False, want_conf, out[i], conf[i],
-                         False)
     return OK

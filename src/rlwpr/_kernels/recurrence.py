@@ -226,17 +226,23 @@ def _hist_push(S, lay, j, yhat, target):
         S[j, S_N_HIST] += 1.0
 
 
+@jit(**_HOT)
+def _reset_output(S, L, j, y0):
+    """reset_recurrence of output j alone (y0: that output's m previous outputs)."""
+    m = L.m
+    S[j, S_STEP] += 2.0
+    S[j, S_N_HIST] = m
+    for i in range(m):
+        S[j, L.s_hist + i] = y0[i]
+        S[j, L.s_targets + i] = y0[i]
+
+
 @jit(**_JIT)
 def reset_recurrence(S, lay, y0):
     """Start of a new trajectory: the network's previous m outputs (and
     targets) are y0 (n_out, m; normalised, most recent first), and no RF was
     evaluated at 'the previous step', so every RF takes this history."""
     L = as_layout(lay)
-    m = L.m
     for j in range(S.shape[0]):
-        S[j, S_STEP] += 2.0
-        S[j, S_N_HIST] = m
-        for i in range(m):
-            S[j, L.s_hist + i] = y0[j, i]
-            S[j, L.s_targets + i] = y0[j, i]
+        _reset_output(S, L, j, y0[j])
     return OK

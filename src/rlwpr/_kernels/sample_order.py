@@ -15,10 +15,12 @@ sequence; only the order of presentation differs.
 
 from __future__ import annotations
 
-from ._config import _JIT, jit
-from .predict import predict_one
-from .recurrence import reset_recurrence
-from .update import update
+from .._layout import S_NUM_RFS
+from ._config import _JIT, as_layout, jit
+from .params import _normalise_x
+from .predict import _predict_output, predict_one
+from .recurrence import _reset_output, reset_recurrence
+from .update import _update_output, update
 
 
 # in the kernel package: the steps it calls are compiled into it, so its cache must be
@@ -58,3 +60,48 @@ def learn_samples(F, G, S, prm, lay, ws, X, Y, order, start, own, norm_out, burn
         if r >= cap:
             break
     return i
+
+
+@jit(**_JIT)
+def learn_output(F, G, S, prm, lay, ws, X, Y, order, start, own, norm_out, burn_in,
+                 cutoff, i, hist, cap, j):
+    """:func:`learn_samples` for output j alone, from position i of ``order``; returns the
+    next position (stopping early when j's RF count reaches ``cap``).
+
+    Every step of an RLWPR presentation acts on one output at a time and reads no other
+    output's state: the burn-in's reset and predictions (``reset_recurrence``,
+    ``predict_one`` with ``advance``) and the update (``update``) are loops over the
+    outputs of the per-output steps called here (``_reset_output``, ``_predict_output``,
+    ``_update_output``), the recurrent input is output j's own history, and the rows were
+    validated by the caller (so ``update``'s checks, done for all outputs first, pass).
+    Output j thus goes through exactly the arithmetic of :func:`learn_samples`, whatever
+    the other outputs do meanwhile, so threads may run different outputs at once
+    (``recurrent.SampleOrder``; the GIL is released). ``ws``: a workspace of this
+    output's own; ``hist`` (n_out, m): scratch, row j written."""
+    L = as_layout(lay)
+    n = L.n
+    m = hist.shape[1]
+    xn = ws[L.w_xn:L.w_xn + n]
+    no = prm[L.norm_out + j]
+    N = order.shape[0]
+    while i < N:
+        k = order[i]
+        s0 = start[k]
+        b = k - burn_in
+        if b < s0:
+            b = s0
+        for r in range(m):
+            t = b - 1 - r
+            hist[j, r] = own[t, j] / norm_out[j] if t >= s0 else 0.0
+        _reset_output(S, L, j, hist[j])
+        for t in range(b, k):
+            _normalise_x(X[t], prm, L, xn)
+            yh, _, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, True, 0, True)
+            own[t, j] = no * yh
+        _normalise_x(X[k], prm, L, xn)
+        own[k, j] = no * _update_output(F, G, S, prm, lay, ws, j, xn, Y[k, j] / no)
+        i += 1
+        if int(S[j, S_NUM_RFS]) >= cap:
+            break
+    return i
+

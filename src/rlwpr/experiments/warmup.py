@@ -38,4 +38,9 @@ def warm_up() -> float:
         rl.update(X[0], Y[0])
         rl.predict_one(X[1])
         rl.predict_sequence(X)
+    # sample order (E1's RLWPR, rlwpr train): outputs in parallel threads with more than one
+    # numba thread (K.learn_output), else the serial loop (K.learn_samples)
+    from ..recurrent import SampleOrder
+
+    SampleOrder(RLWPR(2, 2), [(X, np.hstack([Y, -Y]))], burn_in=2, seed=0).learn(8)
     return time.perf_counter() - t0
