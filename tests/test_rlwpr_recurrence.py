@@ -271,6 +271,7 @@ def test_sample_order_outputs_in_parallel_equal_the_serial_loop(params, monkeypa
         return done
 
     monkeypatch.setattr(SampleOrder, "_learn_outputs", spy)
+    monkeypatch.setattr(SampleOrder, "PARALLEL_MIN_WORK", 0)  # even the first call (no RF)
     models = {}
     before = numba.get_num_threads()
     try:
@@ -344,3 +345,50 @@ def test_sample_order_in_parallel_then_fork_the_child_learns():
                        timeout=600, env=env)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip().splitlines()[-1] == "0", (r.stdout, r.stderr[-2000:])
+
+
+@pytest.mark.parametrize("params", [{}, {"lookup": "neighbours"}, {"recurrence": "global"}])
+def test_predict_sequence_outputs_in_parallel_equal_one_thread(params, monkeypatch):
+    """A free-running trajectory (predict_sequence: advance, no confidence) of enough work
+    predicts its outputs in parallel threads with more than one numba thread: the
+    predictions and the state after it are the one-thread ones bit for bit; with the
+    confidence asked, or at one thread, the serial kernel runs."""
+    import copy
+
+    import numba
+
+    from rlwpr import network
+    from rlwpr.network import Network
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has one thread here (NUMBA_NUM_THREADS=1)")
+    seqs = _three_output_sequences()
+    m = RLWPR(3, 3, **{"init_D": 2.0, "w_gen": 0.2, "input_history": [1], **params})
+    SampleOrder(m, seqs, burn_in=10, seed=0).learn(1500)
+    used = []
+    real = Network._advance_outputs
+
+    def spy(self, Xv, cut, out):
+        done = real(self, Xv, cut, out)
+        used.append(done)
+        return done
+
+    monkeypatch.setattr(Network, "_advance_outputs", spy)
+    monkeypatch.setattr(network, "OUTPUT_THREADS_MIN_WORK", 0)  # this small network too
+    before = numba.get_num_threads()
+    got = {}
+    try:
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
+            c = copy.deepcopy(m)
+            got[threads] = (c.predict_sequence(seqs[0][0]),
+                            c.predict_sequence(seqs[1][0], y_prev=seqs[1][1][0]),
+                            c.predict_sequence(seqs[2][0], return_conf=True), c)
+    finally:
+        numba.set_num_threads(before)
+    assert used == [False, False, True, True]  # the confidence call does not ask
+    (a1, a2, a3, ma), (b1, b2, b3, mb) = got[1], got[2]
+    assert np.array_equal(a1, b1) and np.array_equal(a2, b2)
+    assert all(np.array_equal(u, v) for u, v in zip(a3, b3, strict=True))
+    for k in ("_F", "_G", "_S"):
+        assert np.array_equal(getattr(ma, k), getattr(mb, k)), k

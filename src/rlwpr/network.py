@@ -48,6 +48,11 @@ def _bad(msg: str) -> ValueError:
 #: A read-only batch of at least this many rows per thread is split over threads
 #: (Network._predict_rows; numba.get_num_threads() of them at most).
 ROWS_PER_THREAD = 2048
+#: A recurrent trajectory (``advance``) is predicted with its outputs in parallel threads
+#: (Network._advance_outputs) when its rows × the RFs of all outputs reach this: below it
+#: starting the threads (~0.5 ms) costs more than they save (a 100-row trajectory of a
+#: 72-RF network: 0.20 ms in one thread, 0.67 ms in two).
+OUTPUT_THREADS_MIN_WORK = 200_000
 
 # The fast path (docs/architecture.md, "Where the microseconds go"): the control loop's
 # call — float64 vectors — is checked with a few attribute reads (type, dtype, ndim; `out`
@@ -942,8 +947,9 @@ class Network:
         want = _want(return_conf)
         if advance:
             with self._writer:
-                K.predict_batch(self._F, self._G, self._S, self._prm, self._lay, self._ws, Xv,
-                                cut, True, want, out, conf)
+                if not (want == 0 and self._advance_outputs(Xv, cut, out)):
+                    K.predict_batch(self._F, self._G, self._S, self._prm, self._lay, self._ws,
+                                    Xv, cut, True, want, out, conf)
             return (out, conf) if return_conf else out
         v = self._ver
         self._predict_rows(Xv, cut, want, out, conf)
@@ -951,6 +957,28 @@ class Network:
             with self._lock:
                 self._predict_rows(Xv, cut, want, out, conf)
         return (out, conf) if return_conf else out
+
+    def _advance_outputs(self, Xv: Array, cut: float, out: Array) -> bool:
+        """A recurrent trajectory's prediction (``advance``, no confidence) with the outputs
+        in parallel threads (K.predict_rows_output per output, each with its own workspace;
+        the kernel releases the GIL): the one-thread result and state bit for bit, each
+        output's steps reading no other output's state. False, having done nothing, with
+        one output or one numba thread, or less work than ``OUTPUT_THREADS_MIN_WORK``.
+        Called under the writer lock."""
+        threads = min(numba.get_num_threads(), self.n_out)
+        if (threads < 2 or Xv.shape[0] * int(self._S[:, L.S_NUM_RFS].sum())
+                < OUTPUT_THREADS_MIN_WORK):
+            return False
+        state = (self._F, self._G, self._S, self._prm, self._lay)
+
+        def run(j: int) -> None:
+            K.predict_rows_output(*state, self._ws.copy(), Xv, cut, out, j)
+
+        order = sorted(range(self.n_out), key=lambda j: -self._S[j, L.S_NUM_RFS])
+        with ThreadPoolExecutor(max_workers=threads) as ex:
+            for f in [ex.submit(run, j) for j in order]:
+                f.result()
+        return True
 
     def _predict_rows(self, Xv: Array, cut: float, want: int, out: Array, conf: Array) -> None:
         """Read-only rows of a batch (K.predict_batch). A batch of ``ROWS_PER_THREAD`` rows

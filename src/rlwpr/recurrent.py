@@ -852,9 +852,13 @@ class SampleOrder:
         self._order = np.empty(0, dtype=np.int64)
         self._pos = 0
 
-    #: The outputs in parallel threads when the network has at least this many outputs
-    #: and numba's thread count (``numba.set_num_threads``, ``NUMBA_NUM_THREADS``) is above 1.
+    #: The outputs in parallel threads when the network has at least this many outputs,
+    #: numba's thread count (``numba.set_num_threads``, ``NUMBA_NUM_THREADS``) is above 1
+    #: and a call's work, presentations × (burn_in + 1) × the RFs of all outputs, is at
+    #: least PARALLEL_MIN_WORK (starting the threads costs ~0.5 ms; see
+    #: rlwpr.network.OUTPUT_THREADS_MIN_WORK).
     PARALLEL_MIN_OUTPUTS: ClassVar[int] = 2
+    PARALLEL_MIN_WORK: ClassVar[int] = 200_000
 
     def _learn_outputs(self, order: Array, end: int, hist: Array) -> bool:
         """Present ``order[self._pos:end]`` with the outputs in parallel threads: each
@@ -864,10 +868,11 @@ class SampleOrder:
         outputs with the most RFs first). The state is the serial loop's bit for bit.
         Python threads, not a numba ``prange``: with numba's OpenMP layer a parallel
         kernel makes a later ``fork()`` of the process abort the child when the child runs
-        one too. False, having done nothing, with one output or one thread."""
+        one too. False, having done nothing, with one output, one thread or little work."""
         m = self.model
         threads = min(numba.get_num_threads(), m.n_out)
-        if m.n_out < self.PARALLEL_MIN_OUTPUTS or threads < 2:
+        work = (end - self._pos) * (self.burn_in + 1) * int(m._S[:, L.S_NUM_RFS].sum())
+        if m.n_out < self.PARALLEL_MIN_OUTPUTS or threads < 2 or work < self.PARALLEL_MIN_WORK:
             return False
         pos = np.full(m.n_out, self._pos, dtype=np.int64)
         norm_out = m.norm_out

@@ -31,6 +31,7 @@ from .predict import (
     predict_fast,
     predict_one,
     predict_plain,
+    predict_rows_output,
 )
 from .recurrence import _rec_rls, reset_recurrence
 from .sample_order import learn_output, learn_samples
@@ -42,6 +43,7 @@ __all__ = [
     "_active_set", "_init_rf", "_rec_rls", "clip_to_box", "jacobian", "learn_output",
     "learn_samples", "local_slopes", "new_rf",
     "predict_batch", "predict_fast", "predict_one", "predict_plain",
+    "predict_rows_output",
     "rebuild_neighbours", "reset_recurrence", "update", "update_batch", "update_fast",
     "widen_box",
 ]

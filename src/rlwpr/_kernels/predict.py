@@ -206,6 +206,24 @@ def _predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf
 
 
 @jit(**_JIT)
+def predict_rows_output(F, G, S, prm, lay, ws, X, cutoff, out, j):
+    """:func:`predict_batch` with ``advance`` and no confidence, for output j alone: each
+    row's normalisation and ``_predict_output`` for j, exactly the steps predict_one takes
+    for that output (it reads no other output's state), so threads may run different
+    outputs of one trajectory at once (``Network._predict_batch``). X validated by the
+    caller; ws: a workspace of this output's own; writes out[:, j]."""
+    L = as_layout(lay)
+    n = L.n
+    xn = ws[L.w_xn:L.w_xn + n]
+    no = prm[L.norm_out + j]
+    for i in range(X.shape[0]):
+        _normalise_x(X[i], prm, L, xn)
+        yh, _, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, True, 0, True)
+        out[i, j] = no * yh
+    return OK
+
+
+@jit(**_JIT)
 def predict_batch(F, G, S, prm, lay, ws, X, cutoff, advance, want_conf, out, conf):
     """Predict every row of X (validated by the caller), in order."""
     for i in range(X.shape[0]):
