@@ -237,6 +237,20 @@ def test_actuator_lag_of_the_plant():
     assert np.array_equal(rec0.tau, rec0.tau_cmd)
 
 
+def _spy(monkeypatch, cls, name):
+    """Record the return value of every call of method ``name`` of ``cls``."""
+    used = []
+    real = getattr(cls, name)
+
+    def spy(self, *args):
+        done = real(self, *args)
+        used.append(done)
+        return done
+
+    monkeypatch.setattr(cls, name, spy)
+    return used
+
+
 def _three_output_sequences(n_seq: int = 5, length: int = 240):
     rng = np.random.default_rng(4)
     seqs = []
@@ -262,15 +276,7 @@ def test_sample_order_outputs_in_parallel_equal_the_serial_loop(params, monkeypa
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba has one thread here (NUMBA_NUM_THREADS=1)")
 
-    used = []
-    real = SampleOrder._learn_outputs
-
-    def spy(self, order, end, hist):
-        done = real(self, order, end, hist)
-        used.append(done)
-        return done
-
-    monkeypatch.setattr(SampleOrder, "_learn_outputs", spy)
+    used = _spy(monkeypatch, SampleOrder, "_learn_outputs")
     monkeypatch.setattr(SampleOrder, "PARALLEL_MIN_WORK", 0)  # even the first call (no RF)
     models = {}
     before = numba.get_num_threads()
@@ -365,15 +371,7 @@ def test_predict_sequence_outputs_in_parallel_equal_one_thread(params, monkeypat
     seqs = _three_output_sequences()
     m = RLWPR(3, 3, **{"init_D": 2.0, "w_gen": 0.2, "input_history": [1], **params})
     SampleOrder(m, seqs, burn_in=10, seed=0).learn(1500)
-    used = []
-    real = Network._advance_outputs
-
-    def spy(self, Xv, cut, out):
-        done = real(self, Xv, cut, out)
-        used.append(done)
-        return done
-
-    monkeypatch.setattr(Network, "_advance_outputs", spy)
+    used = _spy(monkeypatch, Network, "_advance_outputs")
     monkeypatch.setattr(network, "OUTPUT_THREADS_MIN_WORK", 0)  # this small network too
     before = numba.get_num_threads()
     got = {}

@@ -16,11 +16,26 @@ sequence; only the order of presentation differs.
 from __future__ import annotations
 
 from .._layout import S_NUM_RFS
-from ._config import _JIT, as_layout, jit
+from ._config import _HOT, _JIT, as_layout, jit
 from .params import _normalise_x
 from .predict import _predict_output, predict_one
 from .recurrence import _reset_output, reset_recurrence
 from .update import _update_output, update
+
+
+@jit(**_HOT)
+def _burn_in_history(own, norm_out, start, k, burn_in, j, out):
+    """The first row b of sample k's burn-in (``burn_in`` rows before k, not before its
+    trajectory's first row), returned, and output j's m outputs before b into ``out``
+    (its stored own outputs, normalised; 0 before the trajectory's start)."""
+    s0 = start[k]
+    b = k - burn_in
+    if b < s0:
+        b = s0
+    for r in range(out.shape[0]):
+        t = b - 1 - r
+        out[r] = own[t, j] / norm_out[j] if t >= s0 else 0.0
+    return b
 
 
 # in the kernel package: the steps it calls are compiled into it, so its cache must be
@@ -38,20 +53,14 @@ def learn_samples(F, G, S, prm, lay, ws, X, Y, order, start, own, norm_out, burn
     read for the burn-in's start and written by every burn-in step and update;
     norm_out (n_out,); hist (n_out, m) and conf (n_out,): scratch.
     """
-    m = hist.shape[1]
     nout = hist.shape[0]
     i = pos
     N = order.shape[0]
     while i < N:
         k = order[i]
-        s0 = start[k]
-        b = k - burn_in
-        if b < s0:
-            b = s0
+        b = k
         for j in range(nout):
-            for r in range(m):
-                t = b - 1 - r
-                hist[j, r] = own[t, j] / norm_out[j] if t >= s0 else 0.0
+            b = _burn_in_history(own, norm_out, start, k, burn_in, j, hist[j])
         reset_recurrence(S, lay, hist)
         for t in range(b, k):
             predict_one(F, G, S, prm, lay, ws, X[t], cutoff, True, 0, own[t], conf)
@@ -80,19 +89,12 @@ def learn_output(F, G, S, prm, lay, ws, X, Y, order, start, own, norm_out, burn_
     output's own; ``hist`` (n_out, m): scratch, row j written."""
     L = as_layout(lay)
     n = L.n
-    m = hist.shape[1]
     xn = ws[L.w_xn:L.w_xn + n]
     no = prm[L.norm_out + j]
     N = order.shape[0]
     while i < N:
         k = order[i]
-        s0 = start[k]
-        b = k - burn_in
-        if b < s0:
-            b = s0
-        for r in range(m):
-            t = b - 1 - r
-            hist[j, r] = own[t, j] / norm_out[j] if t >= s0 else 0.0
+        b = _burn_in_history(own, norm_out, start, k, burn_in, j, hist[j])
         _reset_output(S, L, j, hist[j])
         for t in range(b, k):
             _normalise_x(X[t], prm, L, xn)
