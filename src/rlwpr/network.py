@@ -54,6 +54,16 @@ ROWS_PER_THREAD = 2048
 #: 72-RF network: 0.20 ms in one thread, 0.67 ms in two).
 OUTPUT_THREADS_MIN_WORK = 200_000
 
+
+def run_in_threads(fn: Any, items: list[Any], threads: int) -> None:
+    """``fn(item)`` for every item on up to ``threads`` Python threads, the items taken in
+    order as threads become free; the first exception is raised after all have run. For
+    compiled kernels that release the GIL (docs/architecture.md: not numba's ``prange``,
+    whose OpenMP layer breaks a later fork)."""
+    with ThreadPoolExecutor(max_workers=max(1, min(threads, len(items)))) as ex:
+        for f in [ex.submit(fn, it) for it in items]:
+            f.result()
+
 # The fast path (docs/architecture.md, "Where the microseconds go"): the control loop's
 # call — float64 vectors — is checked with a few attribute reads (type, dtype, ndim; `out`
 # writeable) and handed to the compiled entry points of K.update_fast / K.predict_fast
@@ -974,10 +984,9 @@ class Network:
         def run(j: int) -> None:
             K.predict_rows_output(*state, self._ws.copy(), Xv, cut, out, j)
 
-        order = sorted(range(self.n_out), key=lambda j: -self._S[j, L.S_NUM_RFS])
-        with ThreadPoolExecutor(max_workers=threads) as ex:
-            for f in [ex.submit(run, j) for j in order]:
-                f.result()
+        # the outputs with the most RFs (the longest) first, as threads become free
+        run_in_threads(run, sorted(range(self.n_out), key=lambda j: -self._S[j, L.S_NUM_RFS]),
+                       threads)
         return True
 
     def _predict_rows(self, Xv: Array, cut: float, want: int, out: Array, conf: Array) -> None:
@@ -997,16 +1006,12 @@ class Network:
             return
         cuts = [N * c // T for c in range(T + 1)]
 
-        def rows(c: int, w: Array) -> None:
+        def rows(c: int) -> None:
             a, b = cuts[c], cuts[c + 1]
-            K.predict_batch(F, G, S, prm, lay, w, Xv[a:b], cut, False, want, out[a:b],
-                            conf[a:b])
+            K.predict_batch(F, G, S, prm, lay, ws if c == 0 else ws.copy(), Xv[a:b], cut,
+                            False, want, out[a:b], conf[a:b])
 
-        with ThreadPoolExecutor(max_workers=T - 1) as ex:
-            futures = [ex.submit(rows, c, ws.copy()) for c in range(1, T)]
-            rows(0, ws)
-            for f in futures:
-                f.result()
+        run_in_threads(rows, list(range(T)), T)
 
     def jacobian(self, x: ArrayLike, cutoff: float = 0.001) -> Array:
         """∂ŷ/∂x at one input: (n_out, n_in), user units, from the local linear

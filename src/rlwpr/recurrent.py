@@ -62,7 +62,6 @@ from __future__ import annotations
 import itertools
 import numbers
 from collections.abc import Iterable, Mapping
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any, ClassVar
 
 import numba
@@ -73,7 +72,17 @@ from . import _kernels as K
 from . import _layout as L
 from . import _params as P
 from ._mixins import SaveAndRules
-from .network import _C, _F64, _ND, Array, Network, _bad, conf_code, network_class
+from .network import (
+    _C,
+    _F64,
+    _ND,
+    Array,
+    Network,
+    _bad,
+    conf_code,
+    network_class,
+    run_in_threads,
+)
 
 _network_update = Network.update
 _BOX: list[Any] = []  # [widen_box, clip_to_box] entry points, once _box_entries ran
@@ -888,12 +897,8 @@ class SampleOrder:
                                             0.001, int(pos[j]), hist, cap, j)
 
                 # the outputs with the most RFs (the longest to learn) first, as threads free
-                todo = sorted((j for j in range(m.n_out) if pos[j] < end),
-                              key=lambda j: -m._S[j, L.S_NUM_RFS])
-                with ThreadPoolExecutor(max_workers=min(threads, len(todo))) as ex:
-                    futures = [ex.submit(run, j) for j in todo]
-                    for f in futures:
-                        f.result()
+                run_in_threads(run, sorted((j for j in range(m.n_out) if pos[j] < end),
+                                           key=lambda j: -m._S[j, L.S_NUM_RFS]), threads)
                 m._ensure_capacity(int(m._S[:, L.S_NUM_RFS].max()))
         finally:  # also when interrupted: no output is left at a full capacity
             m._ensure_capacity(int(m._S[:, L.S_NUM_RFS].max()))
