@@ -267,17 +267,19 @@ def _three_output_sequences(n_seq: int = 5, length: int = 240):
                                     {"order": 2, "input_history": []}])
 def test_sample_order_outputs_in_parallel_equal_the_serial_loop(params, monkeypatch):
     """With more than one numba thread the outputs of an RLWPR learn in parallel threads
-    (K.learn_samples_outputs); the state after every call is the serial loop's bit for bit
+    (K.learn_output); the state after every call is the serial loop's bit for bit
     (RFs, metrics, recurrence, the stored own outputs), including calls during which the
     arrays grow (16 RF slots at the start)."""
     import numba
+
+    from rlwpr import network
 
     seqs = _three_output_sequences()
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba has one thread here (NUMBA_NUM_THREADS=1)")
 
     used = _spy(monkeypatch, SampleOrder, "_learn_outputs")
-    monkeypatch.setattr(SampleOrder, "PARALLEL_MIN_WORK", 0)  # even the first call (no RF)
+    monkeypatch.setattr(network, "OUTPUT_THREADS_MIN_WORK", 0)  # even the first call (no RF)
     models = {}
     before = numba.get_num_threads()
     try:

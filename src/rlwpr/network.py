@@ -48,10 +48,10 @@ def _bad(msg: str) -> ValueError:
 #: A read-only batch of at least this many rows per thread is split over threads
 #: (Network._predict_rows; numba.get_num_threads() of them at most).
 ROWS_PER_THREAD = 2048
-#: A recurrent trajectory (``advance``) is predicted with its outputs in parallel threads
-#: (Network._advance_outputs) when its rows × the RFs of all outputs reach this: below it
-#: starting the threads (~0.5 ms) costs more than they save (a 100-row trajectory of a
-#: 72-RF network: 0.20 ms in one thread, 0.67 ms in two).
+#: The outputs of a call run in parallel threads (Network._output_threads: a recurrent
+#: trajectory, RLWPR's sample order) when its steps × the RFs of all outputs reach this:
+#: below it starting the threads (~0.5 ms) costs more than they save (a 100-row
+#: trajectory of a 72-RF network: 0.20 ms in one thread, 0.67 ms in two).
 OUTPUT_THREADS_MIN_WORK = 200_000
 
 
@@ -975,28 +975,38 @@ class Network:
         output's steps reading no other output's state. False, having done nothing, with
         one output or one numba thread, or less work than ``OUTPUT_THREADS_MIN_WORK``.
         Called under the writer lock."""
-        threads = min(numba.get_num_threads(), self.n_out)
-        if (threads < 2 or Xv.shape[0] * int(self._S[:, L.S_NUM_RFS].sum())
-                < OUTPUT_THREADS_MIN_WORK):
+        threads = self._output_threads(Xv.shape[0])
+        if not threads:
             return False
         state = (self._F, self._G, self._S, self._prm, self._lay)
 
         def run(j: int) -> None:
             K.predict_rows_output(*state, self._ws.copy(), Xv, cut, out, j)
 
-        # the outputs with the most RFs (the longest) first, as threads become free
-        run_in_threads(run, sorted(range(self.n_out), key=lambda j: -self._S[j, L.S_NUM_RFS]),
-                       threads)
+        run_in_threads(run, self._largest_first(range(self.n_out)), threads)
         return True
+
+    def _output_threads(self, steps: int) -> int:
+        """How many threads a call of ``steps`` steps per output may run its outputs on
+        (0: run it in this thread): numba's thread count (``NUMBA_NUM_THREADS``,
+        ``numba.set_num_threads``), at most one per output, and 0 below
+        ``OUTPUT_THREADS_MIN_WORK`` (steps × the RFs of all outputs)."""
+        threads = min(numba.get_num_threads(), self.n_out)
+        work = steps * int(self._S[:, L.S_NUM_RFS].sum())
+        return threads if threads >= 2 and work >= OUTPUT_THREADS_MIN_WORK else 0
+
+    def _largest_first(self, outputs: Any) -> list[int]:
+        """The outputs, the one with the most RFs (the longest to run) first: handed to
+        threads in this order as they become free."""
+        return sorted(outputs, key=lambda j: -self._S[j, L.S_NUM_RFS])
 
     def _predict_rows(self, Xv: Array, cut: float, want: int, out: Array, conf: Array) -> None:
         """Read-only rows of a batch (K.predict_batch). A batch of ``ROWS_PER_THREAD`` rows
-        per thread or more is split into consecutive chunks, one per thread (up to
-        ``numba.get_num_threads()``: the calling thread and Python threads, each with its
-        own workspace; the kernel releases the GIL), with the result of one call bit for
-        bit. Python threads rather than a numba ``prange``: with numba's OpenMP layer a
-        parallel kernel makes any later fork() of the process abort the child as soon as
-        the child runs one too."""
+        per thread or more is split into consecutive chunks, one per Python thread (up to
+        ``numba.get_num_threads()``, each with its own workspace; the kernel releases the
+        GIL), with the result of one call bit for bit. Python threads rather than a numba
+        ``prange``: with numba's OpenMP layer a parallel kernel makes any later fork() of
+        the process abort the child as soon as the child runs one too."""
         F, G, S, prm, lay = self._F, self._G, self._S, self._prm, self._lay
         ws, _ = self._scratch(F)
         N = Xv.shape[0]

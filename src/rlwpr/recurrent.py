@@ -64,7 +64,6 @@ import numbers
 from collections.abc import Iterable, Mapping
 from typing import Any, ClassVar
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -861,47 +860,36 @@ class SampleOrder:
         self._order = np.empty(0, dtype=np.int64)
         self._pos = 0
 
-    #: The outputs in parallel threads when the network has at least this many outputs,
-    #: numba's thread count (``numba.set_num_threads``, ``NUMBA_NUM_THREADS``) is above 1
-    #: and a call's work, presentations × (burn_in + 1) × the RFs of all outputs, is at
-    #: least PARALLEL_MIN_WORK (starting the threads costs ~0.5 ms; see
-    #: rlwpr.network.OUTPUT_THREADS_MIN_WORK).
-    PARALLEL_MIN_OUTPUTS: ClassVar[int] = 2
-    PARALLEL_MIN_WORK: ClassVar[int] = 200_000
-
     def _learn_outputs(self, order: Array, end: int, hist: Array) -> bool:
         """Present ``order[self._pos:end]`` with the outputs in parallel threads: each
         output's presentations are K.learn_output (the serial loop's arithmetic for that
-        output; it reads no other output's state, and releases the GIL), outputs handed
-        to up to ``numba.get_num_threads()`` Python threads as they become free (the
-        outputs with the most RFs first). The state is the serial loop's bit for bit.
+        output; it reads no other output's state, and releases the GIL), on the threads
+        of ``Network._output_threads`` (the work: presentations × (burn_in + 1) steps),
+        the outputs with the most RFs first. The state is the serial loop's bit for bit.
         Python threads, not a numba ``prange``: with numba's OpenMP layer a parallel
         kernel makes a later ``fork()`` of the process abort the child when the child runs
-        one too. False, having done nothing, with one output, one thread or little work."""
+        one too. False, having done nothing, when the outputs stay in this thread."""
         m = self.model
-        threads = min(numba.get_num_threads(), m.n_out)
-        work = (end - self._pos) * (self.burn_in + 1) * int(m._S[:, L.S_NUM_RFS].sum())
-        if m.n_out < self.PARALLEL_MIN_OUTPUTS or threads < 2 or work < self.PARALLEL_MIN_WORK:
+        threads = m._output_threads((end - self._pos) * (self.burn_in + 1))
+        if not threads:
             return False
         pos = np.full(m.n_out, self._pos, dtype=np.int64)
         norm_out = m.norm_out
-        try:
-            while (pos < end).any():
-                cap = m.capacity
-                state = (m._F, m._G, m._S, m._prm, m._lay)
-                wss = np.zeros((m.n_out, m._ws.shape[0]))  # a workspace per output
+        while (pos < end).any():
+            cap = m.capacity
+            state = (m._F, m._G, m._S, m._prm, m._lay)
+            wss = np.zeros((m.n_out, m._ws.shape[0]))  # a workspace per output
 
-                def run(j: int, state: tuple = state, wss: Array = wss, cap: int = cap) -> None:
-                    pos[j] = K.learn_output(*state, wss[j], self.X, self.Y, order,
-                                            self.start, self.own, norm_out, self.burn_in,
-                                            0.001, int(pos[j]), hist, cap, j)
+            def run(j: int, state: tuple = state, wss: Array = wss, cap: int = cap) -> None:
+                pos[j] = K.learn_output(*state, wss[j], self.X, self.Y, order, self.start,
+                                        self.own, norm_out, self.burn_in, 0.001, int(pos[j]),
+                                        hist, cap, j)
 
-                # the outputs with the most RFs (the longest to learn) first, as threads free
-                run_in_threads(run, sorted((j for j in range(m.n_out) if pos[j] < end),
-                                           key=lambda j: -m._S[j, L.S_NUM_RFS]), threads)
+            try:
+                run_in_threads(run, m._largest_first(j for j in range(m.n_out) if pos[j] < end),
+                               threads)
+            finally:  # also when interrupted: no output is left at a full capacity
                 m._ensure_capacity(int(m._S[:, L.S_NUM_RFS].max()))
-        finally:  # also when interrupted: no output is left at a full capacity
-            m._ensure_capacity(int(m._S[:, L.S_NUM_RFS].max()))
         return True
 
     @property

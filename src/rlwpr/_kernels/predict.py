@@ -170,25 +170,14 @@ def predict_plain(F, G, S, prm, lay, ws, x, cutoff, out):
     L = as_layout(lay)
     if not (contiguous_of(x, L.n) and contiguous_of(out, L.n_out) and 0.0 <= cutoff < 1.0):
         return NOT_FAST
-    return _predict_plain(F, G, S, prm, lay, ws, as_contiguous(x), cutoff, as_contiguous(out))
-
-
-@jit(**_JIT)
-def _predict_plain(F, G, S, prm, lay, ws, x, cutoff, out):
-    L = as_layout(lay)
-    n = L.n
-    xn = ws[L.w_xn:L.w_xn + n]
-    if not _normalise_x(x, prm, L, xn):
-        return BAD_X
-    ono = L.norm_out
-    for j in range(L.n_out):
-        yh, _, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, False, 0, True)
-        out[j] = prm[ono + j] * yh
-    return OK
+    return _predict_one(F, G, S, prm, lay, ws, as_contiguous(x), cutoff, False, 0,
+                        as_contiguous(out), None, True)
 
 
 @jit(**_JIT)
 def _predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf, nv):
+    """predict_one's work; ``conf`` None: no confidence written (predict_plain: the
+    branch is compiled out, the call has no buffer to hand over)."""
     L = as_layout(lay)
     n = L.n
     nout = L.n_out
@@ -201,7 +190,8 @@ def _predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf
         yh, cf, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, advance, want_conf,
                                     nv)
         out[j] = no * yh
-        conf[j] = no * cf
+        if conf is not None:
+            conf[j] = no * cf
     return OK
 
 

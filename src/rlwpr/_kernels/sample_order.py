@@ -18,7 +18,7 @@ from __future__ import annotations
 from .._layout import S_NUM_RFS
 from ._config import _HOT, _JIT, as_layout, jit
 from .params import _normalise_x
-from .predict import _predict_output, predict_one
+from .predict import predict_one, predict_rows_output
 from .recurrence import _reset_output, reset_recurrence
 from .update import _update_output, update
 
@@ -80,11 +80,12 @@ def learn_output(F, G, S, prm, lay, ws, X, Y, order, start, own, norm_out, burn_
     Every step of an RLWPR presentation acts on one output at a time and reads no other
     output's state: the burn-in's reset and predictions (``reset_recurrence``,
     ``predict_one`` with ``advance``) and the update (``update``) are loops over the
-    outputs of the per-output steps called here (``_reset_output``, ``_predict_output``,
-    ``_update_output``), the recurrent input is output j's own history, and the rows were
-    validated by the caller (so ``update``'s checks, done for all outputs first, pass).
-    Output j thus goes through exactly the arithmetic of :func:`learn_samples`, whatever
-    the other outputs do meanwhile, so threads may run different outputs at once
+    outputs of the per-output steps called here (``_reset_output``,
+    ``predict_rows_output``, ``_update_output``), the recurrent input is output j's own
+    history, and the rows were validated by the caller (so ``update``'s checks, done for
+    all outputs first, pass). Output j thus goes through exactly the arithmetic of
+    :func:`learn_samples`, whatever the other outputs do meanwhile, so threads may run
+    different outputs at once
     (``recurrent.SampleOrder``; the GIL is released). ``ws``: a workspace of this
     output's own; ``hist`` (n_out, m): scratch, row j written."""
     L = as_layout(lay)
@@ -96,10 +97,7 @@ def learn_output(F, G, S, prm, lay, ws, X, Y, order, start, own, norm_out, burn_
         k = order[i]
         b = _burn_in_history(own, norm_out, start, k, burn_in, j, hist[j])
         _reset_output(S, L, j, hist[j])
-        for t in range(b, k):
-            _normalise_x(X[t], prm, L, xn)
-            yh, _, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, True, 0, True)
-            own[t, j] = no * yh
+        predict_rows_output(F, G, S, prm, lay, ws, X[b:k], cutoff, own[b:k], j)  # burn-in
         _normalise_x(X[k], prm, L, xn)
         own[k, j] = no * _update_output(F, G, S, prm, lay, ws, j, xn, Y[k, j] / no)
         i += 1
