@@ -1,6 +1,6 @@
 """Numba warm-up: compile (or load from numba's cache) the learners' kernels before timing.
 
-The first call of each kernel in a fresh installation compiles it (about 20 s
+The first call of each kernel in a fresh installation compiles it (about a minute
 in all on 2 cores); later processes load the compiled code from numba's
 cache in about a second. Training times that include this are not the
 learner's speed, so :func:`warm_up` runs every kernel once on a tiny model
@@ -43,4 +43,9 @@ def warm_up() -> float:
     from ..recurrent import SampleOrder
 
     SampleOrder(RLWPR(2, 2), [(X, np.hstack([Y, -Y]))], burn_in=2, seed=0).learn(8)
+    # every fast-path entry point, also those the calls above did not need (each is
+    # compiled on its first use: rlwpr.network._compiled), so that nothing compiles later
+    from ..network import _entry_points
+
+    _entry_points()
     return time.perf_counter() - t0
