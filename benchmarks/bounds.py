@@ -99,10 +99,8 @@ def _lwpr_case(case: str, rounds: int) -> None:
     m.update(*rows[0], out=out)
     m.predict(probe[0][0], out=out)
 
-    ku = K.update_lean if K.is_lean(m._prm, m._lay) else K.update  # as m.update runs
-
     def k_up(x, y):
-        return ku(m._F, m._G, m._S, m._prm, m._lay, m._ws, x, y, out)
+        return K.update(m._F, m._G, m._S, m._prm, m._lay, m._ws, x, y, out)
 
     def k_pr(x):
         return K.predict_one(m._F, m._G, m._S, m._prm, m._lay, m._ws, x, 0.001, False,

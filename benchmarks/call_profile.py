@@ -14,8 +14,8 @@ calls (CPU time of this thread), on the 2-D cross model after 5,000 updates:
   through its dispatcher minus through its compiled entry point); handing the arrays
   to compiled code (a compiled function of the same argument types that does
   nothing, through its entry point); the fast kernel's entry point
-  (``K.update_fast_lean`` / ``K.predict_fast``: lengths and strides checked, then the
-  kernel); and the kernel's own work (``K.update_lean`` / ``K.predict_one`` through their
+  (``K.update_fast`` / ``K.predict_fast``: lengths and strides checked, then the
+  kernel); and the kernel's own work (``K.update`` / ``K.predict_one`` through their
   entry points minus that no-op).
 
 The table in docs/architecture.md ("Where the microseconds go") is this output.
@@ -79,10 +79,10 @@ def main() -> None:
     conf = np.zeros(1)
     m.predict(X[0], out=out)
     ent = _entry_points()
-    upf, prf = ent[4], ent[1]  # update_fast_lean (what m.update calls), predict_fast
+    upf, prf = ent[0], ent[1]  # update_fast, predict_fast
     st = (m._F, m._G, m._S, m._prm, m._lay, m._ws)
     v = numba.float64[:]
-    ku = _entry(K.update_lean, (*_STATE, _A1, _A1, _A1))
+    ku = _entry(K.update, (*_STATE, _A1, _A1, _A1))
     kp = _entry(K.predict_one, (*_STATE, _A1, numba.float64, numba.boolean, numba.int64, _A1,
                                 _A1))
     n9 = _entry(_nop9, (*_STATE, v, v, v))
@@ -126,7 +126,7 @@ def main() -> None:
         "update: argument checks": (guard_u, False),
         "update: lock and version counter": (lock, False),
         "update: kernel through the dispatcher": (
-            lambda x, y: K.update_lean(*st, x, y, out), True),
+            lambda x, y: K.update(*st, x, y, out), True),
         "update: fast kernel through its entry point": (
             lambda x, y: upf(*st, x, y, out), True),
         "update: kernel through its entry point": (lambda x, y: ku(*st, x, y, out), True),

@@ -83,11 +83,9 @@ def _time_predict(K, m, P, want_conf):
 def _time_update(K, m, X, Y):
     F, G, S, prm, ws = m._F.copy(), m._G.copy(), m._S.copy(), m._prm.copy(), m._ws.copy()
     out = np.zeros(m.n_out)
-    # the kernel the model's own update runs: the lean one where a version has it
-    ku = K.update_lean if hasattr(K, "update_lean") and K.is_lean(prm, m._lay) else K.update
     t = time.perf_counter()
     for i in range(500):
-        ku(F, G, S, prm, m._lay, ws, X[i], Y[i], out)
+        K.update(F, G, S, prm, m._lay, ws, X[i], Y[i], out)
     return (time.perf_counter() - t) / 500 * 1e6
 
 

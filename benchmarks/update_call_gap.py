@@ -6,10 +6,9 @@ On the 2-D stream of ``benchmarks/c_library_ab.py`` (5,000 training updates, the
 fresh rows), each round times ``--calls`` updates in four ways, interleaved, each
 from the same trained state (a copy per way and round; CPU time of the thread):
 
-* ``compiled loop``: ``K.update_lean`` (LWPR's update kernel) called from a compiled
-  loop over the rows (no Python per call: the kernel's own time, with its code and data
-  hot);
-* ``entry point``: the compiled entry point of ``K.update_fast_lean`` called from a Python
+* ``compiled loop``: ``K.update`` called from a compiled loop over the rows (no Python
+  per call: the kernel's own time, with its code and data hot);
+* ``entry point``: the compiled entry point of ``K.update_fast`` called from a Python
   loop (numba's hand-over of the 9 arguments, no dispatch, no wrapper);
 * ``update(x, y, out=)``: the public call (the wrapper's fast path);
 * ``C``: the reference C library's ``lwpr_update`` through ``ctypes`` with its arguments
@@ -48,7 +47,7 @@ from c_library_ab import CLWPR, _streams, load_library
 @numba.njit(nogil=True)
 def _loop(F, G, S, prm, lay, ws, X, Y, s, e, out):
     for i in range(s, e):
-        K.update_lean(F, G, S, prm, lay, ws, X[i], Y[i], out)
+        K.update(F, G, S, prm, lay, ws, X[i], Y[i], out)
     return 0
 
 
@@ -93,7 +92,7 @@ def main() -> None:
         m.update(X[i], Y[i])
         if c is not None:
             lib.lwpr_update(c.ptr, vp(X[i].ctypes.data), vp(Y[i].ctypes.data), po, None)
-    upf = _entry_points()[4]  # update_fast_lean: the entry m.update calls
+    upf = _entry_points()[0]
     Xr, Yr = X[n_train:need].copy(), Y[n_train:need].copy()
     rows = [(Xr[i].copy(), Yr[i].copy()) for i in range(len(Xr))]
     rows_c = [(vp(x.ctypes.data), vp(y.ctypes.data)) for x, y in rows]

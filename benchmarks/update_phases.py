@@ -17,7 +17,8 @@ beside it. Also printed: the number of active RFs (w > w_cutoff) per update.
 Compare a copy with the package kernel only with an empty ``NUMBA_CACHE_DIR``: the
 copies and the loops are compiled in this process and can inline what is compiled here
 too, but only call a kernel loaded from numba's on-disk cache (object code), which made the
-package kernel look 10-20 % slower than its own copy (docs/architecture.md, sixth round).
+package kernel look 10-20 % slower than its own copy (docs/architecture.md, "Where the
+microseconds go", sixth round).
 The phase differences between the copies are not affected.
 
 The copies that stop early do not learn, so their state stays the trained one; the
@@ -195,7 +196,7 @@ def count_active(F, G, S, prm, lay, ws, X, Y, out, start, count, na_out):
         for j in range(L.n_out):
             na += _find_active(F, G, S, prm, lay, ws, j, xn, cut, True)[0]
         na_out[i - start] = na
-        K.update_lean(F, G, S, prm, lay, ws, X[i], Y[i], out[i])
+        K.update(F, G, S, prm, lay, ws, X[i], Y[i], out[i])
 
 
 def main() -> None:
@@ -211,7 +212,7 @@ def main() -> None:
         m.update(X[i], Y[i])
     state = (m._F, m._G, m._S, m._prm, m._lay, m._ws)
     loops = {name: make_loop(make_update(s)) for s, (name, _) in enumerate(PHASES)}
-    loops["package kernel"] = make_loop(K.update_lean)
+    loops["package kernel"] = make_loop(K.update)
     names = list(loops)
     total = a.rounds * a.calls
     if n_train + total > len(X):
@@ -255,7 +256,7 @@ def main() -> None:
         print(f"| {name}: {what} | {med:.3f} | {v.min():.3f} | {med - prev:.3f} | {per} |")
         prev = med
     v = np.array(res["package kernel"])
-    print(f"| package kernel (K.update_lean) | {np.median(v):.3f} | {v.min():.3f} | | |")
+    print(f"| package kernel (K.update) | {np.median(v):.3f} | {v.min():.3f} | | |")
 
 
 if __name__ == "__main__":

@@ -50,17 +50,12 @@ def test_the_compiled_prediction_step_has_no_reference_counting():
     fresh = njit(**opts)(predict._predict_output.py_func)
     with_nrt = njit(**{**opts, "_nrt": True})(predict._predict_output.py_func)
     x = np.zeros(2)
-    r0 = fresh(m._F, m._G, m._S, m._prm, m._lay, m._ws, 0, x, 0.001, False, True, True, True)
-    r1 = with_nrt(m._F, m._G, m._S, m._prm, m._lay, m._ws, 0, x, 0.001, False, True, True,
-                  True)
+    r0 = fresh(m._F, m._G, m._S, m._prm, m._lay, m._ws, 0, x, 0.001, False, True, True)
+    r1 = with_nrt(m._F, m._G, m._S, m._prm, m._lay, m._ws, 0, x, 0.001, False, True, True)
     assert r0 == r1 and r0[2] > 0.0  # same prediction, RFs active
-    # the plain network's variant (no recurrence, no search, no confidence): the same
-    # prediction, compiled without those branches
-    r2 = fresh(m._F, m._G, m._S, m._prm, m._lay, m._ws, 0, x, 0.001, False, 0, True, None)
-    assert r2[0] == r0[0] and r2[2] == r0[2]
 
-    def own_ir(d):  # of every compiled signature (fresh: both variants)
-        ir = "\n".join(d.inspect_llvm().values())
+    def own_ir(d):
+        ir = next(iter(d.inspect_llvm().values()))
         body, keep = [], False
         for line in ir.splitlines():
             if line.startswith("define"):

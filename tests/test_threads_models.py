@@ -260,7 +260,6 @@ def test_fast_path_equals_the_validating_path(cls):
 
         # bound to the compiled entry points, not the first-call stubs
         assert network._plain_entry is network._compiled(3)
-        assert network._lean_entry is network._compiled(4)  # LWPR/RFWR: the lean update
     c = pickle.loads(pickle.dumps(a))  # unpickled arrays: float64, another dtype object
     assert c._plain
     xp = pickle.loads(pickle.dumps(X[0]))

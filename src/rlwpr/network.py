@@ -76,24 +76,22 @@ _F64 = np.dtype(np.float64)
 _C = "c"  # the default conf_form (an identity check on the hot path; any other is checked)
 _empty = np.empty
 _ENTRY: list[Any] = []  # after _entry_points(): _ENTRY_NAMES' entry points, in that order
-_ENTRY_NAMES = ("update_fast", "predict_fast", "predict_one", "predict_plain",
-                "update_fast_lean")
+_ENTRY_NAMES = ("update_fast", "predict_fast", "predict_one", "predict_plain")
 _ONE: dict[int, Any] = {}  # the entry points compiled so far, by index
 
 
 def _compiled(i: int) -> Any:
     """The compiled entry point (CPython-callable, no type dispatch) of K.<_ENTRY_NAMES[i]>
     for C-contiguous float64 state, int64 ``lay`` and float64 vectors (of any stride but
-    for predict_one), compiled on first use and alone: a program that uses only LWPR
-    compiles only the lean steps (K.update_lean), one that uses only RLWPR only the full
-    ones. Only called with arguments of exactly these types (``Network._plain``)."""
+    for predict_one), compiled on first use and alone (a first update compiles no
+    prediction). Only called with arguments of exactly these types (``Network._plain``)."""
     if i not in _ONE:
         from numba import types as T
 
         a1, a2, a3 = T.float64[::1], T.float64[:, ::1], T.float64[:, :, ::1]
         v = T.float64[:]  # any stride: the fast kernels check it
         state = (a3, a3, a2, a1, T.int64[::1], a1)
-        sig = {"update_fast": (*state, v, v, v), "update_fast_lean": (*state, v, v, v),
+        sig = {"update_fast": (*state, v, v, v),
                "predict_fast": (*state, v, T.float64, T.int64, v, a1),
                "predict_one": (*state, a1, T.float64, T.boolean, T.int64, a1, a1),
                "predict_plain": (*state, v, T.float64, v)}[_ENTRY_NAMES[i]]
@@ -104,11 +102,10 @@ def _compiled(i: int) -> Any:
 def _entry_points() -> list[Any]:
     """Every entry point of _ENTRY_NAMES, compiled, in that order (benchmarks), bound to
     the hot path's globals."""
-    global _update_entry, _predict_entry, _plain_entry, _lean_entry
+    global _update_entry, _predict_entry, _plain_entry
     if not _ENTRY:
         _ENTRY[:] = [_compiled(i) for i in range(len(_ENTRY_NAMES))]
-    _update_entry, _predict_entry, _plain_entry, _lean_entry = (
-        _ENTRY[0], _ENTRY[1], _ENTRY[3], _ENTRY[4])
+    _update_entry, _predict_entry, _plain_entry = _ENTRY[0], _ENTRY[1], _ENTRY[3]
     return _ENTRY
 
 
@@ -130,17 +127,10 @@ def _first_plain(*args: Any) -> int:
     return _plain_entry(*args)
 
 
-def _first_lean(*args: Any) -> int:
-    global _lean_entry
-    _lean_entry = _compiled(4)
-    return _lean_entry(*args)
-
-
 # one global read on the hot path: the compiled entry points once first used
 _update_entry: Any = _first_update
 _predict_entry: Any = _first_predict
 _plain_entry: Any = _first_plain
-_lean_entry: Any = _first_lean
 
 
 #: predict(conf_form=...): the kernels' confidence code (lwpr.md §7)
@@ -411,12 +401,6 @@ class Network:
         self._canon = _canonical(*arrays)  # the entry points may be called on the state
         self._plain = (not getattr(self, "_robust", 0.0) and getattr(self, "_LW", None) is None
                        and self._canon)
-        # lean: no recurrence, no neighbour search (K.is_lean): the update and predict(x,
-        # out=) entries compiled without their branches. A stale value costs speed only:
-        # the lean kernels check it and hand the sample back (K.NOT_FAST, -1)
-        lay, prm = getattr(self, "_lay", None), getattr(self, "_prm", None)
-        self._lean = bool(lay is not None and prm is not None and int(lay[L.L_M]) == 0
-                          and prm[L.P_LOOKUP] == 0.0)
 
     def _scratch(self, F: Array) -> tuple[Array, Array]:
         """This thread's workspace for kernels on the state arrays whose F is ``F``,
@@ -588,7 +572,6 @@ class Network:
             self._G, self._lay = G, lay
             self._prm[L.P_LOOKUP] = _LOOKUPS[lookup]
             self._params["lookup"] = lookup
-            self._set_plain()  # _lean
             if lookup == "neighbours":
                 K.rebuild_neighbours(self._F, self._G, self._S, self._prm, self._lay)
 
@@ -666,8 +649,8 @@ class Network:
             lock.acquire()
             self._ver += 1
             try:
-                r = (_lean_entry if self._lean else _update_entry)(
-                    self._F, self._G, self._S, self._prm, self._lay, self._ws, x, y, buf)
+                r = _update_entry(self._F, self._G, self._S, self._prm, self._lay, self._ws,
+                                  x, y, buf)
                 if r > 0:  # an output's RF count reached the capacity
                     self._ensure_capacity(r)
             finally:
@@ -685,7 +668,7 @@ class Network:
         xv = self._vec(x, self.n_in, "x")
         yv = self._vec(y, self.n_out, "y")
         buf = np.empty(self.n_out) if out is None else self._check_out(out)
-        return self._learn_one(K.update_lean if self._lean else K.update, xv, yv, buf)
+        return self._learn_one(K.update, xv, yv, buf)
 
     def _learn_one(self, ku: Any, x: Array, y: Array, buf: Array) -> Array:
         """K.update (``ku``: its dispatcher or entry point) of validated vectors under the
@@ -696,10 +679,6 @@ class Network:
                 if self._robust:
                     y = self._robust_target(x, y)
                 r = ku(self._F, self._G, self._S, self._prm, self._lay, self._ws, x, y, buf)
-                if r == K.NOT_FAST:  # a lean kernel on a network that is not: the full one
-                    self._lean = False
-                    r = K.update(self._F, self._G, self._S, self._prm, self._lay, self._ws, x,
-                                 y, buf)
                 if r >= self._F.shape[1]:
                     self._ensure_capacity(r)
             finally:
@@ -804,15 +783,8 @@ class Network:
             return out
         i = 0
         while i < X.shape[0]:
-            j = -1
-            if self._lean:
-                j = K.update_batch_lean(self._F, self._G, self._S, self._prm, self._lay,
-                                        self._ws, X, Y, i, out, self.capacity)
-                self._lean = j >= 0  # -1: not lean (nothing changed), the full kernel
-            if j < 0:
-                j = K.update_batch(self._F, self._G, self._S, self._prm, self._lay, self._ws,
-                                   X, Y, i, out, self.capacity)
-            i = j
+            i = K.update_batch(self._F, self._G, self._S, self._prm, self._lay, self._ws,
+                               X, Y, i, out, self.capacity)
             self._ensure_capacity(int(self._S[:, L.S_NUM_RFS].max()))
         return out
 
@@ -878,7 +850,7 @@ class Network:
             return_conf = conf_code(return_conf, conf_form)
         if self._plain:  # straight to the fast path (no subclass hook to pass through)
             if (return_conf is False and type(X) is _ND and X.ndim == 1 and X.dtype is _F64
-                    and type(cutoff) is float and self._lean):
+                    and type(cutoff) is float):
                 # the control loop's call, inlined: as _predict's fast path
                 if out is None:
                     buf = _empty(self._shy)
@@ -1186,7 +1158,7 @@ class Network:
             return {n: a.copy() for n, a in st.items()} if copy else st
 
     _UNPICKLED: ClassVar[tuple[str, ...]] = ("_lock", "_depth", "_ver", "_writer", "_tls",
-                                             "_shx", "_shy", "_plain", "_canon", "_lean")
+                                             "_shx", "_shy", "_plain", "_canon")
 
     #: Version of the pickled state (``__getstate__``); a pickle without it or with another
     #: is converted through the file loader's checks (rlwpr.io.from_pickled_state).

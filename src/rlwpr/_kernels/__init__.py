@@ -36,23 +36,14 @@ from .predict import (
 from .recurrence import _rec_rls, reset_recurrence
 from .sample_order import learn_output, learn_samples
 from .slopes import jacobian, local_slopes
-from .update import (
-    is_lean,
-    update,
-    update_batch,
-    update_batch_lean,
-    update_fast,
-    update_fast_lean,
-    update_lean,
-)
+from .update import update, update_batch, update_fast
 
 __all__ = [
     "BAD_X", "BAD_Y", "BIG_X", "BIG_Y", "M_MAX", "NOT_FAST", "OK", "RLS_P_MAX", "VALUE_MAX",
-    "_active_set", "_init_rf", "_rec_rls", "clip_to_box", "is_lean", "jacobian",
-    "learn_output", "learn_samples", "local_slopes", "new_rf",
+    "_active_set", "_init_rf", "_rec_rls", "clip_to_box", "jacobian", "learn_output",
+    "learn_samples", "local_slopes", "new_rf",
     "predict_batch", "predict_fast", "predict_one", "predict_plain",
     "predict_rows_output",
-    "rebuild_neighbours", "reset_recurrence", "update", "update_batch", "update_batch_lean",
-    "update_fast", "update_fast_lean", "update_lean",
+    "rebuild_neighbours", "reset_recurrence", "update", "update_batch", "update_fast",
     "widen_box",
 ]

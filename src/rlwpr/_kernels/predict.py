@@ -13,7 +13,7 @@ from .._layout import (
     S_STEP,
 )
 from ._config import _JIT, BAD_X, NOT_FAST, OK, as_contiguous, as_layout, contiguous_of, jit
-from .activation import _active_set, _find_active
+from .activation import _find_active
 from .local_models import lm_conf_index, lm_predict
 from .params import _normalise_x
 from .recurrence import (
@@ -56,7 +56,7 @@ def _spread(ws, iw, iy, na, yhat):
 
 
 @jit(**_JIT)
-def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv, full):
+def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv):
     """Prediction of sub-model j at normalised x (§7). Returns (yhat, conf, sum_w).
 
     advance (recurrent models): resolve and advance every evaluated RF's
@@ -68,10 +68,6 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv,
     two-pass form (§7): the RF predictions y_k are kept in the workspace's
     queue buffer (free once the active set is found) and Σw(y_k − ŷ)² is summed
     after ŷ is known, so that agreeing RFs give no cancellation.
-    full: True, or None for a network with neither recurrence nor neighbour search,
-    predicting with no confidence (want_conf 0): numba compiles that call without the
-    branches of the three (as update._update_output; docs/architecture.md, "Where the
-    microseconds go", sixth round).
     """
     L = as_layout(lay)
     n = L.n
@@ -84,12 +80,9 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv,
     swy = 0.0
     swy2 = 0.0
     sws2 = 0.0
-    if full is None:
-        na, wmax, imax, _, _ = _active_set(F, G, S, prm, lay, ws, j, x, cutoff)
-    else:
-        na, wmax, imax, _, _ = _find_active(F, G, S, prm, lay, ws, j, x, cutoff, nv)
-        if advance and nv and prm[P_LOOKUP] != 0.0:  # a read-only prediction writes nothing
-            S[j, S_PREV_WIN] = imax if wmax > cutoff else -1.0
+    na, wmax, imax, _, _ = _find_active(F, G, S, prm, lay, ws, j, x, cutoff, nv)
+    if advance and nv and prm[P_LOOKUP] != 0.0:  # a read-only prediction writes nothing
+        S[j, S_PREV_WIN] = imax if wmax > cutoff else -1.0
     ia = L.ws_size
     iw = ia + F.shape[1]
     iy = iw + F.shape[1]  # two-pass: y_k of the RFs taking part, NaN for the others
@@ -97,27 +90,18 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv,
     for q in range(na):
         k = int(ws[ia + q])
         w = ws[iw + q]
-        if full is not None:
-            if two:
-                ws[iy + q] = math.nan
+        if two:
+            ws[iy + q] = math.nan
         row = F[j, k]
         g = G[j, k]
         trust = row[F_TRUST] != 0.0
-        if full is None:
-            if not trust:
-                continue
-        elif not (trust or (advance and m > 0)):
+        if not (trust or (advance and m > 0)):
             continue
         R = int(row[F_NREG])
         if R > n:  # bounded as _n_rfs (a reader overlapping an update)
             R = n
         elif R < 1:
             R = 1
-        if full is None:
-            yk, ssum, Rr, so = lm_predict(row, g, L, x, n, R, 0, ws, z, zres, s)
-            sw += w
-            swy += w * yk
-            continue
         yk, ssum, Rr, so = lm_predict(row, g, L, x, n, R, want_conf, ws, z, zres, s)
         if m > 0:
             if advance:
@@ -143,8 +127,6 @@ def _predict_output(F, G, S, prm, lay, ws, j, x, cutoff, advance, want_conf, nv,
             swy2 += w * yk * yk
     yhat = swy / sw if sw > 0.0 else 0.0
     conf = math.inf
-    if full is None:
-        return yhat, conf, sw
     if two and sw > 0.0:
         conf = math.sqrt(abs(sws2 + _spread(ws, iw, iy, na, yhat))) / sw
     elif want_conf and sw > 0.0:
@@ -184,12 +166,9 @@ def predict_plain(F, G, S, prm, lay, ws, x, cutoff, out):
     the confidence's branches compiled out (``want_conf`` 0 at the call): the call
     costs ~0.08 µs less on a 2-input model (docs/architecture.md, "Where the
     microseconds go"). The same predictions as predict_fast with ``want_conf`` 0, bit
-    for bit; NOT_FAST as predict_fast, and for a network that is not lean
-    (``update.is_lean``: recurrence or neighbour search), whose steps this entry is
-    compiled without (the sixth round there)."""
+    for bit; NOT_FAST as predict_fast."""
     L = as_layout(lay)
-    if not (contiguous_of(x, L.n) and contiguous_of(out, L.n_out) and 0.0 <= cutoff < 1.0
-            and L.m == 0 and prm[P_LOOKUP] == 0.0):
+    if not (contiguous_of(x, L.n) and contiguous_of(out, L.n_out) and 0.0 <= cutoff < 1.0):
         return NOT_FAST
     return _predict_one(F, G, S, prm, lay, ws, as_contiguous(x), cutoff, False, 0,
                         as_contiguous(out), None, True)
@@ -197,8 +176,8 @@ def predict_plain(F, G, S, prm, lay, ws, x, cutoff, out):
 
 @jit(**_JIT)
 def _predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf, nv):
-    """predict_one's work; ``conf`` None: no confidence written and the network lean
-    (predict_plain: the lean prediction step, the call has no buffer to hand over)."""
+    """predict_one's work; ``conf`` None: no confidence written (predict_plain: the
+    branch is compiled out, the call has no buffer to hand over)."""
     L = as_layout(lay)
     n = L.n
     nout = L.n_out
@@ -208,12 +187,8 @@ def _predict_one(F, G, S, prm, lay, ws, x, cutoff, advance, want_conf, out, conf
     ono = L.norm_out
     for j in range(nout):
         no = prm[ono + j]
-        if conf is None:  # predict_plain: a lean network (update.is_lean), no confidence
-            yh, cf, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, advance, 0, nv,
-                                        None)
-        else:
-            yh, cf, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, advance,
-                                        want_conf, nv, True)
+        yh, cf, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, advance, want_conf,
+                                    nv)
         out[j] = no * yh
         if conf is not None:
             conf[j] = no * cf
@@ -233,7 +208,7 @@ def predict_rows_output(F, G, S, prm, lay, ws, X, cutoff, out, j):
     no = prm[L.norm_out + j]
     for i in range(X.shape[0]):
         _normalise_x(X[i], prm, L, xn)
-        yh, _, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, True, 0, True, True)
+        yh, _, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, True, 0, True)
         out[i, j] = no * yh
     return OK
 

@@ -99,7 +99,7 @@ def learn_output(F, G, S, prm, lay, ws, X, Y, order, start, own, norm_out, burn_
         _reset_output(S, L, j, hist[j])
         predict_rows_output(F, G, S, prm, lay, ws, X[b:k], cutoff, own[b:k], j)  # burn-in
         _normalise_x(X[k], prm, L, xn)
-        own[k, j] = no * _update_output(F, G, S, prm, lay, ws, j, xn, Y[k, j] / no, True)
+        own[k, j] = no * _update_output(F, G, S, prm, lay, ws, j, xn, Y[k, j] / no)
         i += 1
         if int(S[j, S_NUM_RFS]) >= cap:
             break

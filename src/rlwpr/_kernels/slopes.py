@@ -43,8 +43,7 @@ def jacobian(F, G, S, prm, lay, ws, x, cutoff, out):
     acc_r = ws[L.w_s_old:L.w_s_old + n]
     for j in range(nout):
         no = prm[oni + n + j]
-        yh, _, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, False, 0, False,
-                                   True)
+        yh, _, _ = _predict_output(F, G, S, prm, lay, ws, j, xn, cutoff, False, 0, False)
         sw = 0.0
         for a in range(n):
             acc_b[a] = 0.0

@@ -55,11 +55,8 @@ from .recurrence import (
 
 
 @jit(**_JIT)
-def _rf_learn(row, g, S, lay, prm, ws, j, x, y, w, step, teacher, upd_d, want2, full):
-    """One active RF's update (lwpr.md §4a-4h, §6): returns its fitted value.
-
-    full: None for a network with no recurrence (m = 0): the recurrent steps are
-    compiled out (see :func:`update`); True otherwise."""
+def _rf_learn(row, g, S, lay, prm, ws, j, x, y, w, step, teacher, upd_d, want2):
+    """One active RF's update (lwpr.md §4a-4h, §6): returns its fitted value."""
     L = as_layout(lay)
     n = L.n
     m = L.m
@@ -68,15 +65,13 @@ def _rf_learn(row, g, S, lay, prm, ws, j, x, y, w, step, teacher, upd_d, want2, 
     fin = prm[P_FINAL_LAMBDA] * (1.0 - tau)
     row[F_W] = w
     Rr = 0
-    if full is not None:
-        if m > 0:
-            _rec_input(row, S, L, prm, j, step, teacher, row, L.rho)
-            Rr = _rec_prefit(row, g, lay, prm, x, y, w, n, m, ws)
+    if m > 0:
+        _rec_input(row, S, L, prm, j, step, teacher, row, L.rho)
+        Rr = _rec_prefit(row, g, lay, prm, x, y, w, n, m, ws)
     yfit, e_cv, e_fit = lm_fit(row, g, lay, prm, x, y, w, n, ws)
-    if full is not None:
-        if m > 0:
-            Rm, so = lm_rec_after_fit(row, lay, m, Rr, w, n, ws)
-            yfit += _rec_term(row, L, m, Rm, ws, so, row, L.rho)
+    if m > 0:
+        Rm, so = lm_rec_after_fit(row, lay, m, Rr, w, n, ws)
+        yfit += _rec_term(row, L, m, Rm, ws, so, row, L.rho)
     if upd_d:
         ok, h, W, E, dj1, d2j1 = lm_dm_terms(row, lay, w, e_cv, e_fit, want2, ws)
         if ok:
@@ -91,9 +86,8 @@ def _rf_learn(row, g, S, lay, prm, ws, j, x, y, w, step, teacher, upd_d, want2, 
         row[ond + i] = row[ond + i] * lam + 1.0
         row[olam + i] = tau * lam + fin
     row[F_NSEEN] += 1.0
-    if full is not None:
-        if m > 0:
-            _rec_advance(row, L, prm, m, yfit, step, w)
+    if m > 0:
+        _rec_advance(row, L, prm, m, yfit, step, w)
     return yfit
 
 
@@ -105,14 +99,11 @@ def _can_create(S, prm, j):
 
 
 @jit(**_JIT)
-def _update_active(F, G, S, prm, lay, ws, j, x, cut, full):
+def _update_active(F, G, S, prm, lay, ws, j, x, cut):
     """The active RFs of an update (activation._find_active) and what learning adds with
     neighbour search: a full scan to confirm w_max when an RF may be created (creation
     needs the global w_max), then links between the most active RF and the others.
-    Returns (count, w_max, i_max, w_sec, i_sec) as _active_set. full None: no neighbour
-    search (the full scan alone, compiled without the search's branches)."""
-    if full is None:
-        return _active_set(F, G, S, prm, lay, ws, j, x, cut)
+    Returns (count, w_max, i_max, w_sec, i_sec) as _active_set."""
     na, wmax, imax, wsec, isec = _find_active(F, G, S, prm, lay, ws, j, x, cut, True)
     if prm[P_LOOKUP] != 0.0:
         if wmax <= prm[P_W_GEN] and _can_create(S, prm, j):
@@ -123,11 +114,10 @@ def _update_active(F, G, S, prm, lay, ws, j, x, cut, full):
 
 
 @jit(**_JIT)
-def _create_or_prune(F, G, S, prm, lay, j, x, y, cut, wmax, imax, wsec, isec, full):
+def _create_or_prune(F, G, S, prm, lay, j, x, y, cut, wmax, imax, wsec, isec):
     """After the loop over the active RFs (§4): a new RF at x if no RF was activated
     more than w_gen, else prune one of the two most active if they overlap more than
-    w_prune; records the step's winner for the next neighbour search (full None: no
-    neighbour search, its linking compiled out)."""
+    w_prune; records the step's winner for the next neighbour search."""
     L = as_layout(lay)
     n = L.n
     wgen = prm[P_W_GEN]
@@ -139,9 +129,8 @@ def _create_or_prune(F, G, S, prm, lay, j, x, y, cut, wmax, imax, wsec, isec, fu
             if imax >= 0 and wmax > 0.1 * wgen and F[j, imax, F_TRUST] != 0.0:
                 tmpl = imax
             _init_rf(F, G, S, lay, prm, j, nrf, x, y, tmpl)
-            if full is not None:
-                if prm[P_LOOKUP] != 0.0:
-                    _link_new(F, G, S, prm, lay, j, nrf, x)
+            if prm[P_LOOKUP] != 0.0:
+                _link_new(F, G, S, prm, lay, j, nrf, x)
             S[j, S_PREV_WIN] = nrf
     elif wsec > prm[P_W_PRUNE]:
         ta = _trace_d(F[j, imax], lay, n)
@@ -154,15 +143,9 @@ def _create_or_prune(F, G, S, prm, lay, j, x, y, cut, wmax, imax, wsec, isec, fu
 
 
 @jit(**_JIT)
-def _update_output(F, G, S, prm, lay, ws, j, x, y, full):
+def _update_output(F, G, S, prm, lay, ws, j, x, y):
     """One update of sub-model j with normalised (x, y) (§4). Returns the
     prediction made while learning (normalised; 0 where no RF is trustworthy).
-
-    full: True, or None for a network with neither recurrence nor neighbour search
-    (LWPR/RFWR by default): numba compiles this call, and the per-RF step below it,
-    without those branches (the 2-D kernel ~3-4 % faster, and a smaller compile for a
-    program that uses only LWPR; docs/architecture.md, "Where the microseconds go",
-    sixth round): :func:`update_lean` and :func:`update_batch_lean` pass None.
 
     The active set before the loop over active RFs and the creation or pruning after it
     are out-of-line calls: written out here, the neighbour search's branches (not taken
@@ -178,39 +161,34 @@ def _update_output(F, G, S, prm, lay, ws, j, x, y, full):
     step = S[j, S_STEP]
     sw = 0.0
     swy = 0.0
-    na, wmax, imax, wsec, isec = _update_active(F, G, S, prm, lay, ws, j, x, cut, full)
+    na, wmax, imax, wsec, isec = _update_active(F, G, S, prm, lay, ws, j, x, cut)
     ia = L.ws_size
     iw = ia + F.shape[1]
     for q in range(na):
         k = int(ws[ia + q])
         w = ws[iw + q]
         row = F[j, k]
-        yfit = _rf_learn(row, G[j, k], S, lay, prm, ws, j, x, y, w, step, teacher, upd_d, want2,
-                         full)
+        yfit = _rf_learn(row, G[j, k], S, lay, prm, ws, j, x, y, w, step, teacher, upd_d, want2)
         if row[F_TRUST] != 0.0:
             sw += w
             swy += w * yfit
-    _create_or_prune(F, G, S, prm, lay, j, x, y, cut, wmax, imax, wsec, isec, full)
+    _create_or_prune(F, G, S, prm, lay, j, x, y, cut, wmax, imax, wsec, isec)
     yhat = swy / sw if sw > 0.0 else 0.0
     S[j, S_N_UPDATES] += 1.0
-    if full is not None:
-        if m > 0:
-            _hist_push(S, lay, j, yhat, y)
-            S[j, S_STEP] = step + 1.0
+    if m > 0:
+        _hist_push(S, lay, j, yhat, y)
+        S[j, S_STEP] = step + 1.0
     return yhat
 
 
 @jit(**_JIT)
-def is_lean(prm, lay):
-    """True for a network with neither recurrence nor neighbour search (LWPR/RFWR with
-    the full scan): the one the ``*_lean`` kernels are for."""
-    L = as_layout(lay)
-    return L.m == 0 and prm[P_LOOKUP] == 0.0
+def update(F, G, S, prm, lay, ws, x, y, out):
+    """One update of every output with one sample (x: n, y: n_out; user units).
 
-
-@jit(**_JIT)
-def _update(F, G, S, prm, lay, ws, x, y, out, full):
-    """:func:`update`'s work; full None: the lean steps (the network is lean)."""
+    Validates first and changes nothing on bad input: returns BAD_X / BAD_Y.
+    Otherwise writes the predictions made while learning (user units) to out
+    and returns the largest RF count over outputs (the caller grows capacity).
+    """
     L = as_layout(lay)
     n = L.n
     nout = L.n_out
@@ -229,50 +207,11 @@ def _update(F, G, S, prm, lay, ws, x, y, out, full):
     biggest = 0
     for j in range(nout):
         no = prm[ono + j]
-        out[j] = no * _update_output(F, G, S, prm, lay, ws, j, xn, y[j] / no, full)
+        out[j] = no * _update_output(F, G, S, prm, lay, ws, j, xn, y[j] / no)
         c = int(S[j, S_NUM_RFS])
         if c > biggest:
             biggest = c
     return biggest
-
-
-@jit(**_JIT)
-def update(F, G, S, prm, lay, ws, x, y, out):
-    """One update of every output with one sample (x: n, y: n_out; user units).
-
-    Validates first and changes nothing on bad input: returns BAD_X / BAD_Y.
-    Otherwise writes the predictions made while learning (user units) to out
-    and returns the largest RF count over outputs (the caller grows capacity).
-    Any network; :func:`update_lean` is the same for a lean one, faster.
-    """
-    return _update(F, G, S, prm, lay, ws, x, y, out, True)
-
-
-@jit(**_JIT)
-def update_lean(F, G, S, prm, lay, ws, x, y, out):
-    """:func:`update` for a lean network (:func:`is_lean`), compiled without the
-    recurrence's and the neighbour search's branches (see :func:`_update_output`), bit
-    for bit the same. A network that is not lean: NOT_FAST, nothing read or changed (the caller
-    takes :func:`update`). Two entry points, so that a program using only LWPR
-    compiles only these steps."""
-    if not is_lean(prm, lay):
-        return NOT_FAST
-    return _update(F, G, S, prm, lay, ws, x, y, out, None)
-
-
-@jit(**_JIT)
-def _update_fast(F, G, S, prm, lay, ws, x, y, out, full):
-    L = as_layout(lay)
-    if not (contiguous_of(x, L.n) and contiguous_of(y, L.n_out)
-            and contiguous_of(out, L.n_out)):
-        return NOT_FAST
-    if full is None:
-        r = update_lean(F, G, S, prm, lay, ws, as_contiguous(x), as_contiguous(y),
-                        as_contiguous(out))
-    else:
-        r = update(F, G, S, prm, lay, ws, as_contiguous(x), as_contiguous(y),
-                   as_contiguous(out))
-    return r if r < 0 or r >= F.shape[1] else OK
 
 
 @jit(**_JIT)
@@ -284,29 +223,12 @@ def update_fast(F, G, S, prm, lay, ws, x, y, out):
     otherwise update's status, with OK for a learned sample that left every output
     below the capacity (else the largest RF count: the caller grows the arrays).
     """
-    return _update_fast(F, G, S, prm, lay, ws, x, y, out, True)
-
-
-@jit(**_JIT)
-def update_fast_lean(F, G, S, prm, lay, ws, x, y, out):
-    """:func:`update_fast` with :func:`update_lean`: NOT_FAST also for a network that is
-    not lean."""
-    return _update_fast(F, G, S, prm, lay, ws, x, y, out, None)
-
-
-@jit(**_JIT)
-def _update_batch(F, G, S, prm, lay, ws, X, Y, start, out, cap, full):
-    N = X.shape[0]
-    i = start
-    while i < N:
-        if full is None:
-            r = _update(F, G, S, prm, lay, ws, X[i], Y[i], out[i], None)
-        else:
-            r = _update(F, G, S, prm, lay, ws, X[i], Y[i], out[i], True)
-        i += 1
-        if r >= cap:
-            break
-    return i
+    L = as_layout(lay)
+    if not (contiguous_of(x, L.n) and contiguous_of(y, L.n_out)
+            and contiguous_of(out, L.n_out)):
+        return NOT_FAST
+    r = update(F, G, S, prm, lay, ws, as_contiguous(x), as_contiguous(y), as_contiguous(out))
+    return r if r < 0 or r >= F.shape[1] else OK
 
 
 @jit(**_JIT)
@@ -316,13 +238,11 @@ def update_batch(F, G, S, prm, lay, ws, X, Y, start, out, cap):
 
     Input must have been validated by the caller. Returns the next row index.
     """
-    return _update_batch(F, G, S, prm, lay, ws, X, Y, start, out, cap, True)
-
-
-@jit(**_JIT)
-def update_batch_lean(F, G, S, prm, lay, ws, X, Y, start, out, cap):
-    """:func:`update_batch` with the lean steps (:func:`update_lean`); −1, nothing
-    changed, for a network that is not lean."""
-    if not is_lean(prm, lay):
-        return -1
-    return _update_batch(F, G, S, prm, lay, ws, X, Y, start, out, cap, None)
+    N = X.shape[0]
+    i = start
+    while i < N:
+        r = update(F, G, S, prm, lay, ws, X[i], Y[i], out[i])
+        i += 1
+        if r >= cap:
+            break
+    return i
