@@ -90,3 +90,40 @@ def test_the_kernels_cache_is_keyed_on_the_package_and_the_layout(tmp_path):
     assert _cache.source_hash(copies) == stamp
     copies[3].write_bytes(copies[3].read_bytes() + b"\n")
     assert _cache.source_hash(copies) != stamp
+
+
+_FIRST_CALLS = textwrap.dedent("""
+    import numpy as np
+    from rlwpr import LWPR, network
+    from rlwpr import _kernels as K
+
+    def compiled():
+        return [name for name in network._ENTRY_NAMES if getattr(K, name).signatures]
+
+    m = LWPR(2, 1)
+    m.update(np.zeros(2), np.zeros(1), out=np.empty(1))
+    print(compiled())
+    for _ in range(2):  # the first: this thread's workspace is made (the validating path)
+        m.predict(np.zeros(2), out=np.empty(1))
+    print(compiled())
+    from rlwpr.experiments.warmup import warm_up
+    warm_up()
+    print(compiled(), network._update_entry is network._compiled(0),
+          network._plain_entry is network._compiled(3), network._one_entry is network._compiled(2))
+""")
+
+
+def test_each_entry_point_is_compiled_on_its_first_use_and_warm_up_compiles_all():
+    """A first update compiles (or loads) the update's entry point alone, predict(x,
+    out=) its own (and predict_fast, which its first call in a thread takes), not
+    predict_one's; warm_up() every one, bound to the hot path's globals. In a
+    fresh process: the dispatchers' signatures are those compiled or loaded there."""
+    env = {**os.environ, "PYTHONPATH": str(Path(rlwpr.__file__).parents[1])}
+    r = subprocess.run([sys.executable, "-c", _FIRST_CALLS], capture_output=True, text=True,
+                       env=env, timeout=600)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.strip().splitlines()
+    assert lines[0] == "['update_fast']"
+    assert lines[1] == "['update_fast', 'predict_fast', 'predict_plain']"
+    assert lines[2] == ("['update_fast', 'predict_fast', 'predict_one', 'predict_plain'] "
+                        "True True True")

@@ -102,10 +102,10 @@ def _compiled(i: int) -> Any:
 def _entry_points() -> list[Any]:
     """Every entry point of _ENTRY_NAMES, compiled, in that order (benchmarks), bound to
     the hot path's globals."""
-    global _update_entry, _predict_entry, _plain_entry
+    global _update_entry, _predict_entry, _one_entry, _plain_entry
     if not _ENTRY:
         _ENTRY[:] = [_compiled(i) for i in range(len(_ENTRY_NAMES))]
-    _update_entry, _predict_entry, _plain_entry = _ENTRY[0], _ENTRY[1], _ENTRY[3]
+    _update_entry, _predict_entry, _one_entry, _plain_entry = _ENTRY
     return _ENTRY
 
 
@@ -121,6 +121,12 @@ def _first_predict(*args: Any) -> int:
     return _predict_entry(*args)
 
 
+def _first_one(*args: Any) -> int:
+    global _one_entry
+    _one_entry = _compiled(2)
+    return _one_entry(*args)
+
+
 def _first_plain(*args: Any) -> int:
     global _plain_entry
     _plain_entry = _compiled(3)
@@ -130,6 +136,7 @@ def _first_plain(*args: Any) -> int:
 # one global read on the hot path: the compiled entry points once first used
 _update_entry: Any = _first_update
 _predict_entry: Any = _first_predict
+_one_entry: Any = _first_one
 _plain_entry: Any = _first_plain
 
 
@@ -898,7 +905,7 @@ class Network:
                 buf = self._check_out(out)  # a bad length or stride raises here
             want = _want(return_conf)
             if X.flags.c_contiguous and X.shape == self._shx and 0.0 <= cutoff < 1.0:
-                kp = _compiled(2)  # the exact types of its entry point
+                kp = _one_entry  # the exact types of its entry point
             else:
                 cutoff = self._check_cutoff(cutoff)
                 X = self._vec(X, self.n_in, "x")
