@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 
 import numpy as np
 import pytest
@@ -16,6 +17,15 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "slow" in item.keywords:
             item.add_marker(skip)
+
+
+def needs_sigint() -> None:
+    """Skip a test that Ctrl-C's a child process when this process ignores SIGINT: a job
+    a non-interactive shell started with ``&`` does, and its children inherit it, so the
+    child would never see the signal (the test would time out or see exit 0)."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        pytest.skip("SIGINT is ignored here (a shell's background job), and so in a child: "
+                    "run the suite in the foreground")
 
 
 #: scikit-learn checks that skip themselves for a reason outside this library (an optional

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import rlwpr
+from conftest import needs_sigint
 from rlwpr.cli import COMMANDS, build_parser, main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -209,6 +210,7 @@ def test_ctrl_c_in_reproduce_says_what_it_left(tmp_path, monkeypatch, capsys):
 
 def test_real_sigint_during_train(files, tmp_path):
     """A real Ctrl-C (SIGINT) to a training process: exit 130, one line, no traceback."""
+    needs_sigint()
     out = tmp_path / "m.npz"
     # the package under test (installed or the source tree), so that its compiled-kernel
     # cache is the one the rest of the suite fills: a PYTHONPATH of the clone's src/

@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 
 import rlwpr
+from conftest import needs_sigint
 from rlwpr import LWPR, RFWR, RLWPR, SSGPR, load, lwpr_c
 
 V1 = Path(__file__).parent / "data" / "format-v1"
@@ -823,6 +824,7 @@ def test_train_on_a_full_disk_is_one_line(tiny_dataset, tmp_path):
 
 def test_ctrl_c_during_start_up_exits_130_quietly():
     """0.2.0: Ctrl-C while the imports ran gave a KeyboardInterrupt traceback (19/26)."""
+    needs_sigint()
     import signal
 
     e = {**os.environ, "PYTHONPATH": SRC}

@@ -21,6 +21,7 @@ import time
 import numpy as np
 import pytest
 
+from conftest import needs_sigint
 from rlwpr.datasets import FIELDS, Dataset, save_dataset
 from rlwpr.sweep import GridError, build_tasks, load_grid, parse_grid, read_rows, train_row
 
@@ -303,6 +304,7 @@ def test_killed_worker_task_is_retried(cluster, data_file, tmp_path, capsys):
 
 def test_interrupt_and_resume(cluster, data_file, tmp_path, capsys):
     """Ctrl-C (SIGINT) the driver mid-sweep; leftovers of a crash planted; resume."""
+    needs_sigint()
     slow = GRID | {"presentations": 1600}
     grid = tmp_path / "grid.json"
     grid.write_text(json.dumps(slow))
