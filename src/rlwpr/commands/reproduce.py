@@ -2,7 +2,7 @@
 write a report folder.
 
 Example: ``rlwpr reproduce --quick`` (a reduced run: 141-197 s wall on a quiet
-2-core machine, 61-75 s of it compiling the kernels on first use; more when the cores
+2-core machine, 61-85 s of it compiling the kernels on first use; more when the cores
 are shared) or ``rlwpr reproduce --out
 report_full`` (the full run: 879 s wall for 0.2.0 on a quiet 2-core machine).
 Hyper-parameters come from the versioned ``rlwpr/configs/paper.json``; ``--config
@@ -40,7 +40,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--quick", action="store_true",
                    help="reduced sizes (a smoke test: 141-197 s wall on a quiet 2-core machine, "
-                        "61-75 s of it compiling on first use, more when the cores are "
+                        "61-85 s of it compiling on first use, more when the cores are "
                         "shared; the full run about 15 minutes for 0.2.0); numbers are "
                         "not the paper's setting")
     p.add_argument("--out", default=None, metavar="DIR",
