@@ -75,8 +75,9 @@ _ND = np.ndarray
 _F64 = np.dtype(np.float64)
 _C = "c"  # the default conf_form (an identity check on the hot path; any other is checked)
 _empty = np.empty
-_ENTRY: list[Any] = []  # after _entry_points(): _ENTRY_NAMES' entry points, in that order
+# the fast path's entry points, in this order, and the module global that holds each
 _ENTRY_NAMES = ("update_fast", "predict_fast", "predict_one", "predict_plain")
+_ENTRY_GLOBALS = ("_update_entry", "_predict_entry", "_one_entry", "_plain_entry")
 _ONE: dict[int, Any] = {}  # the entry points compiled so far, by index
 
 
@@ -84,7 +85,8 @@ def _compiled(i: int) -> Any:
     """The compiled entry point (CPython-callable, no type dispatch) of K.<_ENTRY_NAMES[i]>
     for C-contiguous float64 state, int64 ``lay`` and float64 vectors (of any stride but
     for predict_one), compiled on first use and alone (a first update compiles no
-    prediction). Only called with arguments of exactly these types (``Network._plain``)."""
+    prediction), and bound to its global in _ENTRY_GLOBALS. Only called with arguments of
+    exactly these types (``Network._plain``)."""
     if i not in _ONE:
         from numba import types as T
 
@@ -96,48 +98,29 @@ def _compiled(i: int) -> Any:
                "predict_one": (*state, a1, T.float64, T.boolean, T.int64, a1, a1),
                "predict_plain": (*state, v, T.float64, v)}[_ENTRY_NAMES[i]]
         _ONE[i] = getattr(K, _ENTRY_NAMES[i]).compile(sig)
+        globals()[_ENTRY_GLOBALS[i]] = _ONE[i]
     return _ONE[i]
 
 
 def _entry_points() -> list[Any]:
-    """Every entry point of _ENTRY_NAMES, compiled, in that order (benchmarks), bound to
-    the hot path's globals."""
-    global _update_entry, _predict_entry, _one_entry, _plain_entry
-    if not _ENTRY:
-        _ENTRY[:] = [_compiled(i) for i in range(len(_ENTRY_NAMES))]
-    _update_entry, _predict_entry, _one_entry, _plain_entry = _ENTRY
-    return _ENTRY
+    """Every entry point of _ENTRY_NAMES, compiled, in that order (warm-up, benchmarks)."""
+    return [_compiled(i) for i in range(len(_ENTRY_NAMES))]
 
 
-def _first_update(*args: Any) -> int:
-    global _update_entry
-    _update_entry = _compiled(0)
-    return _update_entry(*args)
+def _first_call(i: int) -> Any:
+    """The stub a global of _ENTRY_GLOBALS holds until entry point i is first used."""
 
+    def first(*args: Any) -> int:
+        return _compiled(i)(*args)
 
-def _first_predict(*args: Any) -> int:
-    global _predict_entry
-    _predict_entry = _compiled(1)
-    return _predict_entry(*args)
-
-
-def _first_one(*args: Any) -> int:
-    global _one_entry
-    _one_entry = _compiled(2)
-    return _one_entry(*args)
-
-
-def _first_plain(*args: Any) -> int:
-    global _plain_entry
-    _plain_entry = _compiled(3)
-    return _plain_entry(*args)
+    return first
 
 
 # one global read on the hot path: the compiled entry points once first used
-_update_entry: Any = _first_update
-_predict_entry: Any = _first_predict
-_one_entry: Any = _first_one
-_plain_entry: Any = _first_plain
+_update_entry: Any = _first_call(0)
+_predict_entry: Any = _first_call(1)
+_one_entry: Any = _first_call(2)
+_plain_entry: Any = _first_call(3)
 
 
 #: predict(conf_form=...): the kernels' confidence code (lwpr.md §7)
