@@ -103,8 +103,11 @@ _FIRST_CALLS = textwrap.dedent("""
     m = LWPR(2, 1)
     m.update(np.zeros(2), np.zeros(1), out=np.empty(1))
     print(compiled())
-    for _ in range(2):  # the first: this thread's workspace is made (the validating path)
-        m.predict(np.zeros(2), out=np.empty(1))
+    import threading
+    m.predict(np.zeros(2), out=np.empty(1))  # this thread's first: its workspace is made
+    t = threading.Thread(target=m.predict, args=(np.zeros(2),), kwargs={"out": np.empty(1)})
+    t.start()
+    t.join()
     print(compiled())
     from rlwpr.experiments.warmup import warm_up
     warm_up()
@@ -115,7 +118,7 @@ _FIRST_CALLS = textwrap.dedent("""
 
 def test_each_entry_point_is_compiled_on_its_first_use_and_warm_up_compiles_all():
     """A first update compiles (or loads) the update's entry point alone, predict(x,
-    out=) its own (and predict_fast, which its first call in a thread takes), not
+    out=) its own (its first call in a thread too: not predict_fast's), not
     predict_one's; warm_up() every one, bound to the hot path's globals. In a
     fresh process: the dispatchers' signatures are those compiled or loaded there."""
     env = {**os.environ, "PYTHONPATH": str(Path(rlwpr.__file__).parents[1])}
@@ -124,6 +127,6 @@ def test_each_entry_point_is_compiled_on_its_first_use_and_warm_up_compiles_all(
     assert r.returncode == 0, r.stderr
     lines = r.stdout.strip().splitlines()
     assert lines[0] == "['update_fast']"
-    assert lines[1] == "['update_fast', 'predict_fast', 'predict_plain']"
+    assert lines[1] == "['update_fast', 'predict_plain']"
     assert lines[2] == ("['update_fast', 'predict_fast', 'predict_one', 'predict_plain'] "
                         "True True True")

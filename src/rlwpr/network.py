@@ -853,7 +853,10 @@ class Network:
                 v = self._ver
                 F = self._F
                 sc = self._tls.sc
-                if sc[0] is F and not (
+                if sc[0] is not F:  # this thread's first call on these arrays: its scratch
+                    self._scratch(F)
+                    sc = self._tls.sc
+                if not (
                         _plain_entry(F, self._G, self._S, self._prm, self._lay, sc[1], X,
                                      cutoff, buf) or v & 1 or self._ver != v):
                     return buf
