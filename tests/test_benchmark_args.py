@@ -36,3 +36,16 @@ def test_rlwpr_protocols_refuses_bad_arguments(argv, said, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert said in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv, said", [
+    (["--epochs", "0"], "--epochs must be a positive integer, got 0"),
+    (["--protocols", "time,fold"], "--protocols: unknown 'fold' (known: time, split, folds)"),
+])
+def test_rlwpr_guard_refuses_bad_arguments(argv, said, capsys):
+    mod = _module("rlwpr_guard")
+    with pytest.raises(SystemExit) as e:
+        mod.main(argv)
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert said in err and "Traceback" not in err

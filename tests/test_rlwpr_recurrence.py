@@ -205,6 +205,74 @@ def test_guard_recurrence_closes_an_output_whose_recurrence_does_not_help(ar):
     assert np.array_equal(model._F, F0) and np.array_equal(model._S, S0)
 
 
+def test_guard_also_judges_the_last_window_from_the_measured_outputs(ar):
+    """guard_window (default 0.3): an output keeps its recurrence only if it also helps
+    on the last part of every trajectory, started from the measured output before it.
+    Trajectories whose last 10 % have no dynamics: judged whole the recurrence still
+    passes (it helps on the 90 %), judged on the windows too it is closed; the window
+    verdict is the one computed here with predict_sequence(y_prev=...)."""
+    model, test = ar
+    F0, p0 = model._F.copy(), dict(model._params)
+    seqs = []
+    for x, y in test:
+        a = round(0.9 * len(y))
+        z = y.copy()
+        z[a:] -= 0.8 * y[a - 1:-1]  # the AR system's f(x) alone: no memory
+        seqs.append((x, z))
+    try:
+        model._params["guard_window"] = 0.0
+        assert model.guard_recurrence(seqs) == [True]
+        assert model.guard_recurrence(test) == [True]
+        for gw in (0.3, 0.1):
+            model._params["guard_window"] = gw
+            errs = {}
+            for state in ("open", "closed"):
+                model.guard_recurrence(test)  # every RF gate from its own statistics
+                if state == "closed":
+                    model._F[:, :, L.F_GATE] = 0.0
+                P, Y = [], []
+                for x, z in seqs:
+                    a = round((1 - gw) * len(z))
+                    P.append(model.predict_sequence(x[a:], y_prev=z[a - 1]))
+                    Y.append(z[a:])
+                errs[state] = float(np.mean((np.concatenate(P) - np.concatenate(Y)) ** 2))
+            assert not errs["open"] < 0.8 * errs["closed"], errs
+            assert model.guard_recurrence(seqs) == [False]
+            assert not model._F[0, :, L.F_GATE].any()
+            assert model.guard_recurrence(test) == [True]  # the AR system itself: kept
+    finally:
+        model._F[:] = F0
+        model._params.clear()
+        model._params.update(p0)
+
+
+def test_files_and_pickles_from_before_guard_window_load_with_its_default(ar, tmp_path):
+    """A model file or pickle written before guard_window existed (its parameters without
+    it) loads with the default, and predicts as the model it was written from."""
+    import json
+    import pickle
+
+    from rlwpr import load
+
+    model, test = ar
+    model.save(tmp_path / "m.npz")
+    with np.load(tmp_path / "m.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(str(arrays["header"]))
+    del header["params"]["guard_window"]
+    arrays["header"] = np.array(json.dumps(header))
+    np.savez_compressed(tmp_path / "old.npz", **arrays)
+    st = pickle.loads(pickle.dumps(model)).__getstate__()
+    del st["_params"]["guard_window"]
+    from_pickle = RLWPR.__new__(RLWPR)
+    from_pickle.__setstate__(st)
+    want = model.predict_sequence(test[0][0])
+    for old in (load(tmp_path / "old.npz"), from_pickle):
+        assert old.params["guard_window"] == 0.3
+        np.testing.assert_array_equal(old.predict_sequence(test[0][0]), want)
+        assert old.guard_recurrence(test) == [True]
+
+
 def test_actuator_lag_of_the_plant():
     """A constant command step: the delivered torque is 1 − exp(−t/T) of the step."""
     from rlwpr.robots import puma560

@@ -362,6 +362,11 @@ RECURRENT: dict[str, Param] = {
     "gate_margin": Param(0.2, Real(0.0, 1.0, hi_open=True, none=True),
                          "an RF uses its recurrent term only while it lowers the RF's "
                          "error by this fraction (None: always)"),
+    "guard_window": Param(0.3, Real(0.0, 1.0, hi_open=True),
+                          "the network-level guard (end of fit, guard_recurrence) also "
+                          "judges the last this fraction of every trajectory, from the "
+                          "measured outputs before it: an output keeps its recurrence only "
+                          "if it helps on both (0: whole trajectories only; rlwpr.md §2)"),
     # an RF created on-line next to a trained one starts with 2 projections: with the
     # template's (more) untrained projections on a trajectory's collinear samples its
     # slopes reached 100s within 25 updates and its first trustworthy prediction broke

@@ -682,9 +682,13 @@ class RLWPR(SaveAndRules, Network):
         recurrence does not lower that output's free-running mean squared error by
         at least ``gate_margin`` (the per-RF gate's margin, now judged on the
         network's output along whole trajectories, where a per-RF gate cannot see
-        how the fed-back errors of many RFs add up). Returns, per output, whether
-        its recurrence was kept; also stored as ``recurrence_kept_``. With
-        ``gate_margin=None`` nothing is closed.
+        how the fed-back errors of many RFs add up). Then the same judgement on the
+        last ``guard_window`` of every trajectory, started from the measured outputs
+        before it (as a controller or a held-out piece starts mid-motion): an output
+        keeps its recurrence only if it passes both (docs/rlwpr-e1.md §13; 0: the
+        whole trajectories only). Returns, per output, whether its recurrence was
+        kept; also stored as ``recurrence_kept_``. With ``gate_margin=None`` nothing
+        is closed.
 
         Called at the end of :meth:`fit`. Later updates re-judge each updated RF's
         gate from its own statistics (on-line learning, e.g. FEL, keeps adapting);
@@ -720,25 +724,46 @@ class RLWPR(SaveAndRules, Network):
                 F = self._F
                 F[:, :, L.F_GATE] = np.where(F[:, :, L.F_SSE_REC] < (1.0 - gm)
                                              * F[:, :, L.F_SSE_FF], 1.0, 0.0)
-                Y = np.concatenate([s[1] for s in seqs])
-
-                def err() -> Array:
-                    P = np.concatenate([self._predict_seq(X, 0.001, False, y0, None)
-                                        for X, _, y0 in seqs])
-                    return ((P - Y) ** 2).mean(0)
-
-                e_rec = err()
                 gates = F[:, :, L.F_GATE].copy()
-                F[:, :, L.F_GATE] = 0.0
-                e_ff = err()
+                for part in (seqs, self._guard_windows(seqs)):
+                    if not part:
+                        continue
+                    Y = np.concatenate([s[1] for s in part])
+
+                    def err(part=part, Y=Y) -> Array:
+                        P = np.concatenate([self._predict_seq(X, 0.001, False, y0, None)
+                                            for X, _, y0 in part])
+                        return ((P - Y) ** 2).mean(0)
+
+                    F[:, :, L.F_GATE] = gates
+                    e_rec = err()
+                    F[:, :, L.F_GATE] = 0.0
+                    e_ff = err()
+                    for j in range(self.n_out):
+                        if not e_rec[j] < (1.0 - gm) * e_ff[j]:
+                            gates[j] = 0.0
+                            keep[j] = False
                 F[:, :, L.F_GATE] = gates
-                for j in range(self.n_out):
-                    if not e_rec[j] < (1.0 - gm) * e_ff[j]:
-                        self._F[j, :, L.F_GATE] = 0.0
-                        keep[j] = False
             self.reset()
         self.recurrence_kept_ = keep
         return keep
+
+    def _guard_windows(self, seqs: list[tuple[Array, Array, ArrayLike | None]]
+                       ) -> list[tuple[Array, Array, Array]]:
+        """The last ``guard_window`` of every trajectory of ``seqs`` (of at least two
+        samples), each from the measured outputs before it (the guard's second judgement;
+        network inputs sliced, so their input history is the trajectory's)."""
+        frac = self._params["guard_window"]
+        out = []
+        for X, Y, _ in seqs if frac else ():
+            a = min(len(Y) - 1, round((1.0 - frac) * len(Y)))
+            if a < 1:
+                continue
+            prev = Y[max(0, a - self._m):a][::-1]  # most recent first
+            if len(prev) < self._m:  # fewer samples before it than the order: the oldest
+                prev = np.vstack([prev, np.repeat(prev[-1:], self._m - len(prev), 0)])
+            out.append((X[a:], Y[a:], prev))
+        return out
 
     def learn_sequence(self, X: ArrayLike, Y: ArrayLike, y_prev: ArrayLike | None = None
                        ) -> Array:
@@ -795,6 +820,10 @@ class RLWPR(SaveAndRules, Network):
                      "_xprev": np.asarray(state["_xprev"], dtype=np.float64).reshape(1, -1)}
             if isinstance(state.get("_params"), dict):
                 state["_params"] = {**state["_params"], "history_lag": 1}
+        # a pickle written before guard_window: the default, as a model file of then loads
+        if isinstance(state.get("_params"), dict) and "guard_window" not in state["_params"]:
+            state = {**state, "_params": {**state["_params"],
+                                          "guard_window": P.RECURRENT["guard_window"].default}}
         super().__setstate__(state)
 
     # ------------------------------------------------------------------ inspection
