@@ -771,12 +771,41 @@ class Network:
                 if r >= self.capacity:
                     self._ensure_capacity(r)
             return out
+        if self._learn_outputs(X, Y, out):
+            return out
         i = 0
         while i < X.shape[0]:
             i = K.update_batch(self._F, self._G, self._S, self._prm, self._lay, self._ws,
-                               X, Y, i, out, self.capacity)
+                               X, Y, i, out, self.capacity, -1)
             self._ensure_capacity(int(self._S[:, L.S_NUM_RFS].max()))
         return out
+
+    def _learn_outputs(self, X: Array, Y: Array, out: Array) -> bool:
+        """:meth:`_learn_batch` with the outputs in parallel threads (``_output_threads``:
+        numba's thread count, for enough work): each output's rows are K.update_batch of
+        that output alone, with a workspace of its own; the state and ``out`` are the
+        serial loop's bit for bit. Python threads, not a numba ``prange`` (see
+        ``run_in_threads``). False, having done nothing, when the outputs stay in this
+        thread. Interrupted, the outputs may have learned different numbers of rows."""
+        N = X.shape[0]
+        threads = self._output_threads(N)
+        if not threads:
+            return False
+        pos = np.zeros(self.n_out, dtype=np.int64)
+        while (pos < N).any():
+            cap = self.capacity
+            state = (self._F, self._G, self._S, self._prm, self._lay)
+            wss = np.zeros((self.n_out, self._ws.shape[0]))
+
+            def run(j: int, state: tuple = state, wss: Array = wss, cap: int = cap) -> None:
+                pos[j] = K.update_batch(*state, wss[j], X, Y, int(pos[j]), out, cap, j)
+
+            try:
+                run_in_threads(run, self._largest_first(j for j in range(self.n_out)
+                                                        if pos[j] < N), threads)
+            finally:  # also when interrupted: no output is left at a full capacity
+                self._ensure_capacity(int(self._S[:, L.S_NUM_RFS].max()))
+        return True
 
     @staticmethod
     def _rng(seed: Any) -> np.random.Generator:
@@ -998,9 +1027,12 @@ class Network:
         """How many threads a call of ``steps`` steps per output may run its outputs on
         (0: run it in this thread): numba's thread count (``NUMBA_NUM_THREADS``,
         ``numba.set_num_threads``), at most one per output, and 0 below
-        ``OUTPUT_THREADS_MIN_WORK`` (steps × the RFs of all outputs)."""
+        ``OUTPUT_THREADS_MIN_WORK`` (steps × the RFs of all outputs, counting at least
+        ``10 · n_out``: a fresh network's first epoch creates its RFs as it goes, and
+        with threads a 28,000-row first epoch of an 18-input, 6-output LWPR took
+        4.5-7.9 s against 9.9-17.7 s)."""
         threads = min(numba.get_num_threads(), self.n_out)
-        work = steps * int(self._S[:, L.S_NUM_RFS].sum())
+        work = steps * max(int(self._S[:, L.S_NUM_RFS].sum()), 10 * self.n_out)
         return threads if threads >= 2 and work >= OUTPUT_THREADS_MIN_WORK else 0
 
     def _largest_first(self, outputs: Any) -> list[int]:

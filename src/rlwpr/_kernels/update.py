@@ -232,17 +232,33 @@ def update_fast(F, G, S, prm, lay, ws, x, y, out):
 
 
 @jit(**_JIT)
-def update_batch(F, G, S, prm, lay, ws, X, Y, start, out, cap):
+def update_batch(F, G, S, prm, lay, ws, X, Y, start, out, cap, j):
     """Update with rows start.. of (X, Y) in order, until done or a sub-model
     reaches the capacity cap (the caller then grows and calls again).
 
     Input must have been validated by the caller. Returns the next row index.
+    ``j`` < 0: every output, each row as :func:`update`. ``j`` >= 0: output j alone,
+    stopping when its RF count reaches cap. update is a loop over the outputs of
+    ``_update_output``, which reads no other output's state, so output j goes through
+    the same arithmetic either way, and threads may run different outputs at once
+    (``Network._learn_outputs``), each with a workspace ``ws`` of its own.
     """
     N = X.shape[0]
     i = start
+    if j < 0:
+        while i < N:
+            r = update(F, G, S, prm, lay, ws, X[i], Y[i], out[i])
+            i += 1
+            if r >= cap:
+                break
+        return i
+    L = as_layout(lay)
+    xn = ws[L.w_xn:L.w_xn + L.n]
+    no = prm[L.norm_out + j]
     while i < N:
-        r = update(F, G, S, prm, lay, ws, X[i], Y[i], out[i])
+        _normalise_x(X[i], prm, L, xn)
+        out[i, j] = no * _update_output(F, G, S, prm, lay, ws, j, xn, Y[i, j] / no)
         i += 1
-        if r >= cap:
+        if int(S[j, S_NUM_RFS]) >= cap:
             break
     return i
