@@ -34,7 +34,6 @@ import argparse
 import json
 import os
 import sys
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -44,8 +43,7 @@ from rlwpr._layout import F_GATE, F_SSE_FF, F_SSE_REC
 from rlwpr.experiments import e1
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from qdd_estimators import kuka_log
-from rlwpr_protocols import _sequences, _windows, partitions
+from rlwpr_protocols import _sequences, _windows, load_log, partitions
 
 PROTOCOLS = ("time", "split", "folds")
 RULES = ("every gate closed", "whole trajectories (guard_window 0)", "windows only",
@@ -128,15 +126,10 @@ def main(argv: list[str] | None = None) -> int:
     if bad:
         ap.error(f"--protocols: unknown {', '.join(map(repr, bad))} (known: "
                  f"{', '.join(PROTOCOLS)})")
-    from rlwpr.data import import_log
-    from rlwpr.experiments.reproduce import load_config
-
-    path = Path(a.csv or os.environ.get("RLWPR_KUKA_CSV") or kuka_log())
-    if not path.exists():
-        print(f"skipped: no log at {path} (set RLWPR_KUKA_LWR)")
+    got = load_log(a.csv)
+    if got is None:
         return 0
-    ds = import_log(str(path), test=0.3)
-    cfg = load_config()["e1"]
+    path, ds, cfg = got
     print("| partition | " + " | ".join(RULES) + " |")
     print("|---" * (len(RULES) + 1) + "|")
     for proto in a.protocols.split(","):

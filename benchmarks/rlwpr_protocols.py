@@ -268,6 +268,19 @@ ROWS = ["LWPR (q, q̇)", "LWPR (q, q̇, q̈ causal)", "RLWPR (q, q̇) defaults",
         "RLWPR (q, q̇) output recurrence only", "LWPR (q, q̇, q̇(n) − q̇(n−L))"]
 
 
+def load_log(csv: str | None) -> tuple[Path, Any, dict[str, Any]] | None:
+    """(path, ``rlwpr import LOG --test 0.3``'s data set, the configuration's E1 section)
+    of ``csv`` or the KUKA log; None, having printed why, when there is no such file."""
+    from rlwpr.data import import_log
+    from rlwpr.experiments.reproduce import load_config
+
+    path = Path(csv or os.environ.get("RLWPR_KUKA_CSV") or kuka_log())
+    if not path.exists():
+        print(f"skipped: no log at {path} (set RLWPR_KUKA_LWR)")
+        return None
+    return path, import_log(str(path), test=0.3), load_config()["e1"]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("csv", nargs="?", default=None)
@@ -303,15 +316,10 @@ def main(argv: list[str] | None = None) -> int:
     if a.e1:
         e1_rows([int(r) for r in a.rows.split(",")], a.out, a.lag, extra, a.burn_in)
         return 0
-    from rlwpr.data import import_log
-    from rlwpr.experiments.reproduce import load_config
-
-    path = Path(a.csv or os.environ.get("RLWPR_KUKA_CSV") or kuka_log())
-    if not path.exists():
-        print(f"skipped: no log at {path} (set RLWPR_KUKA_LWR)")
+    got = load_log(a.csv)
+    if got is None:
         return 0
-    ds = import_log(str(path), test=0.3)
-    cfg = load_config()["e1"]
+    _, ds, cfg = got
     if a.burn_in is not None:
         cfg["rlwpr"]["burn_in"] = a.burn_in
     rows = [int(r) for r in a.rows.split(",")]

@@ -23,27 +23,17 @@ def _module(name: str):
         sys.path.remove(str(BENCH))
 
 
-@pytest.mark.parametrize("argv, said", [
-    (["--burn-in", "-1"], "--burn-in must be a non-negative integer, got -1"),
-    (["--burn-in", "x"], "argument --burn-in: invalid int value: 'x'"),
-    (["--param", "gain_max"], "--param takes NAME=VALUE, got 'gain_max'"),
-    (["--param", "gain_max=[0.5"], "--param gain_max: VALUE must be JSON"),
+@pytest.mark.parametrize("script, argv, said", [
+    ("rlwpr_protocols", ["--burn-in", "-1"], "--burn-in must be a non-negative integer, got -1"),
+    ("rlwpr_protocols", ["--burn-in", "x"], "argument --burn-in: invalid int value: 'x'"),
+    ("rlwpr_protocols", ["--param", "gain_max"], "--param takes NAME=VALUE, got 'gain_max'"),
+    ("rlwpr_protocols", ["--param", "gain_max=[0.5"], "--param gain_max: VALUE must be JSON"),
+    ("rlwpr_guard", ["--epochs", "0"], "--epochs must be a positive integer, got 0"),
+    ("rlwpr_guard", ["--protocols", "time,fold"],
+     "--protocols: unknown 'fold' (known: time, split, folds)"),
 ])
-def test_rlwpr_protocols_refuses_bad_arguments(argv, said, capsys):
-    mod = _module("rlwpr_protocols")
-    with pytest.raises(SystemExit) as e:
-        mod.main(argv)
-    assert e.value.code == 2
-    err = capsys.readouterr().err
-    assert said in err and "Traceback" not in err
-
-
-@pytest.mark.parametrize("argv, said", [
-    (["--epochs", "0"], "--epochs must be a positive integer, got 0"),
-    (["--protocols", "time,fold"], "--protocols: unknown 'fold' (known: time, split, folds)"),
-])
-def test_rlwpr_guard_refuses_bad_arguments(argv, said, capsys):
-    mod = _module("rlwpr_guard")
+def test_rlwpr_benchmarks_refuse_bad_arguments(script, argv, said, capsys):
+    mod = _module(script)
     with pytest.raises(SystemExit) as e:
         mod.main(argv)
     assert e.value.code == 2
