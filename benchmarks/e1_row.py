@@ -1,6 +1,6 @@
 """One E1 row at the configuration's size, without the rest of ``rlwpr reproduce``.
 
-    python benchmarks/e1_row.py [--quick] [--row RLWPR | --lwpr-inputs q_d,qd_d,dqd_d]
+    python benchmarks/e1_row.py [--quick] [--lwpr-inputs q_d,qd_d,dqd_d]
                                 [--param NAME=JSON ...] [--save MODEL.npz]
 
 Builds E1's data set (``configs/paper.json`` ``dataset``, seed 0; ``--quick``: the
