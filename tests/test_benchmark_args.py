@@ -31,8 +31,10 @@ def _module(name: str):
     ("rlwpr_guard", ["--epochs", "0"], "--epochs must be a positive integer, got 0"),
     ("rlwpr_guard", ["--protocols", "time,fold"],
      "--protocols: unknown 'fold' (known: time, split, folds)"),
+    ("fit_threads", ["--rounds", "0"], "--rounds must be a positive integer, got 0"),
+    ("fit_threads", ["--rows", "100"], "--rows must be at least 4000"),
 ])
-def test_rlwpr_benchmarks_refuse_bad_arguments(script, argv, said, capsys):
+def test_benchmarks_refuse_bad_arguments(script, argv, said, capsys):
     mod = _module(script)
     with pytest.raises(SystemExit) as e:
         mod.main(argv)
