@@ -51,11 +51,11 @@ RULES = ("every gate closed", "whole trajectories (guard_window 0)", "windows on
 
 
 def _mse(model: RLWPR, seqs: list[tuple[np.ndarray, np.ndarray, Any]]) -> np.ndarray:
-    """Per-output free-running mean squared error over the trajectories ``seqs``."""
-    Y = np.concatenate([s[1] for s in seqs])
-    P = np.concatenate([model._predict_seq(X, 0.001, False, y0, None) for X, _, y0 in seqs])
+    """Per-output free-running mean squared error over the trajectories ``seqs``: the
+    guard's own measure (``RLWPR._free_running_mse``), the network reset after."""
+    e = model._free_running_mse(seqs)
     model.reset()
-    return ((P - Y) ** 2).mean(0)
+    return e
 
 
 def train(ds: Any, tr: np.ndarray, te: np.ndarray, epochs: int, cfg: dict[str, Any]

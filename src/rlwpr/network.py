@@ -792,20 +792,31 @@ class Network:
         if not threads:
             return False
         pos = np.zeros(self.n_out, dtype=np.int64)
-        while (pos < N).any():
+        self._outputs_in_threads(
+            lambda state, ws, j, i, cap: K.update_batch(*state, ws, X, Y, i, out, cap, j),
+            pos, N, threads)
+        return True
+
+    def _outputs_in_threads(self, step: Any, pos: Array, end: int, threads: int) -> None:
+        """Run every output j with ``pos[j] < end`` in its own Python thread (``threads`` at
+        a time, the one with the most RFs first): ``pos[j] = step(state, ws, j, pos[j],
+        cap)``, ``state`` the arrays (F, G, S, prm, lay), ``ws`` a workspace of output j's
+        own, and the step returning early when output j's RF count reaches ``cap``; the
+        arrays then grow, and the outputs left go on, until every one is at ``end``. The
+        caller holds the writer lock; the steps must read no other output's state."""
+        while (pos < end).any():
             cap = self.capacity
             state = (self._F, self._G, self._S, self._prm, self._lay)
             wss = np.zeros((self.n_out, self._ws.shape[0]))
 
             def run(j: int, state: tuple = state, wss: Array = wss, cap: int = cap) -> None:
-                pos[j] = K.update_batch(*state, wss[j], X, Y, int(pos[j]), out, cap, j)
+                pos[j] = step(state, wss[j], j, int(pos[j]), cap)
 
             try:
                 run_in_threads(run, self._largest_first(j for j in range(self.n_out)
-                                                        if pos[j] < N), threads)
+                                                        if pos[j] < end), threads)
             finally:  # also when interrupted: no output is left at a full capacity
                 self._ensure_capacity(int(self._S[:, L.S_NUM_RFS].max()))
-        return True
 
     @staticmethod
     def _rng(seed: Any) -> np.random.Generator:

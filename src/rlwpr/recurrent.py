@@ -80,7 +80,6 @@ from .network import (
     _bad,
     conf_code,
     network_class,
-    run_in_threads,
 )
 
 _network_update = Network.update
@@ -728,17 +727,10 @@ class RLWPR(SaveAndRules, Network):
                 for part in (seqs, self._guard_windows(seqs)):
                     if not part:
                         continue
-                    Y = np.concatenate([s[1] for s in part])
-
-                    def err(part=part, Y=Y) -> Array:
-                        P = np.concatenate([self._predict_seq(X, 0.001, False, y0, None)
-                                            for X, _, y0 in part])
-                        return ((P - Y) ** 2).mean(0)
-
                     F[:, :, L.F_GATE] = gates
-                    e_rec = err()
+                    e_rec = self._free_running_mse(part)
                     F[:, :, L.F_GATE] = 0.0
-                    e_ff = err()
+                    e_ff = self._free_running_mse(part)
                     for j in range(self.n_out):
                         if not e_rec[j] < (1.0 - gm) * e_ff[j]:
                             gates[j] = 0.0
@@ -747,6 +739,13 @@ class RLWPR(SaveAndRules, Network):
             self.reset()
         self.recurrence_kept_ = keep
         return keep
+
+    def _free_running_mse(self, seqs: list[tuple[Array, Array, ArrayLike | None]]) -> Array:
+        """Per-output mean squared error (n_out,) of the network run free along validated
+        (network inputs, Y, y_prev) trajectories, each from ``reset(y_prev)``, with its
+        gates as they are (the guard's measure; the caller resets after)."""
+        P = np.concatenate([self._predict_seq(X, 0.001, False, y0, None) for X, _, y0 in seqs])
+        return ((P - np.concatenate([s[1] for s in seqs])) ** 2).mean(0)
 
     def _guard_windows(self, seqs: list[tuple[Array, Array, ArrayLike | None]]
                        ) -> list[tuple[Array, Array, Array]]:
@@ -904,21 +903,11 @@ class SampleOrder:
             return False
         pos = np.full(m.n_out, self._pos, dtype=np.int64)
         norm_out = m.norm_out
-        while (pos < end).any():
-            cap = m.capacity
-            state = (m._F, m._G, m._S, m._prm, m._lay)
-            wss = np.zeros((m.n_out, m._ws.shape[0]))  # a workspace per output
-
-            def run(j: int, state: tuple = state, wss: Array = wss, cap: int = cap) -> None:
-                pos[j] = K.learn_output(*state, wss[j], self.X, self.Y, order, self.start,
-                                        self.own, norm_out, self.burn_in, 0.001, int(pos[j]),
-                                        hist, cap, j)
-
-            try:
-                run_in_threads(run, m._largest_first(j for j in range(m.n_out) if pos[j] < end),
-                               threads)
-            finally:  # also when interrupted: no output is left at a full capacity
-                m._ensure_capacity(int(m._S[:, L.S_NUM_RFS].max()))
+        m._outputs_in_threads(
+            lambda state, ws, j, i, cap: K.learn_output(
+                *state, ws, self.X, self.Y, order, self.start, self.own, norm_out,
+                self.burn_in, 0.001, i, hist, cap, j),
+            pos, end, threads)
         return True
 
     @property
