@@ -144,6 +144,32 @@ def test_box_saved_and_old_files_clip_nothing(trained, tmp_path):
         rio.load(tmp_path / "bad2.npz")
 
 
+def test_guard_verdict_saved_and_old_files_load_without_it(trained, tmp_path):
+    """recurrence_kept_ (the guard's last verdict) goes through a model file; a file
+    without it loads with the attribute unset; a corrupt verdict is refused by name."""
+    assert trained.recurrence_kept_ is not None
+    f = tmp_path / "m.npz"
+    trained.save(f)
+    assert rio.load(f).recurrence_kept_ == trained.recurrence_kept_
+    z = dict(np.load(f))
+    flipped = {**z, "recurrence_kept": 1.0 - z["recurrence_kept"]}
+    np.savez(tmp_path / "flip.npz", **flipped)
+    assert rio.load(tmp_path / "flip.npz").recurrence_kept_ == [
+        not v for v in trained.recurrence_kept_]
+    z.pop("recurrence_kept")
+    np.savez(tmp_path / "old.npz", **z)
+    assert getattr(rio.load(tmp_path / "old.npz"), "recurrence_kept_", None) is None
+    for bad in (np.array([2.0]), np.array([np.nan]), np.zeros(2)):
+        np.savez(tmp_path / "bad.npz", **z, recurrence_kept=bad)
+        with pytest.raises(ValueError, match="recurrence_kept"):
+            rio.load(tmp_path / "bad.npz")
+    streamed = RLWPR(2, 1, init_D=4.0)  # never judged by the guard: nothing saved
+    streamed.update([0.1, 0.2], [0.3])
+    streamed.save(tmp_path / "s.npz")
+    assert "recurrence_kept" not in np.load(tmp_path / "s.npz").files
+    assert getattr(rio.load(tmp_path / "s.npz"), "recurrence_kept_", None) is None
+
+
 def test_outside_is_checked():
     with pytest.raises(ValueError, match="outside"):
         RLWPR(2, 1, outside="fade")

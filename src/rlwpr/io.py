@@ -285,6 +285,9 @@ def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Netwo
         # RLWPR: the box of the network inputs learned from (checked by the model)
         extra.update({k: z.read(k, np.float64, (None,)) for k in ("box_lo", "box_hi")
                       if k in z.names})
+        # RLWPR: the guard's last verdict per output (recurrence_kept_; checked by the model)
+        if "recurrence_kept" in z.names:
+            extra["recurrence_kept"] = z.read("recurrence_kept", np.float64, (None,))
     return _assemble(cls, n_in, n_out, params, auto, arrays, extra, lay, ver, where)
 
 

@@ -787,15 +787,32 @@ class RLWPR(SaveAndRules, Network):
             st = super()._state(copy)
             if np.isfinite(self._box).all():
                 st["box_lo"], st["box_hi"] = self._box[0].copy(), self._box[1].copy()
+            kept = getattr(self, "recurrence_kept_", None)
+            if kept is not None:  # the guard's last verdict (1: kept), as fit left it
+                st["recurrence_kept"] = np.array(kept, dtype=np.float64)
         return st
 
     def _set_extra_state(self, arrays: dict[str, Array], where: str) -> None:
-        """Restore the input box from a file (called by :func:`rlwpr.io.load`); a file
-        written without it, of a network that has learned, gets (−inf, +inf): nothing
-        clipped (its box is unknown)."""
-        bad = sorted(set(arrays) - {"box_lo", "box_hi"})
+        """Restore the input box and the guard's last verdict from a file (called by
+        :func:`rlwpr.io.load`); a file written without the box, of a network that has
+        learned, gets (−inf, +inf): nothing clipped (its box is unknown). A file without
+        the verdict (written before it was saved, or by a network the guard never
+        judged) leaves ``recurrence_kept_`` unset."""
+        bad = sorted(set(arrays) - {"box_lo", "box_hi", "recurrence_kept"})
         if bad:
             raise ValueError(f"{where} has entries {bad} an RLWPR does not have")
+        arrays = dict(arrays)
+        kept = arrays.pop("recurrence_kept", None)
+        if kept is not None:
+            if kept.shape != (self.n_out,) or not np.isin(kept, (0.0, 1.0)).all():
+                raise ValueError(f"entry recurrence_kept in {where} must be {self.n_out} "
+                                 f"values 0 or 1, got shape {kept.shape}")
+        self._set_box(arrays, where)
+        if kept is not None:
+            self.recurrence_kept_ = [bool(v) for v in kept]
+
+    def _set_box(self, arrays: dict[str, Array], where: str) -> None:
+        """The input box of :meth:`_set_extra_state` (its entries box_lo, box_hi)."""
         if not arrays:
             if any(self.num_rfs) or self.n_data:
                 self._box[0], self._box[1] = -np.inf, np.inf
