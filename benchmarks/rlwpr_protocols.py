@@ -2,7 +2,7 @@
 
     python benchmarks/rlwpr_protocols.py [CSV] [--protocols split,folds,time]
         [--rows 0,1,2,3] [--epochs 10] [--lag L] [--param NAME=VALUE ...]
-        [--burn-in B] [--out FILE.jsonl]
+        [--burn-in B] [--margins M,...] [--out FILE.jsonl]
 
 CSV: a log ``rlwpr import`` reads (default: the KUKA LWR log, ``$RLWPR_KUKA_CSV`` or
 ``kuka_lwr_log.csv`` in ``$RLWPR_KUKA_LWR``; skips with one line when absent).
@@ -27,7 +27,9 @@ of ``docs/rlwpr-e1.md`` §12). ``--lag`` also sets RLWPR's ``history_lag`` in ro
 Every trained network is also evaluated with its inputs clipped into the box of the
 training inputs it has seen (``clip``: per input, the smallest and largest training
 value — for RLWPR including its input-history differences), the same network, so the
-two columns differ only by the treatment outside the training region. Beside them:
+two columns differ only by the treatment outside the training region; ``--margins
+0.05,0.1`` adds columns ``clip+M``: clipped into the box widened by M times its width on
+each side (a local model's slope kept for M of the box beyond it). Beside them:
 the training torques' mean (a constant). nMSE per joint averaged over the joints.
 """
 
@@ -116,18 +118,35 @@ def _sequences(model: RLWPR, Xall: np.ndarray, Yall: np.ndarray, mv: np.ndarray,
     return out
 
 
+def _modes(margins: tuple[float, ...]) -> list[tuple[str, float | None]]:
+    """(column, margin) of every evaluation: plain (None), clip (0), clip+M."""
+    return [("plain", None), ("clip", 0.0), *((f"clip+{m:g}", m) for m in margins)]
+
+
+def _widened(lo: np.ndarray, hi: np.ndarray, m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The box [lo, hi] widened by m times its width on each side."""
+    return lo - m * (hi - lo), hi + m * (hi - lo)
+
+
 def _evaluate(model: Any, Xall: np.ndarray, Yall: np.ndarray, mv: np.ndarray,
               te: np.ndarray, lo: np.ndarray, hi: np.ndarray, res: dict[str, Any],
-              prefix: str = "") -> None:
-    """Test nMSE with the inputs as they are ("plain") and clipped into the box."""
+              prefix: str = "", margins: tuple[float, ...] = ()) -> None:
+    """Test nMSE with the inputs as they are ("plain"), clipped into the box, and clipped
+    into the box widened by each of ``margins``."""
     Yt = Yall[te]
-    for mode in ("plain", "clip"):
+    for mode, m in _modes(margins if not prefix else ()):
         if isinstance(model, RLWPR):
-            model._clip = mode == "clip"  # the network's own box (outside="clip")
-            P = np.vstack([model._predict_seq(Xn, 0.001, False, y0, None)
-                           for Xn, _, y0 in _sequences(model, Xall, Yall, mv, te)])
+            box = model._box.copy()
+            model._clip = m is not None  # the network's own box (outside="clip")
+            if m:
+                model._box[0], model._box[1] = _widened(box[0], box[1], m)
+            try:
+                P = np.vstack([model._predict_seq(Xn, 0.001, False, y0, None)
+                               for Xn, _, y0 in _sequences(model, Xall, Yall, mv, te)])
+            finally:
+                model._box[:] = box
         else:
-            Xp = Xall[te] if mode == "plain" else np.clip(Xall[te], lo, hi)
+            Xp = Xall[te] if m is None else np.clip(Xall[te], *_widened(lo, hi, m))
             P = model.predict(Xp)
         res[prefix + mode] = nmse(P, Yt)
         res[prefix + mode + "_per_joint"] = (np.mean((P - Yt) ** 2, 0)
@@ -140,12 +159,14 @@ def _evaluate(model: Any, Xall: np.ndarray, Yall: np.ndarray, mv: np.ndarray,
 
 def run_row(row: int, ds: Any, tr: np.ndarray, te: np.ndarray, epochs: int, cfg: dict,
             guard_window: float = 0.0, hold: bool = False, lag: int | None = None,
-            extra: dict[str, Any] | None = None) -> dict[str, Any]:
+            extra: dict[str, Any] | None = None, margins: tuple[float, ...] = ()
+            ) -> dict[str, Any]:
     """Train row ``row`` on the rows ``tr``, evaluate on ``te``. ``guard_window`` > 0
     (RLWPR): also re-apply the guard on the last ``guard_window`` of every training
     movement (keys ``gw_*``); ``hold``: those windows are left out of the training.
     ``lag``: RLWPR's ``history_lag`` and row 4's lag (None: from the log's rate);
-    ``extra``: RLWPR parameters over the configuration's (rows 2-3, ``--param``)."""
+    ``extra``: RLWPR parameters over the configuration's (rows 2-3, ``--param``);
+    ``margins``: the ``clip+M`` columns (``--margins``)."""
     mv = np.asarray(ds.data["movement"])
     inputs = "q,qd,qdd" if row == 1 else "q,qd"
     Xall, Yall = ds.inputs(inputs), ds.targets()
@@ -183,7 +204,7 @@ def run_row(row: int, ds: Any, tr: np.ndarray, te: np.ndarray, epochs: int, cfg:
     lo, hi = Xn.min(0), Xn.max(0)
     res: dict[str, Any] = {"secs": secs, "rfs": [min(model.num_rfs), max(model.num_rfs)],
                            "lag": lag}
-    _evaluate(model, Xall, Yall, mv, te, lo, hi, res)
+    _evaluate(model, Xall, Yall, mv, te, lo, hi, res, margins=margins)
     if isinstance(model, RLWPR):
         res["box_matches"] = bool(np.array_equal(model.input_box[0], lo)
                                   and np.array_equal(model.input_box[1], hi))
@@ -200,7 +221,8 @@ def run_row(row: int, ds: Any, tr: np.ndarray, te: np.ndarray, epochs: int, cfg:
 
 
 def e1_rows(rows: list[int], out: str | None, lag: int | None = None,
-            extra: dict[str, Any] | None = None, burn_in: int | None = None) -> None:
+            extra: dict[str, Any] | None = None, burn_in: int | None = None,
+            margins: tuple[float, ...] = ()) -> None:
     """E1 quick (``configs/paper.json`` quick, seed 0): the same rows on E1's inputs
     (desired q_d, q̇_d; row 1 with q̈_d), the configuration's budget, the whole test set;
     ``lag``: as :func:`run_row` (None: from the data set's 100 Hz rate)."""
@@ -248,16 +270,23 @@ def e1_rows(rows: list[int], out: str | None, lag: int | None = None,
                                "rfs": [min(model.num_rfs), max(model.num_rfs)]}
         Xt, Yt, gt = d["X_test"], d["Y_test"], d["groups_test"]
         if isinstance(model, RLWPR):
-            for mode in ("plain", "clip"):
-                model._clip = mode == "clip"
+            box = model._box.copy()
+            for mode, m in _modes(margins):
+                model._clip = m is not None
+                model._box[:] = box
+                if m:
+                    model._box[0], model._box[1] = _widened(box[0], box[1], m)
                 Pr = np.concatenate([model.predict_sequence(Xs)
                                      for Xs, _ in split_sequences(Xt, Yt, gt)])
                 res[mode] = nmse(Pr, Yt)
+            model._box[:] = box
+            model._clip = model.params["outside"] == "clip"
             res["kept"] = int(sum(model.recurrence_kept_))
         else:
             X = d["X"]
-            res["plain"] = nmse(model.predict(Xt), Yt)
-            res["clip"] = nmse(model.predict(np.clip(Xt, X.min(0), X.max(0))), Yt)
+            for mode, m in _modes(margins):
+                Xp = Xt if m is None else np.clip(Xt, *_widened(X.min(0), X.max(0), m))
+                res[mode] = nmse(model.predict(Xp), Yt)
         print(json.dumps(res), flush=True)
         if out:
             with open(out, "a") as f:
@@ -301,7 +330,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--burn-in", type=int, default=None, metavar="B",
                     help="rows 2-3: the sample order's free-running burn-in (default: the "
                          "configuration's e1.rlwpr.burn_in)")
+    ap.add_argument("--margins", default="", metavar="M,...",
+                    help="also clip into the box widened by M times its width on each side")
     a = ap.parse_args(argv)
+    try:
+        margins = tuple(float(m) for m in a.margins.split(",") if m.strip())
+    except ValueError:
+        ap.error(f"--margins takes numbers separated by commas, got {a.margins!r}")
+    if not all(np.isfinite(m) and m > 0 for m in margins):
+        ap.error(f"--margins must be positive finite numbers, got {a.margins!r}")
     if a.burn_in is not None and a.burn_in < 0:
         ap.error(f"--burn-in must be a non-negative integer, got {a.burn_in}")
     extra: dict[str, Any] = {}
@@ -314,7 +351,7 @@ def main(argv: list[str] | None = None) -> int:
         except json.JSONDecodeError:
             ap.error(f"--param {name}: VALUE must be JSON, got {value!r}")
     if a.e1:
-        e1_rows([int(r) for r in a.rows.split(",")], a.out, a.lag, extra, a.burn_in)
+        e1_rows([int(r) for r in a.rows.split(",")], a.out, a.lag, extra, a.burn_in, margins)
         return 0
     got = load_log(a.csv)
     if got is None:
@@ -337,7 +374,7 @@ def main(argv: list[str] | None = None) -> int:
                     f.write(json.dumps(rec) + "\n")
             for r in rows:
                 res = run_row(r, ds, tr, te, a.epochs, cfg, a.guard_window, a.hold, a.lag,
-                              extra)
+                              extra, margins)
                 rec = {"protocol": proto, "part": name, "row": ROWS[r],
                        "burn_in": int(cfg["rlwpr"]["burn_in"]), **res}
                 print(json.dumps(rec), flush=True)

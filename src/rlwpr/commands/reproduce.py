@@ -4,7 +4,8 @@ write a report folder.
 Example: ``rlwpr reproduce --quick`` (a reduced run: 141-197 s wall on a quiet
 2-core machine, 61-85 s of it compiling the kernels on first use; more when the cores
 are shared) or ``rlwpr reproduce --out
-report_full`` (the full run: 879 s wall for 0.2.0 on a quiet 2-core machine).
+report_full`` (the full run: about 30 minutes on a quiet 2-core machine, 1,825 s for
+the 2026-12-21 code; 879 s for 0.2.0, before E1's RLWPR variants and the peers grew).
 Hyper-parameters come from the versioned ``rlwpr/configs/paper.json``; ``--config
 FILE`` deep-merges a variant over it. See
 :mod:`rlwpr.experiments.reproduce`.
@@ -41,7 +42,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--quick", action="store_true",
                    help="reduced sizes (a smoke test: 141-197 s wall on a quiet 2-core machine, "
                         "61-85 s of it compiling on first use, more when the cores are "
-                        "shared; the full run about 15 minutes for 0.2.0); numbers are "
+                        "shared; the full run about 30 minutes); numbers are "
                         "not the paper's setting")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="report folder, created if missing (its parent must exist; an existing "
