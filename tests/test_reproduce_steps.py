@@ -31,6 +31,12 @@ def test_reproduce_runs_the_named_steps_in_order(monkeypatch, tmp_path):
     res = rp.reproduce(tmp_path / "out", rp.load_config(quick=True), seed=7, quiet=True)
     assert seen == names and (tmp_path / "out").is_dir()
     assert res["seed"] == 7 and res["mode"] == "quick" and res["report"] == len(names)
+    # the load average before and after every step (the report's E2 states it)
+    assert list(res["load_average"]) == names
+    import os
+    if hasattr(os, "getloadavg"):
+        assert all(len(v) == 2 and all(x >= 0.0 for x in v)
+                   for v in res["load_average"].values())
     # no step is longer than a screen: the pipeline reads as its steps
     for n, f in vars(rp).items():
         if n.startswith("step_"):
@@ -114,3 +120,13 @@ def test_the_quick_section_overrides_a_variant_files_e3_settings(tmp_path):
     full = rp.load_config(f)["e3"]["settings"]
     assert full["repetitions"] == 2 and full["move_duration"] == 3.0
     assert rp.load_config(quick=True)["e3"]["settings"]["repetitions"] == 12  # not changed
+
+
+def test_report_states_the_load_while_e2_timed():
+    from rlwpr.experiments.report import _e2_load
+
+    res = {"machine": {"cpus": 2}, "load_average": {"E2": [1.25, 3.5]}}
+    said = " ".join(_e2_load(res))
+    assert "1.25 when E2 started and 3.50 when it ended (2 CPUs" in said
+    assert _e2_load({"machine": {"cpus": 2}}) == []  # a results file written before it
+    assert _e2_load({"machine": {"cpus": 2}, "load_average": {"E2": [None, None]}}) == []

@@ -580,6 +580,19 @@ def _e4_section(res: Mapping[str, Any]) -> list[str]:
     return lines
 
 
+def _e2_load(res: Mapping[str, Any]) -> list[str]:
+    """How busy the machine was while E2 timed (the load average the run recorded)."""
+    la = (res.get("load_average") or {}).get("E2") or []
+    if len(la) != 2 or any(v is None for v in la):
+        return []
+    cpus = res["machine"].get("cpus")
+    return [f"The machine's 1-minute load average was {la[0]:.2f} when E2 started and "
+            f"{la[1]:.2f} when it ended ({cpus} CPUs; this run itself counts for about 1). "
+            "Other jobs on the cores inflate every time in this table: the same networks "
+            "timed alone (`rlwpr bench --rlwpr rlwpr.npz --lwpr lwpr.npz --data "
+            "dataset.npz`) give this machine's figures.", ""]
+
+
 def _e2_vs_peers(r2: Any, res: Mapping[str, Any]) -> list[str]:
     """Why the same LWPR's µs/update differs between Table II and the Peers table: two
     measurements of different things, both stated with their numbers."""
@@ -636,6 +649,7 @@ def write_markdown(path: str, res: Mapping[str, Any], r2: Any) -> str:
             "17× and 20×; below 1 means it is slower). Pinocchio's RNE in C++ is far faster "
             "than the 2008 RNE, so the learners do not beat RNE here.")
         lines.append("")
+    lines += _e2_load(res)
     lines += _e2_vs_peers(r2, res)
     lines += _e3_section(res)
     lines += _e4_section(res)

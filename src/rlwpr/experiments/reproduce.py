@@ -510,9 +510,22 @@ def reproduce(out: str | os.PathLike[str], config: Mapping[str, Any], seed: int 
     Returns the results dictionary also written to ``out/results.json``.
     """
     run = start(out, config, seed=seed, quiet=quiet)
-    for _, step in STEPS:
+    load = run.results.setdefault("load_average", {})
+    for name, step in STEPS:
+        load[name] = [_load_average()]
         step(run)
+        load[name].append(_load_average())
     return run.results
+
+
+def _load_average() -> float | None:
+    """The machine's 1-minute load average (None where the system has none, e.g.
+    Windows): recorded before and after every step, so that the report can say how
+    busy the cores were while it timed (``results["load_average"]``)."""
+    try:
+        return float(os.getloadavg()[0])
+    except (AttributeError, OSError):
+        return None
 
 
 def model_file(name: str) -> str:
