@@ -40,6 +40,8 @@ import json
 import os
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -128,6 +130,22 @@ def _widened(lo: np.ndarray, hi: np.ndarray, m: float) -> tuple[np.ndarray, np.n
     return lo - m * (hi - lo), hi + m * (hi - lo)
 
 
+@contextmanager
+def _predicting(model: RLWPR, m: float | None) -> Iterator[None]:
+    """RLWPR predicting as column ``m`` of :func:`_modes` (None: its inputs as they are;
+    0: clipped into its box; M: into the box widened by M); its box and ``outside`` are
+    restored after."""
+    box = model._box.copy()
+    model._clip = m is not None  # the network's own box (outside="clip")
+    if m:
+        model._box[0], model._box[1] = _widened(box[0], box[1], m)
+    try:
+        yield
+    finally:
+        model._box[:] = box
+        model._clip = model.params["outside"] == "clip"
+
+
 def _evaluate(model: Any, Xall: np.ndarray, Yall: np.ndarray, mv: np.ndarray,
               te: np.ndarray, lo: np.ndarray, hi: np.ndarray, res: dict[str, Any],
               prefix: str = "", margins: tuple[float, ...] = ()) -> None:
@@ -136,15 +154,9 @@ def _evaluate(model: Any, Xall: np.ndarray, Yall: np.ndarray, mv: np.ndarray,
     Yt = Yall[te]
     for mode, m in _modes(margins if not prefix else ()):
         if isinstance(model, RLWPR):
-            box = model._box.copy()
-            model._clip = m is not None  # the network's own box (outside="clip")
-            if m:
-                model._box[0], model._box[1] = _widened(box[0], box[1], m)
-            try:
+            with _predicting(model, m):
                 P = np.vstack([model._predict_seq(Xn, 0.001, False, y0, None)
                                for Xn, _, y0 in _sequences(model, Xall, Yall, mv, te)])
-            finally:
-                model._box[:] = box
         else:
             Xp = Xall[te] if m is None else np.clip(Xall[te], *_widened(lo, hi, m))
             P = model.predict(Xp)
@@ -153,7 +165,6 @@ def _evaluate(model: Any, Xall: np.ndarray, Yall: np.ndarray, mv: np.ndarray,
                                              / np.var(Yt, 0)).round(3).tolist()
     if isinstance(model, RLWPR):
         res[prefix + "kept"] = int(sum(model.recurrence_kept_))
-        model._clip = model.params["outside"] == "clip"
         model.reset()
 
 
@@ -270,17 +281,11 @@ def e1_rows(rows: list[int], out: str | None, lag: int | None = None,
                                "rfs": [min(model.num_rfs), max(model.num_rfs)]}
         Xt, Yt, gt = d["X_test"], d["Y_test"], d["groups_test"]
         if isinstance(model, RLWPR):
-            box = model._box.copy()
             for mode, m in _modes(margins):
-                model._clip = m is not None
-                model._box[:] = box
-                if m:
-                    model._box[0], model._box[1] = _widened(box[0], box[1], m)
-                Pr = np.concatenate([model.predict_sequence(Xs)
-                                     for Xs, _ in split_sequences(Xt, Yt, gt)])
+                with _predicting(model, m):
+                    Pr = np.concatenate([model.predict_sequence(Xs)
+                                         for Xs, _ in split_sequences(Xt, Yt, gt)])
                 res[mode] = nmse(Pr, Yt)
-            model._box[:] = box
-            model._clip = model.params["outside"] == "clip"
             res["kept"] = int(sum(model.recurrence_kept_))
         else:
             X = d["X"]
